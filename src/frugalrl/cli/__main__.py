@@ -1,0 +1,3 @@
+from frugalrl.cli.main import main
+
+raise SystemExit(main())

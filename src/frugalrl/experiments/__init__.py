@@ -1,0 +1,1 @@
+"""One module per thesis experiment; each defines EXPERIMENT."""

@@ -1,0 +1,1 @@
+"""Representation evaluation with loss-data curves (thesis ch. 4)."""

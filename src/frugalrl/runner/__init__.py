@@ -1,0 +1,1 @@
+"""Experiment registry, backends, run directories and reports."""

@@ -1,0 +1,34 @@
+import json
+import math
+import os
+
+import numpy as np
+import pytest
+
+from frugalrl.core import atomic_write_json, atomic_write_text, read_json, to_jsonable
+
+
+def test_atomic_json_roundtrip_and_no_temp_files(tmp_path):
+    path = tmp_path / "sub" / "a.json"
+    atomic_write_json(path, {"x": np.arange(3), "y": np.float32(1.5), "z": float("nan")})
+    assert read_json(path) == {"x": [0, 1, 2], "y": 1.5, "z": None}
+    assert os.listdir(path.parent) == ["a.json"]
+
+
+def test_failed_write_keeps_previous_version(tmp_path):
+    path = tmp_path / "a.json"
+    atomic_write_text(path, "old")
+
+    class Boom:
+        pass
+
+    with pytest.raises(TypeError):
+        atomic_write_json(path, {"bad": Boom()})
+    assert path.read_text() == "old"
+    assert os.listdir(tmp_path) == ["a.json"]
+
+
+def test_to_jsonable_infinities_are_strict_json():
+    out = to_jsonable([math.inf, -math.inf, 2])
+    assert out == ["inf", "-inf", 2]
+    json.dumps(out, allow_nan=False)
