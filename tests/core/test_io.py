@@ -32,3 +32,13 @@ def test_to_jsonable_infinities_are_strict_json():
     out = to_jsonable([math.inf, -math.inf, 2])
     assert out == ["inf", "-inf", 2]
     json.dumps(out, allow_nan=False)
+
+
+def test_written_files_follow_umask(tmp_path):
+    old = os.umask(0o022)
+    try:
+        path = tmp_path / "r.txt"
+        atomic_write_text(path, "x")
+    finally:
+        os.umask(old)
+    assert (path.stat().st_mode & 0o777) == 0o644

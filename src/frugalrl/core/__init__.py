@@ -8,7 +8,13 @@ from frugalrl.core.io import (
     read_json,
     to_jsonable,
 )
-from frugalrl.core.networks import ACTIVATIONS, MLPParams, mlp_apply, mlp_flops_per_example, mlp_init
+from frugalrl.core.networks import (
+    ACTIVATIONS,
+    MLPParams,
+    mlp_apply,
+    mlp_flops_per_example,
+    mlp_init,
+)
 
 __all__ = [
     "InputError",

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import os
+import stat
 import tempfile
 from pathlib import Path
 from typing import Any
@@ -50,6 +51,21 @@ def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> None:
             f.write(data)
             f.flush()
             os.fsync(f.fileno())
+        # mkstemp creates 0600 files; results should get the usual umask-governed mode.
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(
+            tmp,
+            (
+                stat.S_IRUSR
+                | stat.S_IWUSR
+                | stat.S_IRGRP
+                | stat.S_IWGRP
+                | stat.S_IROTH
+                | stat.S_IWOTH
+            )
+            & ~umask,
+        )
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):

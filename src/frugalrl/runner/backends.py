@@ -1,0 +1,188 @@
+"""Where cells run: in-process, local worker processes, or Ray tasks.
+
+Every backend calls the same module-level :func:`execute_cell` with the experiment's
+*module path* (resolved from the registry by the caller), so a spawned process or a
+Ray worker imports the experiment itself and computes exactly the numbers an
+in-process run would: same seed, same result. The caller writes the run directory;
+workers only compute (and write artifacts into the cell's own folder).
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import traceback
+from collections.abc import Callable, Sequence
+from concurrent.futures import Future, ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from frugalrl.core.errors import InputError
+from frugalrl.runner.experiment import Cell
+from frugalrl.runner.registry import load_module_experiment
+from frugalrl.runner.rundir import validate_metrics
+
+BACKENDS = ("local", "ray")
+RAY_MISSING = "--backend ray needs the optional dependency: pip install 'frugalrl[ray]'"
+
+
+@dataclass(frozen=True)
+class CellOutcome:
+    """What running one cell produced.
+
+    Attributes:
+      cell_id: the cell.
+      metrics: its validated JSON-able metrics, or ``None`` if it failed.
+      error: the traceback text of a failure, else ``None``.
+    """
+
+    cell_id: str
+    metrics: dict[str, Any] | None
+    error: str | None
+
+
+def execute_cell(module: str, config: Any, cell: Cell, workdir: str) -> CellOutcome:
+    """Run one cell of the experiment defined in ``module``; never raises ``Exception``.
+
+    Args:
+      module: module path of the experiment (defines ``EXPERIMENT``).
+      config: the resolved config.
+      cell: the cell to run.
+      workdir: the cell's folder (created here), passed to ``run_cell``.
+
+    Returns:
+      The cell's outcome; an exception inside the cell becomes ``error``.
+    """
+    try:
+        folder = Path(workdir)
+        folder.mkdir(parents=True, exist_ok=True)
+        experiment = load_module_experiment(module)
+        metrics = validate_metrics(experiment.run_cell(config, cell, folder))
+        return CellOutcome(cell.id, metrics, None)
+    except Exception:  # recorded in the cell's error.txt
+        return CellOutcome(cell.id, None, traceback.format_exc())
+
+
+OnDone = Callable[[CellOutcome], None]
+
+
+def run_cells(
+    module: str,
+    config: Any,
+    cells: Sequence[Cell],
+    workdirs: Sequence[Path],
+    on_done: OnDone,
+    *,
+    backend: str = "local",
+    workers: int | None = None,
+    address: str | None = None,
+) -> None:
+    """Run ``cells`` on a backend, calling ``on_done`` in this process as each one ends.
+
+    Args:
+      module: module path of the experiment.
+      config: the resolved config (pickled to workers).
+      cells: the cells to run.
+      workdirs: each cell's folder.
+      on_done: called once per cell, in completion order.
+      backend: ``"local"`` (worker processes; in-process when one worker) or ``"ray"``.
+      workers: local processes / Ray CPUs; default ``min(len(cells), os.cpu_count())``.
+      address: Ray cluster address (``ray.init(address=...)``); a local Ray instance if ``None``.
+    """
+    if not cells:
+        return
+    if backend == "ray":
+        _run_ray(module, config, cells, workdirs, on_done, workers, address)
+        return
+    if backend != "local":
+        raise InputError(f"backend: unknown backend {backend!r}; choose one of {BACKENDS}")
+    n = workers if workers is not None else min(len(cells), os.cpu_count() or 1)
+    if n <= 1:
+        for cell, wd in zip(cells, workdirs, strict=True):
+            on_done(execute_cell(module, config, cell, str(wd)))
+        return
+    _run_processes(module, config, cells, workdirs, on_done, n)
+
+
+def _run_processes(
+    module: str,
+    config: Any,
+    cells: Sequence[Cell],
+    workdirs: Sequence[Path],
+    on_done: OnDone,
+    workers: int,
+) -> None:
+    # JAX is not fork-safe: always spawn fresh interpreters.
+    ctx = multiprocessing.get_context("spawn")
+    pool = ProcessPoolExecutor(max_workers=min(workers, len(cells)), mp_context=ctx)
+    try:
+        futures: dict[Future[CellOutcome], Cell] = {
+            pool.submit(execute_cell, module, config, cell, str(wd)): cell
+            for cell, wd in zip(cells, workdirs, strict=True)
+        }
+        for fut in as_completed(futures):
+            try:
+                outcome = fut.result()
+            except Exception:  # e.g. a worker killed by the OS
+                outcome = CellOutcome(futures[fut].id, None, traceback.format_exc())
+            on_done(outcome)
+    except BaseException:
+        # Interrupted: stop the workers now rather than wait for their cells to end
+        # (finished cells are already on disk; a rerun resumes).
+        procs = list((getattr(pool, "_processes", None) or {}).values())
+        pool.shutdown(wait=False, cancel_futures=True)
+        for proc in procs:
+            proc.terminate()
+        raise
+    pool.shutdown(wait=True)
+
+
+def _run_ray(
+    module: str,
+    config: Any,
+    cells: Sequence[Cell],
+    workdirs: Sequence[Path],
+    on_done: OnDone,
+    workers: int | None,
+    address: str | None,
+) -> None:
+    try:
+        import ray
+    except ImportError:
+        raise InputError(RAY_MISSING) from None
+    started = False
+    if not ray.is_initialized():
+        if address is not None:
+            ray.init(address=address, log_to_driver=False)
+        else:
+            ray.init(
+                num_cpus=workers or os.cpu_count() or 1,
+                include_dashboard=False,
+                log_to_driver=False,
+            )
+        started = True
+    refs: dict[Any, Cell] = {}
+    try:
+        task = ray.remote(num_cpus=1, max_retries=0)(execute_cell)
+        for cell, wd in zip(cells, workdirs, strict=True):
+            refs[task.remote(module, config, cell, str(wd))] = cell
+        pending = list(refs)
+        while pending:
+            done, pending = ray.wait(pending, num_returns=1)
+            for ref in done:
+                try:
+                    outcome = ray.get(ref)
+                except Exception:  # a worker that died
+                    outcome = CellOutcome(refs[ref].id, None, traceback.format_exc())
+                on_done(outcome)
+    except BaseException:
+        for ref in refs:
+            try:
+                ray.cancel(ref, force=True)
+            except Exception:  # already finished
+                pass
+        raise
+    finally:
+        if started:
+            ray.shutdown()

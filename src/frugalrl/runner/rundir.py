@@ -1,0 +1,257 @@
+"""The run directory: what a run writes, and how a rerun finds what is already done.
+
+Layout (every file written atomically, so an interrupted run never tears one)::
+
+    DIR/config.json              resolved config, version, scale, seeds, backend, cells
+    DIR/cells/<id>/metrics.json  a finished cell (its presence = done; reruns skip it)
+    DIR/cells/<id>/error.txt     the traceback of a failed cell
+    DIR/cells/<id>/...           the cell's own artifacts (its ``workdir``)
+    DIR/metrics.csv              one row per finished cell: cell, seed, params, scalar metrics
+    DIR/arrays.csv               list-valued metrics in long format: cell, key, index, value
+    DIR/result.json, report.md, plots/*.png   written by :mod:`frugalrl.runner.report`
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import io
+import json
+import math
+import re
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+from frugalrl._version import __version__
+from frugalrl.core.errors import InputError
+from frugalrl.core.io import atomic_write_json, atomic_write_text, read_json, to_jsonable
+from frugalrl.runner.experiment import Cell, Metrics
+
+CONFIG_FILE = "config.json"
+METRICS_FILE = "metrics.json"
+ERROR_FILE = "error.txt"
+_SAFE_ID = re.compile(r"^[A-Za-z0-9_=+,@-][A-Za-z0-9._=+,@-]*$")
+_COMPARED = ("experiment", "scale", "config")
+
+
+def check_cells(cells: Sequence[Cell]) -> None:
+    """Cell ids must be unique and filesystem-safe (an experiment-definition bug otherwise)."""
+    seen: set[str] = set()
+    for cell in cells:
+        if not _SAFE_ID.match(cell.id):
+            raise ValueError(f"cell id {cell.id!r} is not filesystem-safe ([A-Za-z0-9._=+,@-])")
+        if cell.id in seen:
+            raise ValueError(f"duplicate cell id {cell.id!r}")
+        seen.add(cell.id)
+
+
+def cell_dir(root: Path, cell_id: str) -> Path:
+    """The folder of one cell (its ``workdir``)."""
+    return root / "cells" / cell_id
+
+
+def config_dict(config: Any) -> dict[str, Any]:
+    """The JSON form of a frozen-dataclass config."""
+    if not dataclasses.is_dataclass(config) or isinstance(config, type):
+        raise TypeError(f"make_config must return a dataclass instance, got {type(config)}")
+    return to_jsonable(dataclasses.asdict(config))
+
+
+def make_header(
+    *,
+    experiment: str,
+    module: str,
+    scale: str,
+    config: Any,
+    overrides: Mapping[str, Any],
+    backend: str,
+    cells: Sequence[Cell],
+) -> dict[str, Any]:
+    """The content of ``config.json`` for a run."""
+    return {
+        "experiment": experiment,
+        "module": module,
+        "version": __version__,
+        "scale": scale,
+        "seeds": getattr(config, "seeds", None),
+        "backend": backend,
+        "overrides": to_jsonable(dict(overrides)),
+        "config": config_dict(config),
+        "cells": [
+            {"id": c.id, "seed": c.seed, "params": to_jsonable(dict(c.params))} for c in cells
+        ],
+    }
+
+
+def read_header(root: Path, arg: str = "DIR") -> dict[str, Any]:
+    """Read ``config.json`` of a run directory.
+
+    Raises:
+      InputError: ``root`` is not a run directory (the message names ``arg``).
+    """
+    path = root / CONFIG_FILE
+    if not path.is_file():
+        raise InputError(f"{arg}: {root} is not a frugalrl run directory (no {CONFIG_FILE})")
+    try:
+        header = read_json(path)
+    except (OSError, ValueError) as err:
+        raise InputError(f"{arg}: {path} is unreadable: {err}") from None
+    if not isinstance(header, dict) or not all(k in header for k in (*_COMPARED, "cells")):
+        raise InputError(f"{arg}: {path} is not a frugalrl run config")
+    return header
+
+
+def prepare(root: Path, header: dict[str, Any]) -> None:
+    """Create (or reopen) a run directory and write ``config.json``.
+
+    A directory holding a run with the same experiment, scale and resolved config is
+    reopened (finished cells are kept); anything else is refused.
+
+    Raises:
+      InputError: ``root`` holds a different run, or unrelated files (names ``--out``).
+    """
+    if (root / CONFIG_FILE).exists():
+        old = read_header(root, arg="--out")
+        diff = [k for k in _COMPARED if old.get(k) != header[k]]
+        if diff:
+            detail = diff
+            if diff == ["config"]:
+                detail = sorted(
+                    k
+                    for k in set(old["config"]) | set(header["config"])
+                    if old["config"].get(k) != header["config"].get(k)
+                )
+            raise InputError(
+                f"--out: {root} holds a different run ({', '.join(detail)} differ); "
+                "choose another --out or delete that directory"
+            )
+    elif root.exists() and any(root.iterdir()):
+        raise InputError(f"--out: {root} is not empty and is not a frugalrl run directory")
+    (root / "cells").mkdir(parents=True, exist_ok=True)
+    atomic_write_json(root / CONFIG_FILE, header)
+
+
+def is_done(root: Path, cell_id: str) -> bool:
+    """Whether the cell has finished (its ``metrics.json`` exists)."""
+    return (cell_dir(root, cell_id) / METRICS_FILE).is_file()
+
+
+def validate_metrics(metrics: Any) -> dict[str, Any]:
+    """Check a cell's result is a flat dict of scalars and 1-D lists; return its JSON form.
+
+    Raises:
+      TypeError: anything else (the cell is then recorded as failed).
+    """
+    if not isinstance(metrics, Mapping):
+        raise TypeError(f"run_cell must return a dict of metrics, got {type(metrics).__name__}")
+    out = to_jsonable(dict(metrics))
+    for key, value in out.items():
+        if isinstance(value, list):
+            bad = [v for v in value if isinstance(v, list | dict)]
+            if bad:
+                raise TypeError(f"metric {key!r} is not 1-D; return flat lists of numbers")
+        elif isinstance(value, dict):
+            raise TypeError(f"metric {key!r} is a dict; metrics must be flat")
+        elif not isinstance(value, int | float | str | bool) and value is not None:
+            raise TypeError(f"metric {key!r} has unsupported type {type(value).__name__}")
+    return out
+
+
+def write_cell_metrics(root: Path, cell_id: str, metrics: dict[str, Any]) -> None:
+    """Record a finished cell (atomic) and drop the error of an earlier failed attempt."""
+    folder = cell_dir(root, cell_id)
+    atomic_write_json(folder / METRICS_FILE, metrics)
+    (folder / ERROR_FILE).unlink(missing_ok=True)
+
+
+def write_cell_error(root: Path, cell_id: str, text: str) -> None:
+    """Record a failed cell's traceback (atomic)."""
+    atomic_write_text(cell_dir(root, cell_id) / ERROR_FILE, text)
+
+
+def _number(value: Any) -> Any:
+    # undo to_jsonable's strict-JSON spelling of non-finite floats
+    if value is None:
+        return math.nan
+    if isinstance(value, str) and value in ("inf", "-inf"):
+        return float(value)
+    return value
+
+
+def load_metrics(root: Path, cell_ids: Sequence[str]) -> dict[str, Metrics]:
+    """The metrics of every finished cell among ``cell_ids``, in that order.
+
+    Values are as JSON gives them back (numbers, lists of numbers, strings), except that
+    the ``null`` / ``"inf"`` / ``"-inf"`` written for non-finite floats become floats again.
+    Claims and plots always see metrics loaded this way, in a fresh run and a re-render.
+    """
+    out: dict[str, Metrics] = {}
+    for c in cell_ids:
+        if is_done(root, c):
+            raw = read_json(cell_dir(root, c) / METRICS_FILE)
+            out[c] = {
+                k: [_number(x) for x in v] if isinstance(v, list) else _number(v)
+                for k, v in raw.items()
+            }
+    return out
+
+
+def cell_errors(root: Path, cell_ids: Sequence[str]) -> dict[str, str]:
+    """Unfinished cells that have an ``error.txt``: ``id -> traceback``."""
+    out = {}
+    for c in cell_ids:
+        path = cell_dir(root, c) / ERROR_FILE
+        if not is_done(root, c) and path.is_file():
+            out[c] = path.read_text(encoding="utf-8")
+    return out
+
+
+def _csv_value(value: Any) -> Any:
+    if value is None:
+        return "nan"
+    if isinstance(value, float) and math.isfinite(value):
+        return repr(value)
+    if isinstance(value, list | dict):
+        return json.dumps(to_jsonable(value))
+    return value
+
+
+def write_tables(root: Path, cells: Sequence[dict[str, Any]], metrics: dict[str, Metrics]) -> None:
+    """Write ``metrics.csv`` (scalars, one row per finished cell) and ``arrays.csv`` (lists).
+
+    Args:
+      root: the run directory.
+      cells: the cell records of ``config.json`` (``id``, ``seed``, ``params``).
+      metrics: finished cells' metrics.
+    """
+    done = [c for c in cells if c["id"] in metrics]
+    param_keys = list(dict.fromkeys(k for c in done for k in c["params"]))
+    scalar_keys = list(
+        dict.fromkeys(
+            k for c in done for k, v in metrics[c["id"]].items() if not isinstance(v, list)
+        )
+    )
+    taken = {"cell", "seed", *param_keys}
+    metric_cols = {k: (f"metric:{k}" if k in taken else k) for k in scalar_keys}
+    buf = io.StringIO()
+    writer = csv.writer(buf, lineterminator="\n")
+    writer.writerow(["cell", "seed", *param_keys, *metric_cols.values()])
+    for c in done:
+        m = metrics[c["id"]]
+        writer.writerow(
+            [c["id"], c["seed"]]
+            + [_csv_value(c["params"].get(k, "")) for k in param_keys]
+            + [_csv_value(m[k]) if k in m else "" for k in scalar_keys]
+        )
+    atomic_write_text(root / "metrics.csv", buf.getvalue())
+
+    buf = io.StringIO()
+    writer = csv.writer(buf, lineterminator="\n")
+    writer.writerow(["cell", "key", "index", "value"])
+    for c in done:
+        for key, value in metrics[c["id"]].items():
+            if isinstance(value, list):
+                for i, v in enumerate(value):
+                    writer.writerow([c["id"], key, i, _csv_value(v)])
+    atomic_write_text(root / "arrays.csv", buf.getvalue())
