@@ -9,8 +9,9 @@ from frugalrl.represent.probes import ProbeConfig
 
 # Every size >= batch_size and every call trains >= 4 probes, so all curves of a task share
 # one compiled training program (one group, chunks of max_parallel=4).
-CFG = ProbeConfig(hidden=(16,), steps=100, batch_size=16, learning_rate=1e-2, max_parallel=4,
-                  eval_batch_size=128)  # fmt: skip
+CFG = ProbeConfig(
+    hidden=(16,), steps=100, batch_size=16, learning_rate=1e-2, max_parallel=4, eval_batch_size=128
+)
 GRID = (16, 64, 320)
 
 

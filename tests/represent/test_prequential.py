@@ -48,7 +48,8 @@ def test_default_blocks_and_regression(data):
     rng = np.random.default_rng(1)
     x = rng.normal(size=(100, 3))
     reg = prepare_probe_data(x, x[:, :1] * 3 + 1, task="regression", seed=0)
-    code = prequential_codelength(reg, config=CFG)
+    cfg = ProbeConfig(hidden=(16,), steps=60, batch_size=8, learning_rate=1e-2, max_parallel=8)
+    code = prequential_codelength(reg, config=cfg)  # one group: every block end >= 8
     np.testing.assert_array_equal(code.block_ends, default_sizes(reg.n_train))
     assert code.block_codelengths[0] == pytest.approx(reg.uniform_cost() * code.block_ends[0])
     assert np.all(np.isfinite(code.block_codelengths))

@@ -15,8 +15,9 @@ from frugalrl.represent.probes import (
 # Tiny probes: batch 16, so n=8 is full-batch (own group), n=16 is full-batch inside the
 # random-batch group, n=40 and 70 draw random batches; max_parallel=2 forces two chunks
 # (the second padded) for the 3-probe group.
-CFG = ProbeConfig(hidden=(16,), steps=60, batch_size=16, learning_rate=1e-2, max_parallel=2,
-                  eval_batch_size=7)  # fmt: skip
+CFG = ProbeConfig(
+    hidden=(16,), steps=60, batch_size=16, learning_rate=1e-2, max_parallel=2, eval_batch_size=7
+)
 SIZES = {"classification": (40, 8, 70, 16), "regression": (40, 70, 16)}
 
 
@@ -43,15 +44,15 @@ def test_vmapped_probes_equal_probes_trained_one_at_a_time(task):
     counted = []
     stacked = train_probes(data, subsets, keys, CFG, progress=counted.append)
     assert sum(counted) == len(subsets)
-    loss_v = per_example_losses(stacked, data.x_val, data.y_val, task, data.num_classes, CFG)
-    for i, subset in enumerate(subsets):
-        single = train_probe(data, subset, keys[i], CFG)
+    singles = [train_probe(data, subset, keys[i], CFG) for i, subset in enumerate(subsets)]
+    for i, single in enumerate(singles):
         for a, b in zip(jax.tree.leaves(stacked), jax.tree.leaves(single), strict=True):
             np.testing.assert_allclose(np.asarray(a[i]), np.asarray(b), rtol=1e-4, atol=1e-5)
-        one = jax.tree.map(lambda leaf: leaf[None], single)
-        loss_1 = per_example_losses(one, data.x_val, data.y_val, task, data.num_classes, CFG)
-        for m in metric_names(task):
-            np.testing.assert_allclose(loss_v[m][i], loss_1[m][0], rtol=1e-4, atol=1e-5)
+    looped = jax.tree.map(lambda *leaves: np.stack(leaves), *singles)
+    loss_v = per_example_losses(stacked, data.x_val, data.y_val, task, data.num_classes, CFG)
+    loss_1 = per_example_losses(looped, data.x_val, data.y_val, task, data.num_classes, CFG)
+    for m in metric_names(task):
+        np.testing.assert_allclose(loss_v[m], loss_1[m], rtol=1e-4, atol=1e-5)
     # Different subsets and keys give different probes.
     w = np.asarray(stacked[0]["w"])
     assert not np.allclose(w[0], w[1])

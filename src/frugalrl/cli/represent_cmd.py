@@ -138,7 +138,7 @@ def _handler(args: argparse.Namespace) -> int:
     return 0
 
 
-def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+def register(sub: argparse._SubParsersAction[Any]) -> None:
     """Add the ``evaluate-representation`` subcommand to ``sub``."""
     p = sub.add_parser(
         "evaluate-representation",

@@ -192,11 +192,18 @@ def cnn_init(key: jax.Array, side: int = 28, num_classes: int = 10) -> Params:
 
 
 def _conv_relu_pool(layer: Params, h: jax.Array) -> jax.Array:
-    h = jax.lax.conv_general_dilated(
-        h, layer["w"], (1, 1), "VALID", dimension_numbers=("NHWC", "HWIO", "NHWC")
+    # A 3x3 "valid" convolution as im2col + one matmul: on CPU its gradient is many
+    # times faster than ``lax.conv_general_dilated``'s, and the result is identical.
+    kh, kw, c_in, c_out = layer["w"].shape
+    out_h, out_w = h.shape[1] - kh + 1, h.shape[2] - kw + 1
+    patches = jnp.concatenate(
+        [h[:, i : i + out_h, j : j + out_w, :] for i in range(kh) for j in range(kw)], axis=-1
     )
-    h = jax.nn.relu(h + layer["b"])
-    return jax.lax.reduce_window(h, -jnp.inf, jax.lax.max, (1, 2, 2, 1), (1, 2, 2, 1), "VALID")
+    h = jax.nn.relu(patches @ layer["w"].reshape(kh * kw * c_in, c_out) + layer["b"])
+    # 2x2 max-pool, stride 2, floor (PyTorch's MaxPool2d(2)).
+    n, hh, ww, c = h.shape
+    h = h[:, : hh // 2 * 2, : ww // 2 * 2, :].reshape(n, hh // 2, 2, ww // 2, 2, c)
+    return h.max(axis=(2, 4))
 
 
 def _cnn_hidden(params: Params, x: jax.Array) -> jax.Array:
@@ -258,5 +265,8 @@ def cnn_features(params: Params, images: np.ndarray, batch_size: int = 1000) -> 
     """
     fn = jax.jit(_cnn_hidden)
     x = np.asarray(images, np.float32)
-    parts = [np.asarray(fn(params, jnp.asarray(x[i : i + batch_size]))) for i in range(0, len(x), batch_size)]
+    parts = [
+        np.asarray(fn(params, jnp.asarray(x[i : i + batch_size])))
+        for i in range(0, len(x), batch_size)
+    ]
     return np.concatenate(parts, axis=0)

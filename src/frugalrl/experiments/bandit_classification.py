@@ -43,11 +43,13 @@ LEARNERS = {
 BEHAVIOURS = ("uniform", "handcrafted")
 
 
-def _image_learner(epochs: int = 1000, decay: tuple[int, ...] = (200, 400)) -> LearnerConfig:
+def _image_learner(
+    epochs: int = 1000, decay: tuple[int, ...] = (200, 400), batch_size: int = 128
+) -> LearnerConfig:
     return LearnerConfig(
         hidden=(512,),
         learning_rate=0.1,
-        batch_size=128,
+        batch_size=batch_size,
         epochs=epochs,
         lr_decay_epochs=decay,
         curve_points=10,
@@ -79,11 +81,15 @@ class ClassificationConfig:
 
 
 def make_config(scale: str) -> ClassificationConfig:
-    """``paper``: 4,000 train digits, 1000 epochs; ``quick``: 2,000 digits, 40 epochs (÷10 at 20, 30)."""
+    """``paper``: 4,000 train digits, batch 128, 1000 epochs (App. 6.E.2).
+
+    ``quick``: 2,000 digits, 40 epochs (lr ÷10 at 20 and 30) with batch 32, so that the
+    short run still makes ~2,500 updates.
+    """
     if scale == "paper":
         return ClassificationConfig()
     if scale == "quick":
-        return ClassificationConfig(num_train=2000, learner=_image_learner(40, (20, 30)))
+        return ClassificationConfig(num_train=2000, learner=_image_learner(40, (20, 30), 32))
     raise InputError(f"scale: expected 'quick' or 'paper', got {scale!r}")
 
 
@@ -124,7 +130,9 @@ def run_cell(config: ClassificationConfig, cell: Cell, workdir: Path) -> Metrics
         "x": np.broadcast_to(data.x_test, (config.seeds, *data.x_test.shape)),
         "q_true": np.broadcast_to(test_r, (config.seeds, *test_r.shape)),
     }
-    keys = jax.random.split(jax.random.fold_in(jax.random.PRNGKey(cell.seed + 7), b_index), config.seeds)
+    # Same initialisation and minibatch keys for every behaviour: the full-feedback
+    # learner (which ignores the logged actions) is then identical across behaviours.
+    keys = jax.random.split(jax.random.PRNGKey(cell.seed + 7), config.seeds)
     res = train(keys, arrays, learner_config(config.learner, name, LEARNERS), test)
     atomic_write_text(Path(workdir) / "data_source.txt", data.source + "\n")
     logged_acc = float(np.mean([(d.actions == yy).mean() for d, yy in zip(sets, [y] * len(sets), strict=True)]))

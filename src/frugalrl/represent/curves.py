@@ -23,7 +23,12 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 
 from frugalrl.core.errors import InputError
 from frugalrl.represent.data import ProbeData, Task
-from frugalrl.represent.probes import ProbeConfig, metric_names, per_example_losses, train_probes
+from frugalrl.represent.probes import (
+    DEFAULT_PROBE_CONFIG,
+    ProbeConfig,
+    per_example_losses,
+    train_probes,
+)
 
 
 @dataclass(frozen=True)
@@ -121,7 +126,7 @@ def loss_data_curve(
     name: str = "representation",
     sizes: Sequence[int] | np.ndarray | None = None,
     seeds: int = 5,
-    config: ProbeConfig = ProbeConfig(),
+    config: ProbeConfig = DEFAULT_PROBE_CONFIG,
     key: jax.Array | None = None,
     seed: int = 0,
     progress: bool = True,
@@ -163,9 +168,7 @@ def loss_data_curve(
         params = train_probes(
             data, subsets, keys, config, progress=lambda k: bar.advance(task_id, k)
         )
-    per_ex = per_example_losses(
-        params, data.x_val, data.y_val, data.task, data.num_classes, config
-    )
+    per_ex = per_example_losses(params, data.x_val, data.y_val, data.task, data.num_classes, config)
     losses = {
         k: v.astype(np.float64).mean(axis=1).reshape(len(grid), seeds) for k, v in per_ex.items()
     }
@@ -187,7 +190,7 @@ def refine_esc(
     metric: str = "nll",
     precision: int = 1,
     points: int = 10,
-    config: ProbeConfig = ProbeConfig(),
+    config: ProbeConfig = DEFAULT_PROBE_CONFIG,
     key: jax.Array | None = None,
     seed: int = 0,
     max_rounds: int = 3,
@@ -220,8 +223,11 @@ def refine_esc(
     """
     if not np.isfinite(eps):
         raise InputError(f"eps: must be finite, got {eps}")
-    for arg, value, least in (("precision", precision, 1), ("points", points, 1),
-                              ("max_rounds", max_rounds, 0)):  # fmt: skip
+    for arg, value, least in (
+        ("precision", precision, 1),
+        ("points", points, 1),
+        ("max_rounds", max_rounds, 0),
+    ):
         if not isinstance(value, int | np.integer) or value < least:
             raise InputError(f"{arg}: must be an integer >= {least}, got {value!r}")
     means = curve.mean(metric)
@@ -242,9 +248,15 @@ def refine_esc(
         if inner.size == 0:
             break
         sub = loss_data_curve(
-            data, name=curve.name, sizes=inner, seeds=seeds, config=config, key=key, seed=seed,
+            data,
+            name=curve.name,
+            sizes=inner,
+            seeds=seeds,
+            config=config,
+            key=key,
+            seed=seed,
             progress=progress,
-        )  # fmt: skip
+        )
         sub_means = sub.mean(metric)
         hit = np.flatnonzero(sub_means <= eps)
         if hit.size == 0:

@@ -31,7 +31,7 @@ class ProbeData:
     """Standardised training and validation splits for probing one representation."""
 
     x_train: np.ndarray
-    """(N, D) float32 features, standardised with training statistics (zero-variance dims: std 1)."""
+    """(N, D) float32 features standardised with training statistics (constant dims: std 1)."""
     y_train: np.ndarray
     """Classification: (N,) int32 in [0, num_classes). Regression: (N, T) float32, standardised."""
     x_val: np.ndarray
@@ -229,7 +229,9 @@ def prepare_probe_data(
         if callable(fn):
             if val_inputs is None:
                 raise InputError("val_inputs: required when the validation features are a callable")
-            xv = _as_features("val_features", _apply_features("val_inputs", fn, val_inputs, batch_size))
+            xv = _as_features(
+                "val_features", _apply_features("val_inputs", fn, val_inputs, batch_size)
+            )
         else:
             if val_inputs is not None:
                 raise InputError("val_inputs: only used when the features are a callable")

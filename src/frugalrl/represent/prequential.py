@@ -25,7 +25,12 @@ import numpy as np
 from frugalrl.core.errors import InputError
 from frugalrl.represent.curves import check_sizes, default_sizes
 from frugalrl.represent.data import ProbeData
-from frugalrl.represent.probes import ProbeConfig, per_example_losses, train_probes
+from frugalrl.represent.probes import (
+    DEFAULT_PROBE_CONFIG,
+    ProbeConfig,
+    per_example_losses,
+    train_probes,
+)
 
 
 @dataclass(frozen=True)
@@ -50,7 +55,7 @@ def prequential_codelength(
     data: ProbeData,
     *,
     block_ends: Sequence[int] | np.ndarray | None = None,
-    config: ProbeConfig = ProbeConfig(),
+    config: ProbeConfig = DEFAULT_PROBE_CONFIG,
     seed: int = 0,
     metric: str = "nll",
 ) -> PrequentialCode:

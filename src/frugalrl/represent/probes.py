@@ -9,8 +9,10 @@ Probes are grouped by their effective batch size ``b = min(n, batch_size)``. All
 a group train in one ``jax.vmap`` of a ``lax.scan`` over steps; the group is cut into
 chunks of at most ``max_parallel`` probes, the last chunk padded (by repeating a probe,
 whose result is discarded) so every chunk of a group has one shape and the jitted program
-compiles once per group shape. Each chunk is one call of the jitted program. Inside a
-group the subset size n is a per-probe traced value, with index arrays padded to N.
+compiles once per group shape. Each chunk is one call of the jitted program. Inside the
+random-batch group (``b == batch_size``) the subset size n is a per-probe traced value and
+index arrays are padded to N, so the compiled shape does not depend on the grid of sizes;
+the full-batch groups (``n < batch_size``, one per distinct n) need no padding.
 
 Losses (natural units): classification -> "nll" (cross-entropy, nats) and "error" (0-1);
 regression -> "nll" (Gaussian NLL with a *fixed unit variance* in standardised target
@@ -23,7 +25,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import partial
 from typing import Any
 
@@ -76,6 +78,10 @@ class ProbeConfig:
             raise InputError(f"config.learning_rate: must be positive, got {self.learning_rate}")
 
 
+DEFAULT_PROBE_CONFIG = ProbeConfig()
+"""The App. 4.A / reprieve probe: 2 x 512 ReLU, Adam 1e-4, 4000 steps, batch 256."""
+
+
 def metric_names(task: str) -> tuple[str, str]:
     """The metrics reported for ``task``: ("nll", "error") or ("nll", "mse")."""
     return ("nll", "error") if task == "classification" else ("nll", "mse")
@@ -90,6 +96,12 @@ def _example_losses(out: jax.Array, y: jax.Array, task: str) -> dict[str, jax.Ar
         return {"nll": nll, "error": error}
     sq = (out - y) ** 2
     return {"nll": 0.5 * jnp.sum(sq + _LOG_2PI, axis=-1), "mse": jnp.mean(sq, axis=-1)}
+
+
+def _static(config: ProbeConfig) -> ProbeConfig:
+    """The config with fields that do not change the training program normalised, so
+    configs differing only in chunking or evaluation batch share compiled programs."""
+    return replace(config, batch_size=1, max_parallel=1, eval_batch_size=1)
 
 
 def _sizes(data: ProbeData, config: ProbeConfig) -> tuple[int, ...]:
@@ -197,9 +209,16 @@ def train_probes(
                 idx[row, : subs[i].size] = subs[i]
             ns = np.array([subs[i].size for i in padded], np.int32)
             params = _train_chunk(
-                keys[padded], jnp.asarray(idx), jnp.asarray(ns), x, y,
-                sizes=sizes, task=data.task, config=config, batch=int(b),
-            )  # fmt: skip
+                keys[padded],
+                jnp.asarray(idx),
+                jnp.asarray(ns),
+                x,
+                y,
+                sizes=sizes,
+                task=data.task,
+                config=_static(config),
+                batch=int(b),
+            )
             results.append((real, jax.tree.map(lambda a, k=real.size: a[:k], params)))
             if progress is not None:
                 progress(int(real.size))
@@ -230,7 +249,7 @@ def train_probe(data: ProbeData, subset: np.ndarray, key: jax.Array, config: Pro
     sizes = _sizes(data, config)
     params, opt_state, batch_key = _init(key, sizes, config)
     x, y = jnp.asarray(data.x_train), jnp.asarray(data.y_train)
-    n = sub.size
+    n, static = sub.size, _static(config)
     for t in range(config.steps):
         if n <= config.batch_size:
             rows = sub
@@ -238,7 +257,7 @@ def train_probe(data: ProbeData, subset: np.ndarray, key: jax.Array, config: Pro
             draw = jax.random.randint(jax.random.fold_in(batch_key, t), (config.batch_size,), 0, n)
             rows = sub[np.asarray(draw)]
         params, opt_state = _train_single_step(
-            params, opt_state, x[rows], y[rows], sizes=sizes, task=data.task, config=config
+            params, opt_state, x[rows], y[rows], sizes=sizes, task=data.task, config=static
         )
     return params
 
@@ -290,17 +309,24 @@ def per_example_losses(
     n_batches = -(-m // batch)
     pad_p = n_chunks * chunk - n_probes
     pad_m = n_batches * batch - m
-    params = jax.tree.map(lambda a: jnp.concatenate([a, jnp.repeat(a[-1:], pad_p, 0)]), params_stacked)
-    xs = np.concatenate([np.asarray(x, np.float32), np.zeros((pad_m, *np.shape(x)[1:]), np.float32)])
+    params = jax.tree.map(
+        lambda a: jnp.concatenate([a, jnp.repeat(a[-1:], pad_p, 0)]), params_stacked
+    )
+    xs = np.concatenate(
+        [np.asarray(x, np.float32), np.zeros((pad_m, *np.shape(x)[1:]), np.float32)]
+    )
     y_arr = np.asarray(y)
     ys = np.concatenate([y_arr, np.zeros((pad_m, *y_arr.shape[1:]), y_arr.dtype)])
-    out = {k: np.zeros((n_chunks * chunk, n_batches * batch), np.float32) for k in metric_names(task)}
+    out = {
+        k: np.zeros((n_chunks * chunk, n_batches * batch), np.float32) for k in metric_names(task)
+    }
     for c in range(n_chunks):
         p = jax.tree.map(lambda a, c=c: a[c * chunk : (c + 1) * chunk], params)
         for j in range(n_batches):
             sl = slice(j * batch, (j + 1) * batch)
-            res = _eval_chunk(p, jnp.asarray(xs[sl]), jnp.asarray(ys[sl]), task=task,
-                              activation=config.activation)  # fmt: skip
+            res = _eval_chunk(
+                p, jnp.asarray(xs[sl]), jnp.asarray(ys[sl]), task=task, activation=config.activation
+            )
             for k, v in res.items():
                 out[k][c * chunk : (c + 1) * chunk, sl] = np.asarray(v)
     return {k: v[:n_probes, :m] for k, v in out.items()}
