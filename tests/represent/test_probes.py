@@ -1,3 +1,5 @@
+from dataclasses import replace
+
 import jax
 import numpy as np
 import pytest
@@ -115,3 +117,21 @@ def test_bad_subsets_and_keys_raise():
         train_probes(data, [np.array([], int), np.arange(3)], keys, CFG)
     with pytest.raises(InputError, match="keys"):
         train_probes(data, [np.arange(5)], keys, CFG)
+
+
+def test_fixed_batch_schedule_matches_loop_and_draws_with_replacement():
+    """``small_batches=False`` (reprieve's schedule): batch_size draws at every n."""
+    data = _data("classification")
+    cfg = ProbeConfig(
+        hidden=(16,), steps=30, batch_size=16, learning_rate=1e-2, small_batches=False
+    )
+    subsets = _subsets(data.n_train, "classification")
+    keys = jax.random.split(jax.random.key(5), len(subsets))
+    stacked = train_probes(data, subsets, keys, cfg)
+    for i, subset in enumerate(subsets):
+        single = train_probe(data, subset, keys[i], cfg)
+        for a, b in zip(jax.tree.leaves(stacked), jax.tree.leaves(single), strict=True):
+            np.testing.assert_allclose(np.asarray(a[i]), np.asarray(b), rtol=1e-4, atol=1e-5)
+    # The n=8 probe differs from its full-batch counterpart: the schedule really changed.
+    full = train_probe(data, subsets[1], keys[1], replace(cfg, small_batches=True))
+    assert not np.allclose(np.asarray(full[0]["w"]), np.asarray(stacked[0]["w"][1]))

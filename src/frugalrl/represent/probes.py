@@ -58,6 +58,10 @@ class ProbeConfig:
     """Number of Adam updates, the same at every subset size n (App. 4.A)."""
     batch_size: int = 256
     """Minibatch size; the effective batch is ``min(n, batch_size)``."""
+    small_batches: bool = True
+    """Use the whole subset as the batch when ``n <= batch_size`` (small-n probes cost
+    less). ``False`` is reprieve's schedule: ``batch_size`` examples drawn with
+    replacement at every n, whatever its size."""
     max_parallel: int = 64
     """Most probes trained (and evaluated) in one vmapped chunk; bounds memory."""
     eval_batch_size: int = 4096
@@ -148,6 +152,10 @@ def _train_chunk(keys, idx, ns, x, y, *, sizes, task, config, batch):
     return jax.vmap(fn, in_axes=(0, 0, 0, None, None))(keys, idx, ns, x, y)
 
 
+def _effective_batch(n: int, config: ProbeConfig) -> int:
+    return min(n, config.batch_size) if config.small_batches else config.batch_size
+
+
 def _typed_keys(keys: jax.Array) -> jax.Array:
     keys = jnp.asarray(keys) if not isinstance(keys, jax.Array) else keys
     if not jnp.issubdtype(keys.dtype, jax.dtypes.prng_key):
@@ -193,7 +201,7 @@ def train_probes(
     subs = [_check_subset(i, s, data.n_train) for i, s in enumerate(subsets)]
     sizes = _sizes(data, config)
     x, y = jnp.asarray(data.x_train), jnp.asarray(data.y_train)
-    batches = np.array([min(s.size, config.batch_size) for s in subs])
+    batches = np.array([_effective_batch(s.size, config) for s in subs])
     results: list[tuple[np.ndarray, ProbeParams]] = []
     for b in np.unique(batches):
         members = np.flatnonzero(batches == b)
@@ -251,7 +259,7 @@ def train_probe(data: ProbeData, subset: np.ndarray, key: jax.Array, config: Pro
     x, y = jnp.asarray(data.x_train), jnp.asarray(data.y_train)
     n, static = sub.size, _static(config)
     for t in range(config.steps):
-        if n <= config.batch_size:
+        if n == config.batch_size or (n < config.batch_size and config.small_batches):
             rows = sub
         else:
             draw = jax.random.randint(jax.random.fold_in(batch_key, t), (config.batch_size,), 0, n)

@@ -1,0 +1,87 @@
+"""The three chapter-6 experiments on tiny configs: cells run, claims read the numbers."""
+
+import json
+from dataclasses import replace
+
+import pytest
+
+from frugalrl.bandits import LearnerConfig, SyntheticConfig
+from frugalrl.core.errors import InputError
+from frugalrl.experiments import bandit_classification, bandit_error, bandit_stability
+
+TINY = LearnerConfig(hidden=(16,), epochs=4, curve_points=2, batch_size=5)
+PROBLEM = SyntheticConfig(num_train=10, num_test=20, context_dim=3)
+
+
+def _run(exp, cfg, tmp_path):
+    metrics = {c.id: exp.run_cell(cfg, c, tmp_path) for c in exp.cells(cfg)}
+    json.dumps(metrics)  # flat, JSON-able
+    claims = exp.claims(cfg, metrics)
+    plots = exp.plots(cfg, metrics, tmp_path)
+    return metrics, claims, plots
+
+
+@pytest.mark.parametrize("mod", [bandit_stability, bandit_error, bandit_classification])
+def test_configs_and_protocol(mod):
+    for scale in ("quick", "paper"):
+        cfg = mod.make_config(scale)
+        assert isinstance(cfg.seeds, int) and mod.EXPERIMENT.cells(cfg)
+    with pytest.raises(InputError, match="scale"):
+        mod.make_config("huge")
+    assert mod.EXPERIMENT.name.startswith("bandit-")
+
+
+def test_stability_tiny(tmp_path):
+    cfg = replace(bandit_stability.make_config("quick"), num_resamples=2, problem=PROBLEM, learner=TINY)
+    metrics, claims, plots = _run(bandit_stability.EXPERIMENT, cfg, tmp_path)
+    assert set(metrics) == {"policy-seed0", "value-seed0", "full-seed0"}
+    assert len(metrics["policy-seed0"]["tv"]) == 4
+    (claim,) = claims
+    assert claim.evidence["policy_mean_tv"] == pytest.approx(metrics["policy-seed0"]["mean_tv"])
+    assert claim.reproduced == (
+        claim.evidence["policy_mean_tv"] >= cfg.policy_tv_min and claim.evidence["value_mean_tv"] <= cfg.value_tv_max
+    )
+    assert all(p.exists() for p in plots)
+
+
+def test_stability_claim_from_numbers_and_missing_cells():
+    cfg = bandit_stability.make_config("quick")
+    good = {"policy-seed0": {"mean_tv": 0.4}, "value-seed0": {"mean_tv": 0.01}}
+    bad = {"policy-seed0": {"mean_tv": 0.05}, "value-seed0": {"mean_tv": 0.01}}
+    assert bandit_stability.claims(cfg, good)[0].reproduced
+    assert not bandit_stability.claims(cfg, bad)[0].reproduced
+    assert not bandit_stability.claims(cfg, {})[0].reproduced
+
+
+def test_error_tiny(tmp_path):
+    cfg = replace(bandit_error.make_config("quick"), seeds=2, problem=PROBLEM, learner=TINY)
+    metrics, claims, plots = _run(bandit_error.EXPERIMENT, cfg, tmp_path)
+    assert len(metrics["policy"]["test_values"]) == 2
+    assert metrics["policy"]["optimal_values"] == metrics["value"]["optimal_values"]  # same datasets
+    (claim,) = claims
+    ff = sum(metrics["full"]["test_values"]) / 2
+    pb = sum(metrics["policy"]["test_values"]) / 2
+    assert claim.evidence["policy_bandit_mean"] == pytest.approx(ff - pb, abs=1e-6)
+    assert plots and plots[0].exists()
+
+
+def test_classification_tiny(tmp_path):
+    cfg = replace(
+        bandit_classification.make_config("quick"),
+        num_train=100,
+        num_test=50,
+        learner=LearnerConfig(hidden=(16,), epochs=2, curve_points=1, batch_size=50, learning_rate=0.1),
+    )
+    metrics, claims, plots = _run(bandit_classification.EXPERIMENT, cfg, tmp_path)
+    assert len(metrics) == 8
+    assert metrics["handcrafted-full"]["test_values"] == metrics["uniform-full"]["test_values"]
+    assert metrics["handcrafted-value"]["behaviour_error"] == pytest.approx(0.49, abs=0.01)
+    assert [c.id for c in claims] == [
+        "uniform-bandit-error-ordering",
+        "handcrafted-bandit-error-ordering",
+        "handcrafted-stable-close-to-value",
+    ]
+    gap = claims[2].evidence["stable_minus_value_bandit"]
+    assert claims[2].reproduced == (abs(gap) <= cfg.close_tol)
+    assert (tmp_path / "data_source.txt").exists()
+    assert len(plots) == 4
