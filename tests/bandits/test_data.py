@@ -42,7 +42,13 @@ def test_make_dataset_views_and_copy():
     ],
 )
 def test_make_dataset_bad_input(kwargs, arg):
-    base = {"contexts": np.zeros((3, 2)), "actions": [0, 1, 1], "propensities": [0.5] * 3, "rewards": [1.0, 0.0, 0.0], "num_actions": 2}
+    base = {
+        "contexts": np.zeros((3, 2)),
+        "actions": [0, 1, 1],
+        "propensities": [0.5] * 3,
+        "rewards": [1.0, 0.0, 0.0],
+        "num_actions": 2,
+    }
     base.update(kwargs)
     with pytest.raises(InputError, match=arg):
         make_dataset(**base)
@@ -54,7 +60,9 @@ def test_synthetic_problem_shapes_and_uniform_behaviour():
     assert prob.theta.shape == (2, 10)
     assert np.all((prob.theta >= 0) & (prob.theta <= 1))
     assert prob.train.contexts.shape == (50, 10) and prob.test.contexts.shape == (40, 10)
-    np.testing.assert_allclose(prob.train.expected_rewards, prob.train.contexts @ prob.theta.T, rtol=1e-5, atol=1e-5)
+    np.testing.assert_allclose(
+        prob.train.expected_rewards, prob.train.contexts @ prob.theta.T, rtol=1e-5, atol=1e-5
+    )
     noise = prob.train.full_rewards - prob.train.expected_rewards
     assert 0.05 < noise.std() < 0.2  # ε = 0.1 is the standard deviation
     np.testing.assert_allclose(prob.train.propensities, 0.5)

@@ -25,7 +25,9 @@ def test_tv_matrix_brute_force():
     m = tv_distance_matrix(p)
     for i in range(4):
         for j in range(4):
-            want = np.mean([0.5 * sum(abs(p[i, k, a] - p[j, k, a]) for a in range(3)) for k in range(5)])
+            want = np.mean(
+                [0.5 * sum(abs(p[i, k, a] - p[j, k, a]) for a in range(3)) for k in range(5)]
+            )
             assert m[i, j] == pytest.approx(want)
     assert np.allclose(np.diag(m), 0) and np.allclose(m, m.T)
     onehot = np.array([[[1.0, 0.0]], [[0.0, 1.0]]])
@@ -44,26 +46,37 @@ def test_regret_decomposition_arithmetic():
 
 
 def test_action_stability_small(tmp_path):
-    prob = make_synthetic_problem(jax.random.PRNGKey(0), SyntheticConfig(num_train=20, num_test=50, context_dim=3))
+    prob = make_synthetic_problem(
+        jax.random.PRNGKey(0), SyntheticConfig(num_train=20, num_test=50, context_dim=3)
+    )
     base = dict(hidden=(32,), epochs=20, curve_points=2, batch_size=5)
     res = action_stability(
         jax.random.PRNGKey(1),
         prob.train,
         prob.test,
-        {"policy": LearnerConfig(objective="ips", **base), "full": LearnerConfig(objective="full", **base)},
+        {
+            "policy": LearnerConfig(objective="ips", **base),
+            "full": LearnerConfig(objective="full", **base),
+        },
         num_resamples=3,
     )
     assert res.tv["policy"].shape == (3, 3)
-    # the full-feedback learner ignores actions; shared init -> identical policies up to minibatch order
+    # the full-feedback learner ignores the actions: with a shared init only the
+    # minibatch order differs
     assert res.mean_tv["full"] < res.mean_tv["policy"]
     paths = [
         plot_tv_heatmaps(res.tv, tmp_path / "tv.png"),
         plot_learning_curves(res.curves, res.curve_epochs, tmp_path / "c.png"),
-        plot_regret_bars({"policy": regret_decomposition([1.0, 1.0], [0.9, 0.8], [0.5, 0.6]).as_dict()}, tmp_path / "b.png"),
+        plot_regret_bars(
+            {"policy": regret_decomposition([1.0, 1.0], [0.9, 0.8], [0.5, 0.6]).as_dict()},
+            tmp_path / "b.png",
+        ),
     ]
     assert all(p.exists() and p.stat().st_size > 1000 for p in paths)
     with pytest.raises(InputError, match="num_resamples"):
-        action_stability(jax.random.PRNGKey(1), prob.train, prob.test, {"p": LearnerConfig()}, num_resamples=1)
+        action_stability(
+            jax.random.PRNGKey(1), prob.train, prob.test, {"p": LearnerConfig()}, num_resamples=1
+        )
 
 
 def test_public_api_imports():

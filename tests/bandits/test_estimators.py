@@ -59,7 +59,12 @@ def test_jit_matches_eager():
 def test_inputs_not_modified():
     r, a, p, pi = R.copy(), A.copy(), P.copy(), PI.copy()
     dr_value(r, a, p, pi, Q)
-    assert np.array_equal(r, R) and np.array_equal(a, A) and np.array_equal(p, P) and np.array_equal(pi, PI)
+    assert (
+        np.array_equal(r, R)
+        and np.array_equal(a, A)
+        and np.array_equal(p, P)
+        and np.array_equal(pi, PI)
+    )
 
 
 @pytest.mark.parametrize(
@@ -72,7 +77,10 @@ def test_inputs_not_modified():
         ({"actions": np.array([0, -1, 1])}, "actions"),
         ({"rewards": np.array([1.0, 0.0])}, "rewards"),
         ({"target_probs": np.array([[0.2, 0.7], [0.5, 0.5], [0.0, 1.0]])}, "target_probs"),
-        ({"target_probs": np.array([[1.0], [1.0], [1.0]]), "actions": np.zeros(3, int)}, "target_probs"),
+        (
+            {"target_probs": np.array([[1.0], [1.0], [1.0]]), "actions": np.zeros(3, int)},
+            "target_probs",
+        ),
     ],
 )
 def test_bad_input_names_argument(kwargs, arg):

@@ -23,12 +23,17 @@ def _data(num=2):
     prob = make_synthetic_problem(jax.random.PRNGKey(0), SMALL)
     sets = [resample_actions(prob.train, k) for k in jax.random.split(jax.random.PRNGKey(1), num)]
     data = stack_datasets(sets)
-    test = {"x": np.stack([prob.test.contexts] * num), "q_true": np.stack([prob.test.expected_rewards] * num)}
+    test = {
+        "x": np.stack([prob.test.contexts] * num),
+        "q_true": np.stack([prob.test.expected_rewards] * num),
+    }
     return prob, data, test
 
 
 def _cfg(objective, epochs=10, **kw):
-    return LearnerConfig(objective=objective, hidden=(32,), epochs=epochs, curve_points=2, batch_size=5, **kw)
+    return LearnerConfig(
+        objective=objective, hidden=(32,), epochs=epochs, curve_points=2, batch_size=5, **kw
+    )
 
 
 def _member(d, i):
@@ -43,14 +48,22 @@ def test_vmapped_equals_alone(objective):
     both = train(keys, data, cfg, test)
     for i in range(2):
         alone = train(keys[i : i + 1], _member(data, i), cfg, _member(test, i))
-        for a, b in zip(jax.tree_util.tree_leaves(both.params), jax.tree_util.tree_leaves(alone.params), strict=True):
+        for a, b in zip(
+            jax.tree_util.tree_leaves(both.params),
+            jax.tree_util.tree_leaves(alone.params),
+            strict=True,
+        ):
             np.testing.assert_allclose(np.asarray(a)[i], np.asarray(b)[0], rtol=2e-4, atol=2e-5)
-        np.testing.assert_allclose(both.curves["test_value"][i], alone.curves["test_value"][0], rtol=1e-4)
+        np.testing.assert_allclose(
+            both.curves["test_value"][i], alone.curves["test_value"][0], rtol=1e-4
+        )
 
 
 def test_value_learner_interpolates_and_greedy_policy():
     prob, data, test = _data(1)
-    cfg = LearnerConfig(objective="dm", hidden=(128,), epochs=100, curve_points=4, batch_size=5, learning_rate=0.02)
+    cfg = LearnerConfig(
+        objective="dm", hidden=(128,), epochs=100, curve_points=4, batch_size=5, learning_rate=0.02
+    )
     res = train(jax.random.split(jax.random.PRNGKey(0), 1), data, cfg, test)
     assert res.curves["train_objective"][0, -1] < 1e-3  # squared error ≈ 0 (overparameterised)
     probs = population_probs(res.params, prob.test.contexts, cfg)

@@ -32,14 +32,21 @@ def test_configs_and_protocol(mod):
 
 
 def test_stability_tiny(tmp_path):
-    cfg = replace(bandit_stability.make_config("quick"), num_resamples=2, problem=PROBLEM, learner=TINY)
+    cfg = replace(
+        bandit_stability.make_config("quick"),
+        num_resamples=2,
+        problem=PROBLEM,
+        learner=TINY,
+        learners=("policy", "value"),
+    )
     metrics, claims, plots = _run(bandit_stability.EXPERIMENT, cfg, tmp_path)
-    assert set(metrics) == {"policy-seed0", "value-seed0", "full-seed0"}
+    assert set(metrics) == {"policy-seed0", "value-seed0"}
     assert len(metrics["policy-seed0"]["tv"]) == 4
     (claim,) = claims
     assert claim.evidence["policy_mean_tv"] == pytest.approx(metrics["policy-seed0"]["mean_tv"])
     assert claim.reproduced == (
-        claim.evidence["policy_mean_tv"] >= cfg.policy_tv_min and claim.evidence["value_mean_tv"] <= cfg.value_tv_max
+        claim.evidence["policy_mean_tv"] >= cfg.policy_tv_min
+        and claim.evidence["value_mean_tv"] <= cfg.value_tv_max
     )
     assert all(p.exists() for p in plots)
 
@@ -54,10 +61,18 @@ def test_stability_claim_from_numbers_and_missing_cells():
 
 
 def test_error_tiny(tmp_path):
-    cfg = replace(bandit_error.make_config("quick"), seeds=2, problem=PROBLEM, learner=TINY)
+    cfg = replace(
+        bandit_error.make_config("quick"),
+        seeds=2,
+        problem=PROBLEM,
+        learner=TINY,
+        learners=("full", "policy", "value"),
+    )
     metrics, claims, plots = _run(bandit_error.EXPERIMENT, cfg, tmp_path)
     assert len(metrics["policy"]["test_values"]) == 2
-    assert metrics["policy"]["optimal_values"] == metrics["value"]["optimal_values"]  # same datasets
+    assert (
+        metrics["policy"]["optimal_values"] == metrics["value"]["optimal_values"]
+    )  # same datasets
     (claim,) = claims
     ff = sum(metrics["full"]["test_values"]) / 2
     pb = sum(metrics["policy"]["test_values"]) / 2
@@ -69,11 +84,15 @@ def test_classification_tiny(tmp_path):
     cfg = replace(
         bandit_classification.make_config("quick"),
         num_train=100,
+        learners=("full", "value", "policy-stable"),
         num_test=50,
-        learner=LearnerConfig(hidden=(16,), epochs=2, curve_points=1, batch_size=50, learning_rate=0.1),
+        dataset="sklearn",
+        learner=LearnerConfig(
+            hidden=(16,), epochs=2, curve_points=1, batch_size=50, learning_rate=0.1
+        ),
     )
     metrics, claims, plots = _run(bandit_classification.EXPERIMENT, cfg, tmp_path)
-    assert len(metrics) == 8
+    assert len(metrics) == 6
     assert metrics["handcrafted-full"]["test_values"] == metrics["uniform-full"]["test_values"]
     assert metrics["handcrafted-value"]["behaviour_error"] == pytest.approx(0.49, abs=0.01)
     assert [c.id for c in claims] == [
@@ -81,7 +100,23 @@ def test_classification_tiny(tmp_path):
         "handcrafted-bandit-error-ordering",
         "handcrafted-stable-close-to-value",
     ]
+    assert not claims[0].reproduced  # the unstable learner's cells are missing
     gap = claims[2].evidence["stable_minus_value_bandit"]
     assert claims[2].reproduced == (abs(gap) <= cfg.close_tol)
     assert (tmp_path / "data_source.txt").exists()
     assert len(plots) == 4
+
+
+def test_classification_claims_from_numbers():
+    cfg = bandit_classification.make_config("quick")
+    vals = {"full": 0.9, "value": 0.88, "policy-stable": 0.85, "policy-unstable": 0.6}
+    metrics = {
+        f"{b}-{n}": {"test_values": [v], "behaviour_error": 0.49}
+        for b in ("uniform", "handcrafted")
+        for n, v in vals.items()
+    }
+    claims = bandit_classification.claims(cfg, metrics)
+    assert [c.reproduced for c in claims] == [True, True, True]
+    assert claims[0].evidence["policy-unstable_bandit_mean"] == pytest.approx(0.3)
+    metrics["handcrafted-policy-stable"]["test_values"] = [0.7]
+    assert not bandit_classification.claims(cfg, metrics)[2].reproduced

@@ -24,11 +24,11 @@ from frugalrl.bandits.diagnostics import (
     RegretDecomposition,
     StabilityResult,
     action_stability,
+    final_test_values,
     mean_off_diagonal,
     regret_decomposition,
     synthetic_datasets,
     synthetic_regret_decomposition,
-    final_test_values,
     tv_distance_matrix,
 )
 from frugalrl.bandits.estimators import (
@@ -121,4 +121,5 @@ __all__ = [
     "true_value",
     "tv_distance_matrix",
     "update",
+    "value_objective_stable",
 ]

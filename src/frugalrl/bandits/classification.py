@@ -99,7 +99,9 @@ def one_hot_rewards(labels: np.ndarray, num_classes: int) -> np.ndarray:
     return r
 
 
-def nearest_centroid_predict(x_fit: np.ndarray, y_fit: np.ndarray, x: np.ndarray, k: int) -> np.ndarray:
+def nearest_centroid_predict(
+    x_fit: np.ndarray, y_fit: np.ndarray, x: np.ndarray, k: int
+) -> np.ndarray:
     """Nearest class-centroid classifier: the deliberately weak behaviour classifier."""
     centroids = np.stack([x_fit[y_fit == c].mean(axis=0) for c in range(k)])
     d2 = (x**2).sum(1)[:, None] - 2.0 * x @ centroids.T + (centroids**2).sum(1)[None, :]

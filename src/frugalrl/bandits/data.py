@@ -157,13 +157,9 @@ def make_dataset(
         raise InputError("contexts: dataset is empty (N=0)")
     _finite("contexts", x)
     k = num_actions
-    for name, arr in (
-        ("full_rewards", full_rewards),
-        ("expected_rewards", expected_rewards),
-        ("behaviour", behaviour),
-    ):
+    for arr in (full_rewards, expected_rewards, behaviour):
         if arr is not None and k is None:
-            k = int(np.shape(arr)[-1])
+            k = int(np.asarray(arr).shape[-1])
     if k is None:
         raise InputError("num_actions: required when no (N, K) array is given")
     if k < 2:

@@ -115,7 +115,9 @@ def action_stability(
     data = stack_datasets(sets)
     test_arrays = {
         "x": np.broadcast_to(test.contexts, (num_resamples, *test.contexts.shape)),
-        "q_true": np.broadcast_to(test.value_rewards(), (num_resamples, *test.value_rewards().shape)),
+        "q_true": np.broadcast_to(
+            test.value_rewards(), (num_resamples, *test.value_rewards().shape)
+        ),
     }
     init_keys = jnp.stack([k_init] * num_resamples) if share_init else None
     tv, mean_tv, curves = {}, {}, {}
@@ -192,7 +194,11 @@ def regret_decomposition(
     opt = _vec("optimal_values", optimal_values)
     ff = _vec("full_feedback_values", full_feedback_values, opt.shape[0])
     vb = _vec("bandit_values", bandit_values, opt.shape[0])
-    best = opt if best_in_class_values is None else _vec("best_in_class_values", best_in_class_values, opt.shape[0])
+    best = (
+        opt
+        if best_in_class_values is None
+        else _vec("best_in_class_values", best_in_class_values, opt.shape[0])
+    )
     return RegretDecomposition(
         regret=_ms(opt - vb),
         approximation=_ms(opt - best),
@@ -203,9 +209,10 @@ def regret_decomposition(
 
 
 def synthetic_datasets(
-    key: jax.Array, num_datasets: int, problem: SyntheticConfig = SyntheticConfig()
+    key: jax.Array, num_datasets: int, problem: SyntheticConfig | None = None
 ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
     """Sample D independent synthetic problems (θ, contexts, rewards, actions); stacked arrays."""
+    problem = problem or SyntheticConfig()
     if num_datasets < 1:
         raise InputError(f"num_datasets: must be >= 1, got {num_datasets}")
     probs = [make_synthetic_problem(k, problem) for k in jax.random.split(key, num_datasets)]
@@ -227,7 +234,7 @@ def synthetic_regret_decomposition(
     learners: Mapping[str, LearnerConfig],
     full_feedback: LearnerConfig,
     num_datasets: int = 50,
-    problem: SyntheticConfig = SyntheticConfig(),
+    problem: SyntheticConfig | None = None,
 ) -> dict[str, RegretDecomposition]:
     """Fig 6.2: regret decomposition over ``num_datasets`` independent synthetic datasets.
 
@@ -236,17 +243,20 @@ def synthetic_regret_decomposition(
       learners: name -> bandit-feedback learner config.
       full_feedback: the full-feedback learner (objective ``"full"``).
       num_datasets: D (thesis: 50).
-      problem: the synthetic problem.
+      problem: the synthetic problem (default: the §6.6.1 settings).
 
     Returns:
       name -> decomposition (V(π*) is known from θ).
     """
+    problem = problem or SyntheticConfig()
     if full_feedback.objective != "full":
         raise InputError("full_feedback: objective must be 'full'")
     k_data, k_train = jax.random.split(key)
     data, test = synthetic_datasets(k_data, num_datasets, problem)
     opt = test["q_true"].max(axis=2).mean(axis=1)
-    ff = final_test_values(train(jax.random.split(k_train, num_datasets), data, full_feedback, test))
+    ff = final_test_values(
+        train(jax.random.split(k_train, num_datasets), data, full_feedback, test)
+    )
     out = {}
     for i, (name, cfg) in enumerate(learners.items()):
         keys = jax.random.split(jax.random.fold_in(k_train, i + 1), num_datasets)

@@ -22,7 +22,9 @@ def _traced(*arrays: object) -> bool:
     return any(isinstance(a, jax.core.Tracer) for a in arrays)
 
 
-def _check_logged(rewards: object, actions: object, propensities: object, target_probs: object) -> None:
+def _check_logged(
+    rewards: object, actions: object, propensities: object, target_probs: object
+) -> None:
     tp = np.asarray(target_probs)
     if tp.ndim != 2:
         raise InputError(f"target_probs: expected shape (N, K), got {tp.shape}")
@@ -45,7 +47,9 @@ def _check_q(estimated_rewards: object, target_probs: object) -> None:
     q = np.asarray(estimated_rewards, dtype=np.float64)
     tp = np.asarray(target_probs)
     if q.shape != tp.shape:
-        raise InputError(f"estimated_rewards: shape {q.shape} does not match target_probs {tp.shape}")
+        raise InputError(
+            f"estimated_rewards: shape {q.shape} does not match target_probs {tp.shape}"
+        )
     if not np.all(np.isfinite(q)):
         raise InputError("estimated_rewards: contains NaN or inf")
 
@@ -55,7 +59,9 @@ def _weights(actions: jax.Array, propensities: jax.Array, target_probs: jax.Arra
     return pi_a / propensities
 
 
-def ips_value(rewards: object, actions: object, propensities: object, target_probs: object) -> jax.Array:
+def ips_value(
+    rewards: object, actions: object, propensities: object, target_probs: object
+) -> jax.Array:
     """Inverse propensity weighting (IPW): V̂ = (1/N) Σ_i r_i · π(a_i|x_i) / p_i (eq. 6.3).
 
     Args:
@@ -73,7 +79,9 @@ def ips_value(rewards: object, actions: object, propensities: object, target_pro
     return jnp.mean(jnp.asarray(rewards) * w)
 
 
-def snips_value(rewards: object, actions: object, propensities: object, target_probs: object) -> jax.Array:
+def snips_value(
+    rewards: object, actions: object, propensities: object, target_probs: object
+) -> jax.Array:
     """Self-normalised IPW (SNIPW): V̂ = Σ_i w_i r_i / Σ_i w_i (Swaminathan & Joachims 2015).
 
     Args: as :func:`ips_value`. If every weight is zero the estimate is 0.
@@ -85,7 +93,9 @@ def snips_value(rewards: object, actions: object, propensities: object, target_p
         _check_logged(rewards, actions, propensities, target_probs)
     w = _weights(jnp.asarray(actions), jnp.asarray(propensities), jnp.asarray(target_probs))
     total = jnp.sum(w)
-    return jnp.where(total > 0, jnp.sum(w * jnp.asarray(rewards)) / jnp.where(total > 0, total, 1.0), 0.0)
+    return jnp.where(
+        total > 0, jnp.sum(w * jnp.asarray(rewards)) / jnp.where(total > 0, total, 1.0), 0.0
+    )
 
 
 def dm_value(target_probs: object, estimated_rewards: object) -> jax.Array:

@@ -88,7 +88,8 @@ class LearnerConfig:
             raise InputError(f"epochs: must be >= 1, got {self.epochs}")
         if self.curve_points < 1 or self.epochs % self.curve_points:
             raise InputError(
-                f"curve_points: must be >= 1 and divide epochs={self.epochs}, got {self.curve_points}"
+                f"curve_points: must be >= 1 and divide epochs={self.epochs}, "
+                f"got {self.curve_points}"
             )
         if self.init not in ("torch", "lecun"):
             raise InputError(f"init: expected 'torch' or 'lecun', got {self.init!r}")
@@ -150,7 +151,9 @@ def make_optimizer(config: LearnerConfig, steps_per_epoch: int) -> optax.Gradien
 def _torch_init(key: jax.Array, sizes: tuple[int, ...]) -> MLPParams:
     """PyTorch ``nn.Linear`` default init: weights and biases U(-1/√fan_in, 1/√fan_in)."""
     params: MLPParams = []
-    for k, d_in, d_out in zip(jax.random.split(key, len(sizes) - 1), sizes[:-1], sizes[1:], strict=True):
+    for k, d_in, d_out in zip(
+        jax.random.split(key, len(sizes) - 1), sizes[:-1], sizes[1:], strict=True
+    ):
         kw, kb = jax.random.split(k)
         bound = 1.0 / np.sqrt(d_in)
         params.append(
@@ -163,7 +166,11 @@ def _torch_init(key: jax.Array, sizes: tuple[int, ...]) -> MLPParams:
 
 
 def init(
-    key: jax.Array, config: LearnerConfig, context_dim: int, num_actions: int, steps_per_epoch: int = 1
+    key: jax.Array,
+    config: LearnerConfig,
+    context_dim: int,
+    num_actions: int,
+    steps_per_epoch: int = 1,
 ) -> LearnerState:
     """Initialise the network (LeCun normal) and the optimiser state."""
     sizes = (context_dim, *config.hidden, num_actions)
@@ -218,7 +225,11 @@ def policy_probs(params: MLPParams, x: jax.Array, config: LearnerConfig) -> jax.
 
 
 def act(
-    params: MLPParams, x: jax.Array, key: jax.Array, config: LearnerConfig, deterministic: bool = False
+    params: MLPParams,
+    x: jax.Array,
+    key: jax.Array,
+    config: LearnerConfig,
+    deterministic: bool = False,
 ) -> jax.Array:
     """Sample (or, if ``deterministic``, take the mode of) an action from π(·|x)."""
     probs = policy_probs(params, x, config)
@@ -227,7 +238,9 @@ def act(
     return jax.random.categorical(key, jnp.log(jnp.maximum(probs, 1e-30)), axis=-1)
 
 
-def _metrics(params: MLPParams, data: Mapping[str, jax.Array], test: Mapping[str, jax.Array], config):
+def _metrics(
+    params: MLPParams, data: Mapping[str, jax.Array], test: Mapping[str, jax.Array], config
+):
     train_obj = loss_fn(params, data, config)
     if not config.is_value_based:
         train_obj = -train_obj
@@ -267,27 +280,40 @@ def _train_one(init_key, order_key, data, test, config: LearnerConfig):
 
 @partial(jax.jit, static_argnames=("config",))
 def _train_vmapped(init_keys, order_keys, data, test, config):
-    return jax.vmap(_train_one, in_axes=(0, 0, 0, 0, None))(init_keys, order_keys, data, test, config)
+    return jax.vmap(_train_one, in_axes=(0, 0, 0, 0, None))(
+        init_keys, order_keys, data, test, config
+    )
 
 
-REQUIRED = {"full": ("r_full",), "ips": ("a", "r", "p"), "dm": ("a", "r"), "dr": ("a", "r", "p", "q_hat")}
+REQUIRED = {
+    "full": ("r_full",),
+    "ips": ("a", "r", "p"),
+    "dm": ("a", "r"),
+    "dr": ("a", "r", "p", "q_hat"),
+}
 
 
-def _check_data(data: Mapping[str, object], test: Mapping[str, object], config: LearnerConfig) -> int:
+def _check_data(
+    data: Mapping[str, object], test: Mapping[str, object], config: LearnerConfig
+) -> int:
     for name in ("x", "q_true", *REQUIRED[config.objective]):
         if name not in data:
-            raise InputError(f"data: missing array {name!r} needed by objective {config.objective!r}")
+            raise InputError(
+                f"data: missing array {name!r} needed by objective {config.objective!r}"
+            )
     for name in ("x", "q_true"):
         if name not in test:
             raise InputError(f"test: missing array {name!r}")
-    x = np.shape(data["x"])
+    x = np.asarray(data["x"]).shape
     if len(x) != 3 or x[1] == 0:
         raise InputError(f"data: 'x' must have shape (S, N, d) with N >= 1, got {x}")
     s = x[0]
     for name, v in [*data.items(), *test.items()]:
-        if np.shape(v)[0] != s:
-            raise InputError(f"data: {name!r} has leading size {np.shape(v)[0]}, expected S={s}")
-    if np.shape(data["q_true"])[-1] < 2:
+        if np.asarray(v).shape[0] != s:
+            raise InputError(
+                f"data: {name!r} has leading size {np.asarray(v).shape[0]}, expected S={s}"
+            )
+    if np.asarray(data["q_true"]).shape[-1] < 2:
         raise InputError("data: 'q_true' needs K >= 2 actions")
     return int(s)
 
@@ -327,7 +353,9 @@ def train(
         if ik.shape[0] != s:
             raise InputError(f"init_keys: {ik.shape[0]} keys for S={s} members")
     needed = ("x", "q_true", *REQUIRED[config.objective])
-    d = {name: jnp.asarray(data[name], jnp.int32 if name == "a" else jnp.float32) for name in needed}
+    d = {
+        name: jnp.asarray(data[name], jnp.int32 if name == "a" else jnp.float32) for name in needed
+    }
     t = {name: jnp.asarray(test[name], jnp.float32) for name in ("x", "q_true")}
     params, curves = _train_vmapped(ik, ok, d, t, config)
     per_chunk = config.epochs // config.curve_points
@@ -392,7 +420,7 @@ def train_dr(
             raise InputError("data: cross-fitting needs N >= 2")
         h = (n + 1) // 2
         halves = [slice(0, h), slice(h, n)]
-        q_hat = np.zeros((*x.shape[:2], np.shape(data["q_true"])[-1]), np.float32)
+        q_hat = np.zeros((*x.shape[:2], np.asarray(data["q_true"]).shape[-1]), np.float32)
         for fit, pred, kk in ((halves[1], halves[0], k_q), (halves[0], halves[1], k_q2)):
             part = {name: np.asarray(v)[:, fit] for name, v in data.items()}
             q_res = train(kk, part, q_cfg, test)

@@ -106,7 +106,9 @@ def linear_policy_objective_stable(coefficients: object, atol: float = 1e-9) -> 
     return bool(common.any())
 
 
-def ips_objective_coefficients(rewards: object, propensities: object, baseline: float = 0.0) -> np.ndarray:
+def ips_objective_coefficients(
+    rewards: object, propensities: object, baseline: float = 0.0
+) -> np.ndarray:
     """Rows c_a = f(z(a)) e_a with f(z(a)) = (r(a) - b)/p(a) (eq. 6.9, Lemma 6.3).
 
     Args:
@@ -137,11 +139,13 @@ def policy_objective_stable(rewards: object, propensities: object, baseline: flo
     Stable iff exactly one action has (r(a) - b)/p(a) > 0 (or none is positive and some
     is exactly zero, a measure-zero boundary case Lemma 6.3 leaves aside).
     """
-    return linear_policy_objective_stable(ips_objective_coefficients(rewards, propensities, baseline))
+    return linear_policy_objective_stable(
+        ips_objective_coefficients(rewards, propensities, baseline)
+    )
 
 
 def dr_objective_stable(rewards: object, propensities: object, q_hat: object) -> bool:
-    """Is the DR policy objective (eq. 6.36) with reward model q̂ action-stable at z? (Lemma 6.12)."""
+    """Is the DR policy objective (eq. 6.36) with reward model q̂ action-stable at z? (Lemma 6.12)"""
     return linear_policy_objective_stable(dr_objective_coefficients(rewards, propensities, q_hat))
 
 

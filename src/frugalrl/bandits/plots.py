@@ -26,7 +26,9 @@ def _save(fig, path: str | Path) -> Path:
     return Path(path)
 
 
-def plot_tv_heatmaps(tv: Mapping[str, np.ndarray], path: str | Path, vmax: float | None = None) -> Path:
+def plot_tv_heatmaps(
+    tv: Mapping[str, np.ndarray], path: str | Path, vmax: float | None = None
+) -> Path:
     """One heatmap per learner of the (R, R) TV-distance matrix between action seeds."""
     names = list(tv)
     top = vmax if vmax is not None else max(float(np.max(m)) for m in tv.values()) or 1.0
@@ -59,7 +61,9 @@ def plot_regret_bars(
     for j, term in enumerate(terms):
         means = [float(decompositions[n].get(f"{term}_mean", np.nan)) for n in names]
         stds = [float(decompositions[n].get(f"{term}_std", 0.0)) for n in names]
-        ax.bar(xs + (j - (len(terms) - 1) / 2) * width, means, width, yerr=stds, capsize=3, label=term)
+        ax.bar(
+            xs + (j - (len(terms) - 1) / 2) * width, means, width, yerr=stds, capsize=3, label=term
+        )
     ax.axhline(0.0, color="black", linewidth=0.6)
     ax.set_xticks(xs, names)
     ax.set_ylabel("Value gap")

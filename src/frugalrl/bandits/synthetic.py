@@ -95,7 +95,9 @@ def uniform_dataset(
     )
 
 
-def make_synthetic_problem(key: jax.Array, config: SyntheticConfig = SyntheticConfig()) -> SyntheticProblem:
+def make_synthetic_problem(
+    key: jax.Array, config: SyntheticConfig = SyntheticConfig()
+) -> SyntheticProblem:
     """Sample θ, a training set of N rounds and a test set (§6.6.1, App. 6.E.1).
 
     Args:
@@ -110,7 +112,9 @@ def make_synthetic_problem(key: jax.Array, config: SyntheticConfig = SyntheticCo
     theta = np.asarray(
         jax.random.uniform(k_theta, (config.num_actions, config.context_dim), jnp.float32)
     )
-    train = uniform_dataset(k_act, *sample_contexts_rewards(k_train, theta, config.num_train, config.noise))
+    train = uniform_dataset(
+        k_act, *sample_contexts_rewards(k_train, theta, config.num_train, config.noise)
+    )
     test = uniform_dataset(
         k_test_act, *sample_contexts_rewards(k_test, theta, config.num_test, config.noise)
     )

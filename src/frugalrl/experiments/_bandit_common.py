@@ -27,7 +27,9 @@ SYNTHETIC_LEARNERS: dict[str, dict[str, Any]] = {
 }
 
 
-def learner_config(base: LearnerConfig, name: str, table: Mapping[str, Mapping[str, Any]]) -> LearnerConfig:
+def learner_config(
+    base: LearnerConfig, name: str, table: Mapping[str, Mapping[str, Any]]
+) -> LearnerConfig:
     """``base`` with the fields of learner ``name`` from ``table``."""
     return replace(base, **dict(table[name]))
 
@@ -42,17 +44,26 @@ def curve_metrics(result: TrainResult, prefix: str = "curve") -> dict[str, Any]:
     return out
 
 
-def unflatten_curves(metrics: Mapping[str, Any], prefix: str = "curve") -> tuple[dict[str, np.ndarray], np.ndarray]:
+def unflatten_curves(
+    metrics: Mapping[str, Any], prefix: str = "curve"
+) -> tuple[dict[str, np.ndarray], np.ndarray]:
     """Inverse of :func:`curve_metrics`."""
     rows, cols = int(metrics[f"{prefix}_rows"]), int(metrics[f"{prefix}_cols"])
-    curves = {m: np.asarray(metrics[f"{prefix}_{m}"], dtype=np.float64).reshape(rows, cols) for m in CURVE_METRICS}
+    curves = {
+        m: np.asarray(metrics[f"{prefix}_{m}"], dtype=np.float64).reshape(rows, cols)
+        for m in CURVE_METRICS
+    }
     return curves, np.asarray(metrics[f"{prefix}_epochs"])
 
 
 def matrix_metrics(name: str, matrix: np.ndarray) -> dict[str, Any]:
     """Flatten a matrix into ``{name}`` plus ``{name}_rows`` / ``{name}_cols``."""
     m = np.asarray(matrix, dtype=np.float64)
-    return {name: m.ravel().tolist(), f"{name}_rows": int(m.shape[0]), f"{name}_cols": int(m.shape[1])}
+    return {
+        name: m.ravel().tolist(),
+        f"{name}_rows": int(m.shape[0]),
+        f"{name}_cols": int(m.shape[1]),
+    }
 
 
 def unflatten_matrix(metrics: Mapping[str, Any], name: str) -> np.ndarray:

@@ -42,6 +42,7 @@ def curve_measures(
     error: np.ndarray,
     uniform_cost: float,
     eps: Sequence[float],
+    small_n: int,
 ) -> Metrics:
     """Flat metrics of one loss-data curve: the curve and its measures at the ends of the grid.
 
@@ -51,6 +52,9 @@ def curve_measures(
       error: ``(K,)`` mean validation 0-1 error.
       uniform_cost: per-example nats of the first MDL block.
       eps: tolerances for SDL and eSC (on the NLL).
+      small_n: the "small" evaluation-set size, a grid point; "large" is the last one.
+        (It should not be the first grid point: there MDL is ``n_1 * uniform_cost`` for
+        every representation, by the left-edge Riemann sum of App. 4.A.)
 
     Returns:
       ``sizes, nll_mean, error_mean`` lists; ``uniform_cost, n_small, n_large``; for
@@ -65,10 +69,10 @@ def curve_measures(
         "nll_mean": [float(v) for v in nll],
         "error_mean": [float(v) for v in error],
         "uniform_cost": float(uniform_cost),
-        "n_small": int(sizes[0]),
+        "n_small": int(small_n),
         "n_large": int(sizes[-1]),
     }
-    for at, n in (("small", int(sizes[0])), ("large", int(sizes[-1]))):
+    for at, n in (("small", int(small_n)), ("large", int(sizes[-1]))):
         out[f"va_nll_{at}"] = va(sizes, nll, n)
         out[f"va_error_{at}"] = va(sizes, error, n)
         out[f"mdl_{at}"] = mdl(sizes, nll, n, uniform_cost)
@@ -117,11 +121,14 @@ def aggregate_curves(
 
 
 def comparison(
-    curves: dict[str, LossDataCurve], eps: Sequence[float], metric: str = "nll"
+    curves: dict[str, LossDataCurve],
+    eps: Sequence[float],
+    metric: str = "nll",
+    at: Sequence[int] | None = None,
 ) -> Comparison:
-    """A :class:`Comparison` of aggregated curves (measures at the smallest and largest n)."""
+    """A :class:`Comparison` of aggregated curves with measures at ``at`` (default: grid ends)."""
     measures = {
-        name: compute_measures(c, eps=list(eps), metric=metric, n_boot=1000, seed=0)
+        name: compute_measures(c, eps=list(eps), at=at, metric=metric, n_boot=1000, seed=0)
         for name, c in curves.items()
     }
     return Comparison(curves=curves, measures=measures, eps=list(eps), metric=metric)

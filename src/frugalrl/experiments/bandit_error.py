@@ -66,7 +66,9 @@ def cells(config: ErrorConfig) -> list[Cell]:
     for name in config.learners:
         if name not in SYNTHETIC_LEARNERS:
             raise InputError(f"learners: unknown learner {name!r}")
-    return [Cell(id=name, params={"learner": name}, seed=config.data_seed) for name in config.learners]
+    return [
+        Cell(id=name, params={"learner": name}, seed=config.data_seed) for name in config.learners
+    ]
 
 
 def run_cell(config: ErrorConfig, cell: Cell, workdir: Path) -> Metrics:
@@ -74,7 +76,9 @@ def run_cell(config: ErrorConfig, cell: Cell, workdir: Path) -> Metrics:
     name = str(cell.params["learner"])
     data, test = synthetic_datasets(jax.random.PRNGKey(cell.seed), config.seeds, config.problem)
     index = list(SYNTHETIC_LEARNERS).index(name)
-    keys = jax.random.split(jax.random.fold_in(jax.random.PRNGKey(cell.seed + 1), index), config.seeds)
+    keys = jax.random.split(
+        jax.random.fold_in(jax.random.PRNGKey(cell.seed + 1), index), config.seeds
+    )
     cfg = learner_config(config.learner, name, SYNTHETIC_LEARNERS)
     if cfg.objective == "dr":
         res = train_dr(keys, data, cfg, test, cross_fit=name == "dr-crossfit")
@@ -111,7 +115,9 @@ def claims(config: ErrorConfig, metrics: dict[str, Metrics]) -> list[Claim]:
         f"value-based learner essentially none (|mean| <= {config.value_bandit_max})."
     )
     if "policy" not in dec or "value" not in dec:
-        return [Claim("bandit-error-policy-large-value-zero", statement, False, {"missing_cells": 1.0})]
+        return [
+            Claim("bandit-error-policy-large-value-zero", statement, False, {"missing_cells": 1.0})
+        ]
     pol, val = dec["policy"], dec["value"]
     evidence = {
         "policy_bandit_mean": pol["bandit_mean"],
@@ -124,7 +130,10 @@ def claims(config: ErrorConfig, metrics: dict[str, Metrics]) -> list[Claim]:
     for extra in ("dr", "dr-crossfit"):
         if extra in dec:
             evidence[f"{extra}_bandit_mean"] = dec[extra]["bandit_mean"]
-    ok = pol["bandit_mean"] >= config.policy_bandit_min and abs(val["bandit_mean"]) <= config.value_bandit_max
+    ok = (
+        pol["bandit_mean"] >= config.policy_bandit_min
+        and abs(val["bandit_mean"]) <= config.value_bandit_max
+    )
     return [Claim("bandit-error-policy-large-value-zero", statement, bool(ok), evidence)]
 
 

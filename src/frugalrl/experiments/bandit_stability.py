@@ -105,7 +105,11 @@ def run_cell(config: StabilityConfig, cell: Cell, workdir: Path) -> Metrics:
 
 
 def _mean_tv(config: StabilityConfig, metrics: dict[str, Metrics], name: str) -> float | None:
-    vals = [metrics[f"{name}-seed{s}"]["mean_tv"] for s in range(config.seeds) if f"{name}-seed{s}" in metrics]
+    vals = [
+        metrics[f"{name}-seed{s}"]["mean_tv"]
+        for s in range(config.seeds)
+        if f"{name}-seed{s}" in metrics
+    ]
     return float(np.mean(vals)) if vals else None
 
 

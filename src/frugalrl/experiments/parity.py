@@ -61,6 +61,9 @@ class ParityConfig:
     """Validation examples (fresh draws) used to estimate the population loss."""
     sizes: tuple[int, ...]
     """Evaluation-set sizes n of the loss-data curve, log-uniform, ending at ``n_train``."""
+    small_n: int
+    """The "small n" of the claims, a grid point after the first (at the first, the left-edge
+    MDL is ``n_1 log 2`` for both representations by construction)."""
     probe_seeds: int
     """Probes per size within one cell (the cells' seeds are the thesis's seeds)."""
     hidden: tuple[int, ...]
@@ -78,10 +81,12 @@ class ParityConfig:
 def make_config(scale: str) -> ParityConfig:
     """The ``quick`` (CPU minutes) or ``paper`` (thesis-like probe) configuration.
 
-    Quick departs from App. 4.A to fit 2 CPU cores in a few minutes: d=6, Adam lr 1e-3
-    (not 1e-4) with 1000 steps (not 4000), 128-example batches, 3 seeds (not 8).
+    Quick departs from App. 4.A to fit 2 CPU cores in a few minutes: d=6 (64 inputs), Adam
+    lr 1e-3 (not 1e-4) with 1000 steps (not 4000), 128-example batches, 3 seeds (not 8).
     Paper uses the App. 4.A probe (2x512, Adam 1e-4, 4000 steps, batch 256) with 8 seeds
-    and d=8 (inputs: 256), n up to 8192.
+    and d=8 (256 inputs). Both grids are powers of two from 4 and reach far past the point
+    where raw bits are learned, so that MDL -- which keeps paying for the early, confidently
+    wrong raw-bits predictions -- can be overtaken by the noisy label's ``n H(alpha)``.
     """
     if scale == "quick":
         return ParityConfig(
@@ -89,9 +94,10 @@ def make_config(scale: str) -> ParityConfig:
             bits=6,
             weight=6,
             noise=0.1,
-            n_train=2048,
+            n_train=8192,
             n_val=1000,
-            sizes=(8, 16, 32, 64, 128, 256, 512, 1024, 2048),
+            sizes=tuple(2**k for k in range(2, 14)),
+            small_n=16,
             probe_seeds=1,
             hidden=(512, 512),
             learning_rate=1e-3,
@@ -105,9 +111,10 @@ def make_config(scale: str) -> ParityConfig:
             bits=8,
             weight=8,
             noise=0.1,
-            n_train=8192,
-            n_val=2000,
-            sizes=(8, 16, 32, 64, 128, 256, 512, 1024, 2048, 4096, 8192),
+            n_train=32768,
+            n_val=4000,
+            sizes=tuple(2**k for k in range(2, 16)),
+            small_n=16,
             probe_seeds=1,
             hidden=(512, 512),
             learning_rate=1e-4,
@@ -204,7 +211,12 @@ def run_cell(config: ParityConfig, cell: Cell, workdir: Path) -> Metrics:
     metrics: Metrics = {"representation": rep, "bits": config.bits}
     metrics.update(
         curve_measures(
-            curve.sizes, curve.mean("nll"), curve.mean("error"), curve.uniform_cost, config.eps
+            curve.sizes,
+            curve.mean("nll"),
+            curve.mean("error"),
+            curve.uniform_cost,
+            config.eps,
+            config.small_n,
         )
     )
     return metrics
@@ -224,7 +236,7 @@ def claims(config: ParityConfig, metrics: dict[str, Metrics]) -> list[Claim]:
         ]
     noisy, raw = curves["noisy_label"], curves["raw_bits"]
     sizes = noisy.sizes
-    n_small, n_large = int(sizes[0]), int(sizes[-1])
+    n_small, n_large = int(config.small_n), int(sizes[-1])
     u = noisy.uniform_cost
 
     def at(c: LossDataCurve, n: int) -> tuple[float, float]:

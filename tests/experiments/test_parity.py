@@ -1,0 +1,145 @@
+"""The §4.3.1 parity experiment: data, a tiny cell, claims on hand-made numbers, plots."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from frugalrl.core.errors import InputError
+from frugalrl.experiments import parity
+from frugalrl.experiments._common import curve_measures
+
+
+def test_labels_are_the_parity_and_noise_flips_at_rate_alpha():
+    d = parity.parity_data(bits=7, n=20000, noise=0.1, seed=0, weight=4)
+    assert d["x"].shape == (20000, 7) and set(np.unique(d["x"])) == {0, 1}
+    assert d["s"].sum() == 4
+    np.testing.assert_array_equal(d["y"], (d["x"] @ d["s"]) % 2)
+    flip = np.mean(d["z"] != d["y"])
+    assert abs(flip - 0.1) < 0.01  # 4 standard deviations at n=20000
+    assert abs(d["y"].mean() - 0.5) < 0.02
+
+
+def test_parity_data_is_deterministic_by_seed():
+    a = parity.parity_data(6, 100, 0.2, seed=5)
+    b = parity.parity_data(6, 100, 0.2, seed=5)
+    c = parity.parity_data(6, 100, 0.2, seed=6)
+    for k in a:
+        np.testing.assert_array_equal(a[k], b[k])
+    assert not np.array_equal(a["x"], c["x"])
+
+
+def test_uniform_s_is_never_zero():
+    for seed in range(20):
+        assert parity.parity_data(3, 4, 0.1, seed)["s"].sum() > 0
+    with pytest.raises(InputError, match="weight"):
+        parity.parity_data(3, 4, 0.1, 0, weight=4)
+
+
+def test_features_and_entropy_floor():
+    d = parity.parity_data(5, 10, 0.1, 0)
+    assert parity.features(d, "noisy_label").shape == (10, 1)
+    assert parity.features(d, "raw_bits").shape == (10, 5)
+    with pytest.raises(InputError, match="representation"):
+        parity.features(d, "pixels")
+    assert parity.binary_entropy(0.1) == pytest.approx(0.3251, abs=1e-4)
+    assert parity.binary_entropy(0.5) == pytest.approx(math.log(2))
+
+
+def test_configs_and_cells():
+    for scale in ("quick", "paper"):
+        cfg = parity.make_config(scale)
+        assert cfg.sizes[-1] == cfg.n_train and cfg.small_n in cfg.sizes[1:]
+        assert min(cfg.eps) < parity.binary_entropy(cfg.noise)
+        ids = [c.id for c in parity.cells(cfg)]
+        assert len(ids) == len(set(ids)) == 2 * cfg.seeds
+    with pytest.raises(InputError, match="scale"):
+        parity.make_config("huge")
+
+
+def _tiny():
+    return replace(
+        parity.make_config("quick"),
+        seeds=1,
+        n_train=16,
+        n_val=40,
+        sizes=(4, 8, 16),
+        small_n=8,
+        hidden=(8,),
+        steps=5,
+        batch_size=8,
+    )
+
+
+def test_tiny_run_cell_returns_curve_and_measures(tmp_path):
+    cfg = _tiny()
+    cell = parity.cells(cfg)[1]
+    m = parity.run_cell(cfg, cell, tmp_path)
+    assert m["representation"] == cell.params["representation"]
+    assert m["sizes"] == [4, 8, 16] and len(m["nll_mean"]) == 3 and len(m["error_mean"]) == 3
+    assert m["n_small"] == 8 and m["n_large"] == 16
+    assert m["uniform_cost"] == pytest.approx(math.log(2))
+    for key in ("va_nll_small", "va_nll_large", "mdl_small", "mdl_large", "va_error_large"):
+        assert np.isfinite(m[key])
+    for key in ("sdl_eps0.1_large", "esc_eps0.1_large"):
+        assert np.isfinite(m[key]) and m[f"{key}_lower_bound"] in (0, 1)
+    assert m["mdl_small"] == pytest.approx(4 * math.log(2) + 4 * m["nll_mean"][0])
+
+
+def _cell(rep, sizes, nll, seed=0):
+    sizes = np.asarray(sizes)
+    m = curve_measures(sizes, np.asarray(nll), np.asarray(nll) / 2, math.log(2), (0.1,), 16)
+    return {f"{rep}-seed{seed}": {"representation": rep, **m}}
+
+
+SIZES = [4, 16, 64, 256, 1024]
+
+
+def _claims(noisy, raw):
+    cfg = replace(parity.make_config("quick"), sizes=tuple(SIZES), small_n=16)
+    metrics = {**_cell("noisy_label", SIZES, noisy), **_cell("raw_bits", SIZES, raw)}
+    return {c.id: c for c in parity.claims(cfg, metrics)}
+
+
+def test_claims_reproduced_on_a_flipping_curve():
+    c = _claims(noisy=[0.5, 0.33, 0.33, 0.33, 0.33], raw=[3.0, 3.0, 0.01, 0.0, 0.0])
+    assert c["small-n-prefers-noisy-label"].reproduced
+    assert c["large-n-prefers-raw-bits"].reproduced
+    assert c["sdl-esc-lower-bound-below-floor"].reproduced
+    ev = c["sdl-esc-lower-bound-below-floor"].evidence
+    assert ev["esc_eps0.1_raw_bits"] == 64 and ev["esc_eps0.1_noisy_label_lower_bound"] == 1.0
+
+
+def test_claims_not_reproduced_when_raw_bits_never_learn():
+    c = _claims(noisy=[0.5, 0.33, 0.33, 0.33, 0.33], raw=[3.0, 3.0, 2.0, 1.0, 0.7])
+    assert c["small-n-prefers-noisy-label"].reproduced
+    assert not c["large-n-prefers-raw-bits"].reproduced
+    assert not c["sdl-esc-lower-bound-below-floor"].reproduced
+
+
+def test_claims_averaged_over_seeds_and_incomplete():
+    cfg = replace(parity.make_config("quick"), sizes=tuple(SIZES), small_n=16)
+    metrics = {
+        **_cell("noisy_label", SIZES, [0.5, 0.33, 0.33, 0.33, 0.33]),
+        **_cell("raw_bits", SIZES, [3.0, 3.0, 0.01, 0.0, 0.0], seed=0),
+        **_cell("raw_bits", SIZES, [3.0, 3.0, 0.4, 0.2, 0.2], seed=1),
+    }
+    large = {c.id: c for c in parity.claims(cfg, metrics)}["large-n-prefers-raw-bits"]
+    assert large.evidence["va_raw_bits"] == pytest.approx(0.1)  # mean of 0.0 and 0.2
+    only = parity.claims(cfg, _cell("raw_bits", SIZES, [1.0] * 5))
+    assert len(only) == 1 and not only[0].reproduced
+
+
+def test_plots_write_pngs(tmp_path):
+    cfg = replace(parity.make_config("quick"), sizes=tuple(SIZES), small_n=16)
+    metrics = {
+        **_cell("noisy_label", SIZES, [0.5, 0.33, 0.33, 0.33, 0.33]),
+        **_cell("raw_bits", SIZES, [3.0, 3.0, 0.01, 0.001, 0.001]),
+    }
+    paths = parity.plots(cfg, metrics, tmp_path)
+    assert [p.name for p in paths] == ["parity_nll.png", "parity_error.png"]
+    for p in paths:
+        assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
