@@ -35,14 +35,26 @@ def _to_jsonable(obj: Any) -> Any:
 def to_jsonable(obj: Any) -> Any:
     """Convert numpy/JAX arrays and scalars inside ``obj`` to plain Python values.
 
-    Non-finite floats become ``None`` (NaN) or the strings ``"inf"``/``"-inf"`` so the
-    output is strict JSON.
+    Args:
+      obj: nested dicts, lists and tuples of numbers, strings, arrays and scalars.
+
+    Returns:
+      The same structure made of plain Python values. Non-finite floats become ``None``
+      (NaN) or the strings ``"inf"``/``"-inf"`` so the output is strict JSON.
     """
     return _to_jsonable(obj)
 
 
 def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> None:
-    """Write ``data`` to ``path`` atomically (temporary file in the same folder, then rename)."""
+    """Write ``data`` to ``path`` atomically (temporary file in the same folder, then rename).
+
+    Args:
+      path: destination; missing parent folders are created.
+      data: the bytes to write.
+
+    Returns:
+      None. On any error the previous file at ``path`` (if any) is left untouched.
+    """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
@@ -74,16 +86,39 @@ def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> None:
 
 
 def atomic_write_text(path: str | os.PathLike[str], text: str) -> None:
-    """Write ``text`` (UTF-8) to ``path`` atomically."""
+    """Write ``text`` (UTF-8) to ``path`` atomically.
+
+    Args:
+      path: destination.
+      text: the text to write.
+
+    Returns:
+      None.
+    """
     atomic_write_bytes(path, text.encode("utf-8"))
 
 
 def atomic_write_json(path: str | os.PathLike[str], obj: Any) -> None:
-    """Write ``obj`` as indented strict JSON to ``path`` atomically."""
+    """Write ``obj`` as indented strict JSON to ``path`` atomically.
+
+    Args:
+      path: destination.
+      obj: anything :func:`to_jsonable` converts.
+
+    Returns:
+      None.
+    """
     atomic_write_text(path, json.dumps(to_jsonable(obj), indent=2, allow_nan=False) + "\n")
 
 
 def read_json(path: str | os.PathLike[str]) -> Any:
-    """Read a JSON file."""
+    """Read a JSON file.
+
+    Args:
+      path: the file.
+
+    Returns:
+      The decoded JSON value.
+    """
     with open(path, encoding="utf-8") as f:
         return json.load(f)

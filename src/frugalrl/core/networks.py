@@ -64,5 +64,13 @@ def mlp_apply(params: MLPParams, x: jax.Array, activation: str = "relu") -> jax.
 
 
 def mlp_flops_per_example(sizes: Sequence[int]) -> int:
-    """Multiply-add FLOPs (2 per MAC) of one forward pass through an MLP of ``sizes``."""
+    """Multiply-add FLOPs of one forward pass through an MLP (2 FLOPs per MAC, biases
+    and activations not counted).
+
+    Args:
+      sizes: layer widths including input and output.
+
+    Returns:
+      FLOPs per example.
+    """
     return int(sum(2 * a * b for a, b in zip(sizes[:-1], sizes[1:], strict=True)))
