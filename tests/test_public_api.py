@@ -7,7 +7,7 @@ import pytest
 
 import frugalrl
 
-SUBPACKAGES = ["frugalrl.core", "frugalrl.represent", "frugalrl.runner"]
+SUBPACKAGES = ["frugalrl.core", "frugalrl.represent", "frugalrl.runner", "frugalrl.agents"]
 
 
 def test_version():

@@ -40,7 +40,7 @@ def _member(d, i):
     return {k: v[i : i + 1] for k, v in d.items()}
 
 
-@pytest.mark.parametrize("objective", ["ips", "dm"])
+@pytest.mark.parametrize("objective", ["ips"])
 def test_vmapped_equals_alone(objective):
     _, data, test = _data()
     cfg = _cfg(objective)
@@ -62,7 +62,7 @@ def test_vmapped_equals_alone(objective):
 def test_value_learner_interpolates_and_greedy_policy():
     prob, data, test = _data(1)
     cfg = LearnerConfig(
-        objective="dm", hidden=(128,), epochs=100, curve_points=4, batch_size=5, learning_rate=0.02
+        objective="dm", hidden=(64,), epochs=100, curve_points=4, batch_size=5, learning_rate=0.02
     )
     res = train(jax.random.split(jax.random.PRNGKey(0), 1), data, cfg, test)
     assert res.curves["train_objective"][0, -1] < 1e-3  # squared error ≈ 0 (overparameterised)

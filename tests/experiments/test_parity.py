@@ -66,8 +66,8 @@ def _tiny():
         seeds=1,
         n_train=16,
         n_val=40,
-        sizes=(4, 8, 16),
-        small_n=8,
+        sizes=(8, 16),  # one batch group (batch 8) -> one compiled probe program
+        small_n=16,
         hidden=(8,),
         steps=5,
         batch_size=8,
@@ -79,14 +79,14 @@ def test_tiny_run_cell_returns_curve_and_measures(tmp_path):
     cell = parity.cells(cfg)[1]
     m = parity.run_cell(cfg, cell, tmp_path)
     assert m["representation"] == cell.params["representation"]
-    assert m["sizes"] == [4, 8, 16] and len(m["nll_mean"]) == 3 and len(m["error_mean"]) == 3
-    assert m["n_small"] == 8 and m["n_large"] == 16
+    assert m["sizes"] == [8, 16] and len(m["nll_mean"]) == 2 and len(m["error_mean"]) == 2
+    assert m["n_small"] == 16 and m["n_large"] == 16
     assert m["uniform_cost"] == pytest.approx(math.log(2))
     for key in ("va_nll_small", "va_nll_large", "mdl_small", "mdl_large", "va_error_large"):
         assert np.isfinite(m[key])
     for key in ("sdl_eps0.1_large", "esc_eps0.1_large"):
         assert np.isfinite(m[key]) and m[f"{key}_lower_bound"] in (0, 1)
-    assert m["mdl_small"] == pytest.approx(4 * math.log(2) + 4 * m["nll_mean"][0])
+    assert m["mdl_small"] == pytest.approx(8 * math.log(2) + 8 * m["nll_mean"][0])
 
 
 def _cell(rep, sizes, nll, seed=0):

@@ -25,7 +25,7 @@ class _Parser(argparse.ArgumentParser):
 
 def build_parser() -> argparse.ArgumentParser:
     """Build the full argument parser with every subcommand registered."""
-    from frugalrl.cli import represent_cmd, run_cmds
+    from frugalrl.cli import represent_cmd, run_cmds, train_cmd
 
     parser = _Parser(
         prog="frugalrl",
@@ -35,6 +35,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     run_cmds.register(sub)
     represent_cmd.register(sub)
+    train_cmd.register(sub)
     return parser
 
 

@@ -261,6 +261,8 @@ def claims(config: ParityConfig, metrics: dict[str, Metrics]) -> list[Claim]:
                 reproduced=bool(va_w < va_l and mdl_w < mdl_l),
                 evidence={
                     "n": n,
+                    "seeds_noisy_label": float(noisy.losses["nll"].shape[1]),
+                    "seeds_raw_bits": float(raw.losses["nll"].shape[1]),
                     f"va_{name_w}": va_w,
                     f"va_{name_l}": va_l,
                     f"mdl_{name_w}": mdl_w,
@@ -286,8 +288,10 @@ def claims(config: ParityConfig, metrics: dict[str, Metrics]) -> list[Claim]:
         Claim(
             id="sdl-esc-lower-bound-below-floor",
             statement=(
-                "§4.3.1/§4.4: with eps below the noisy-label floor H(alpha), SDL and eSC report "
-                "lower bounds ('> x') for noisy_label and finite values for raw_bits."
+                f"§4.3.1/§4.4: with eps below the noisy-label floor H(alpha)={floor:.3f} nats "
+                f"(eps={', '.join(f'{e:g}' for e in below) or 'none configured'}), SDL and eSC at "
+                f"n={n_large} report lower bounds ('> x') for noisy_label and finite values for "
+                "raw_bits."
             ),
             reproduced=ok,
             evidence=evidence,

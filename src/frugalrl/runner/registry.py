@@ -16,6 +16,7 @@ from frugalrl.runner.experiment import Experiment
 _BUILTIN: dict[str, str] = {
     "parity": "frugalrl.experiments.parity",
     "mnist": "frugalrl.experiments.mnist",
+    "agents-sanity": "frugalrl.experiments.agents_sanity",
     "_selftest": "frugalrl.runner._selftest",
 }
 

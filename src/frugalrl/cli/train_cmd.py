@@ -1,0 +1,109 @@
+"""``frugalrl train AGENT --env ID`` and ``frugalrl envs``: online training from the shell."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+AGENTS = ("sac", "td3", "ddqn")
+
+
+def _int(minimum: int) -> Any:
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(
+                f"must be an integer >= {minimum}, got {text!r}"
+            ) from None
+        if value < minimum:
+            raise argparse.ArgumentTypeError(f"must be an integer >= {minimum}, got {value}")
+        return value
+
+    return parse
+
+
+def _train(args: argparse.Namespace) -> int:
+    from frugalrl.loop import train
+
+    out = Path(args.out) if args.out else Path("runs") / f"{args.agent}-{args.env.replace(':', '_').replace('/', '_')}-seed{args.seed}"
+    metrics = train(
+        args.agent,
+        None,
+        args.env,
+        steps=args.steps,
+        seed=args.seed,
+        out=out,
+        eval_every=args.eval_every or max(1, args.steps // 20),
+        eval_episodes=args.eval_episodes,
+        checkpoint_every=args.checkpoint_every,
+        resume=args.resume,
+        progress=not args.no_progress,
+        preset=args.preset,
+    )
+    print(
+        f"{args.agent} on {args.env}: final evaluation return {metrics['final_eval_return']:.2f} "
+        f"(best {metrics['best_eval_return']:.2f}) after {metrics['steps']} steps, "
+        f"{metrics['env_steps_per_s']:.0f} env-steps/s -> {out}"
+    )
+    return 0
+
+
+def _envs(args: argparse.Namespace) -> int:
+    from frugalrl.envs import FRUGALRL_ENVS, NAMESPACE
+
+    print(f"frugalrl environments ({NAMESPACE}/ namespace):")
+    if FRUGALRL_ENVS:
+        width = max(len(k) for k in FRUGALRL_ENVS)
+        for env_id, entry in sorted(FRUGALRL_ENVS.items()):
+            print(f"  {env_id:<{width}}  {entry.summary}")
+    else:
+        print("  (none registered yet)")
+    print(
+        "Also accepted by `frugalrl train --env`: every Gymnasium id (e.g. Pendulum-v1, "
+        "CartPole-v1, HalfCheetah-v5) and every DeepMind Control task as dmc:DOMAIN-TASK "
+        "(e.g. dmc:cheetah-run)."
+    )
+    if args.all:
+        from frugalrl.envs import dmc_ids, gymnasium_ids
+
+        print("\nGymnasium:")
+        for env_id in gymnasium_ids():
+            print(f"  {env_id}")
+        print("\nDeepMind Control:")
+        for env_id in dmc_ids():
+            print(f"  {env_id}")
+    else:
+        print("Run `frugalrl envs --all` to list them.")
+    return 0
+
+
+def register(sub: argparse._SubParsersAction[Any]) -> None:
+    """Add ``train`` and ``envs`` to ``sub``."""
+    p = sub.add_parser("train", help="train an off-policy agent (SAC, TD3, DDQN) on an env")
+    p.add_argument("agent", choices=AGENTS, help="the agent")
+    p.add_argument("--env", required=True, help="Gymnasium id or dmc:DOMAIN-TASK")
+    p.add_argument("--preset", help="agent preset (default: default; sac also: deep-paper)")
+    p.add_argument("--steps", type=_int(1), default=100_000, help="env steps (default 100000)")
+    p.add_argument("--seed", type=_int(0), default=0, help="seed (default 0)")
+    p.add_argument("--out", help="run directory (default runs/AGENT-ENV-seedS)")
+    p.add_argument(
+        "--eval-every", type=_int(1), help="env steps between evaluations (default steps/20)"
+    )
+    p.add_argument(
+        "--eval-episodes", type=_int(1), default=10, help="episodes per evaluation (default 10)"
+    )
+    p.add_argument(
+        "--checkpoint-every",
+        type=_int(0),
+        default=10_000,
+        help="env steps between checkpoints (default 10000; 0: only at the end)",
+    )
+    p.add_argument("--resume", action="store_true", help="continue the run in --out")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=_train)
+
+    p = sub.add_parser("envs", help="list the environment ids frugalrl registers")
+    p.add_argument("--all", action="store_true", help="also list Gymnasium and dm_control ids")
+    p.set_defaults(func=_envs)

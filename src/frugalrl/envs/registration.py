@@ -1,0 +1,55 @@
+"""Environment ids that frugalrl itself registers with Gymnasium (the ``frugalrl/`` namespace).
+
+Later chapters (DEEP's exploration tasks, DynE's environments, the offline benchmark)
+add their environments here, one line each in :data:`FRUGALRL_ENVS`; nothing is
+registered yet. :func:`register_envs` is idempotent and runs when :mod:`frugalrl.envs`
+is imported, so ``gymnasium.make("frugalrl/NAME-v0")`` works after that import.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+NAMESPACE = "frugalrl"
+
+
+@dataclass(frozen=True)
+class EnvEntry:
+    """One environment frugalrl registers.
+
+    Attributes:
+      entry_point: ``"module:callable"`` creating the environment.
+      max_episode_steps: time limit (episodes end with ``truncated=True``), or ``None``.
+      summary: one line shown by ``frugalrl envs``.
+      kwargs: keyword arguments passed to the entry point.
+    """
+
+    entry_point: str
+    max_episode_steps: int | None = None
+    summary: str = ""
+    kwargs: Mapping[str, Any] = field(default_factory=dict)
+
+
+FRUGALRL_ENVS: dict[str, EnvEntry] = {}
+"""``"frugalrl/NAME-vN" -> EnvEntry``; empty until a chapter adds its environments."""
+
+
+def register_envs() -> list[str]:
+    """Register every :data:`FRUGALRL_ENVS` id with Gymnasium (idempotent).
+
+    Returns:
+      The frugalrl ids, sorted.
+    """
+    import gymnasium
+
+    for env_id, entry in FRUGALRL_ENVS.items():
+        if env_id not in gymnasium.registry:
+            gymnasium.register(
+                id=env_id,
+                entry_point=entry.entry_point,
+                max_episode_steps=entry.max_episode_steps,
+                kwargs=dict(entry.kwargs),
+            )
+    return sorted(FRUGALRL_ENVS)

@@ -1,0 +1,72 @@
+"""`frugalrl train` and `frugalrl envs`: run directory layout, exit 2 with one line on bad input."""
+
+import json
+
+import pytest
+
+from frugalrl.cli.main import main
+
+
+def _err_line(capsys):
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1, err
+    return err[0]
+
+
+def test_train_writes_the_run_directory(tmp_path, capsys):
+    out = tmp_path / "run"
+    # DDQN's default warm-up is 1000 random steps, so 300 steps train nothing: seconds
+    argv = ["train", "ddqn", "--env", "CartPole-v1", "--steps", "300", "--eval-every", "150",
+            "--eval-episodes", "2", "--checkpoint-every", "100", "--out", str(out),
+            "--no-progress"]
+    assert main(argv) == 0
+    assert "final evaluation return" in capsys.readouterr().out
+    for name in ("config.json", "metrics.csv", "episodes.csv", "checkpoint.npz", "summary.json",
+                 "report.md", "plots/learning_curve.png"):
+        assert (out / name).is_file(), name
+    run = json.loads((out / "config.json").read_text())["run"]
+    assert run["agent"] == "ddqn" and run["preset"] == "default" and run["steps"] == 300
+    assert json.loads((out / "summary.json").read_text())["metrics"]["eval_step"] == [150, 300]
+    # rerunning into the same directory needs --resume; with it, the finished run is reported
+    assert main(argv) == 2
+    assert "--resume" in _err_line(capsys)
+    assert main([*argv, "--resume"]) == 0
+    assert main([*argv[:-3], "--seed", "1", "--out", str(out), "--resume"]) == 2
+    assert "different config (seed differ)" in _err_line(capsys)
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["train", "sac", "--env", "Pendulm-v1"], "close matches: Pendulum-v1"),
+        (["train", "ddqn", "--env", "Pendulum-v1"], "ddqn needs discrete"),
+        (["train", "sac", "--env", "CartPole-v1"], "sac needs continuous"),
+        (["train", "sac", "--env", "Pendulum-v1", "--preset", "huge"], "known: deep-paper, default"),
+        (["train", "sac", "--env", "Pendulum-v1", "--steps", "0"], "--steps"),
+        (["train", "ppo", "--env", "Pendulum-v1"], "invalid choice"),
+    ],
+)
+def test_bad_input_exits_2_with_one_line(argv, message, tmp_path, capsys):
+    try:
+        code = main([*argv, "--out", str(tmp_path / "x"), "--no-progress"])
+    except SystemExit as stop:  # argparse errors exit from inside parse_args
+        code = stop.code
+    assert code == 2
+    assert message in _err_line(capsys)
+    assert not (tmp_path / "x").exists()  # nothing written for bad input
+
+
+def test_resume_without_a_run_exits_2(tmp_path, capsys):
+    argv = ["train", "sac", "--env", "Pendulum-v1", "--out", str(tmp_path / "none"), "--resume"]
+    assert main(argv) == 2
+    assert "no training run to resume" in _err_line(capsys)
+
+
+def test_envs_lists_the_namespace_and_the_accepted_ids(capsys):
+    assert main(["envs"]) == 0
+    out = capsys.readouterr().out
+    assert "frugalrl/" in out and "dmc:DOMAIN-TASK" in out and "Pendulum-v1" in out
+    assert main(["envs", "--all"]) == 0
+    out = capsys.readouterr().out
+    assert "HalfCheetah-v5" in out and "dmc:cheetah-run" in out
+    assert "dm_control/" not in out

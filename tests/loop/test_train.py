@@ -1,0 +1,180 @@
+"""The training loop: determinism, exact resume, run directory, bad input."""
+
+import csv
+import json
+
+import gymnasium
+import numpy as np
+import pytest
+from gymnasium import spaces
+
+import importlib
+from frugalrl.core.errors import InputError
+from frugalrl.loop import TIMING_KEYS, load_checkpoint, load_trained_agent, train
+
+train_mod = importlib.import_module("frugalrl.loop.train")
+
+STEPS = 500
+
+
+def _reproducible(metrics):
+    return {k: v for k, v in metrics.items() if k not in TIMING_KEYS}
+
+
+def _run(tiny, out=None, **kw):
+    args = {
+        "steps": STEPS,
+        "seed": 3,
+        "eval_every": 250,
+        "eval_episodes": 2,
+        "out": out,
+        **kw,
+    }
+    return train("sac", tiny("sac"), "Pendulum-v1", **args)
+
+
+def test_sac_run_writes_the_run_directory_and_is_deterministic(tiny, tmp_path):
+    out = tmp_path / "run"
+    m = _run(tiny, out, checkpoint_every=200)
+    assert m["steps"] == STEPS and m["episodes"] == STEPS // 200  # Pendulum: 200-step episodes
+    assert m["eval_step"] == [250, 500]
+    assert m["updates"] == STEPS - 100 + 1  # one update per step from the warm-up's last step
+    assert np.isfinite(m["final_eval_return"]) and np.isfinite(m["train/critic_loss"])
+    for name in ("config.json", "metrics.csv", "episodes.csv", "checkpoint.npz", "summary.json"):
+        assert (out / name).is_file(), name
+    assert (out / "plots" / "learning_curve.png").stat().st_size > 1000
+    assert "learning_curve.png" in (out / "report.md").read_text()
+    rows = list(csv.DictReader((out / "metrics.csv").open()))
+    assert [int(r["step"]) for r in rows] == [250, 500]
+    assert float(rows[-1]["eval_return"]) == m["final_eval_return"]
+    episodes = list(csv.DictReader((out / "episodes.csv").open()))
+    assert [int(e["length"]) for e in episodes] == [200, 200]
+    run = json.loads((out / "config.json").read_text())["run"]
+    assert run["agent"] == "sac" and run["env"] == "Pendulum-v1" and run["seed"] == 3
+    # same seed, same numbers (no run directory this time)
+    assert _reproducible(_run(tiny)) == _reproducible(m)
+    # a different seed gives different numbers
+    assert _run(tiny, seed=4)["eval_return"] != m["eval_return"]
+    # the final checkpoint holds the trained agent
+    agent, config, state = load_trained_agent(out)
+    assert config == tiny("sac") and int(state.step) == m["updates"]
+
+
+def test_resume_after_a_crash_mid_episode_is_exact(tiny, tmp_path, monkeypatch):
+    reference = _run(tiny)
+    out = tmp_path / "run"
+    real_save = train_mod.ckpt.save_checkpoint
+    calls = []
+
+    def crash_after_second_checkpoint(*args, **kwargs):
+        real_save(*args, **kwargs)
+        calls.append(1)
+        if len(calls) == 2:
+            raise RuntimeError("simulated crash")
+
+    monkeypatch.setattr(train_mod.ckpt, "save_checkpoint", crash_after_second_checkpoint)
+    with pytest.raises(RuntimeError, match="simulated crash"):
+        _run(tiny, out, checkpoint_every=150)  # checkpoints at 150 and 300: mid-episode
+    monkeypatch.setattr(train_mod.ckpt, "save_checkpoint", real_save)
+    saved = load_checkpoint(out / "checkpoint.npz")
+    assert saved.meta["t"] == 300 and len(saved.arrays["ep_actions"]) == 100
+    resumed = _run(tiny, out, checkpoint_every=150, resume=True)
+    assert _reproducible(resumed) == _reproducible(reference)
+    # resuming a finished run returns its result without training again
+    assert _reproducible(_run(tiny, out, checkpoint_every=150, resume=True)) == _reproducible(
+        reference
+    )
+
+
+def test_ddqn_on_cartpole_runs_with_discrete_actions(tiny):
+    m = train("ddqn", tiny("ddqn"), "CartPole-v1", steps=300, seed=0, eval_every=300,
+              eval_episodes=2)
+    assert m["steps"] == 300 and m["episodes"] >= 1 and m["eval_return"][0] >= 1.0
+
+
+def test_td3_runs_and_updates_per_step_are_fused(tiny):
+    m = train("td3", tiny("td3", updates_per_step=3), "Pendulum-v1", steps=200, seed=0,
+              eval_every=200, eval_episodes=1)
+    assert m["updates"] == 3 * (200 - 100 + 1)
+
+
+@pytest.mark.parametrize(("agent", "env_id"), [("sac", "CartPole-v1"), ("ddqn", "Pendulum-v1")])
+def test_agent_action_space_mismatch(agent, env_id, tiny):
+    with pytest.raises(InputError, match="agent:.*needs"):
+        train(agent, tiny(agent), env_id, steps=10)
+
+
+def test_bad_counts_and_presets(tiny):
+    with pytest.raises(InputError, match="steps"):
+        train("sac", tiny("sac"), "Pendulum-v1", steps=0)
+    with pytest.raises(InputError, match="--preset.*deep-paper"):
+        train("sac", None, "Pendulum-v1", steps=10, preset="nope")
+    with pytest.raises(InputError, match="out"):
+        train("sac", tiny("sac"), "Pendulum-v1", steps=10, checkpoint_every=5)
+
+
+def test_resume_errors(tiny, tmp_path):
+    with pytest.raises(InputError, match="--resume: .* no training run"):
+        _run(tiny, tmp_path / "nothing", resume=True)
+    out = tmp_path / "run"
+    _run(tiny, out, steps=120, eval_every=120)
+    with pytest.raises(InputError, match="--out: .* already holds a training run"):
+        _run(tiny, out, steps=120, eval_every=120)
+    with pytest.raises(InputError, match=r"different config \(seed, steps differ\)"):
+        _run(tiny, out, steps=130, eval_every=120, seed=9, resume=True)
+    with pytest.raises(InputError, match="agent_config.batch_size"):
+        train("sac", tiny("sac", batch_size=16), "Pendulum-v1", steps=120, seed=3,
+              eval_every=120, eval_episodes=2, out=out, resume=True)
+    (out / "checkpoint.npz").unlink()
+    (out / "summary.json").unlink()
+    with pytest.raises(InputError, match="--resume: no checkpoint"):
+        _run(tiny, out, steps=120, eval_every=120, resume=True)
+    (tmp_path / "other").mkdir()
+    (tmp_path / "other" / "file.txt").write_text("x")
+    with pytest.raises(InputError, match="not empty"):
+        _run(tiny, tmp_path / "other")
+
+
+class _NaNAfter(gymnasium.Env):
+    """Pendulum-like env whose observation becomes NaN at its 7th step."""
+
+    observation_space = spaces.Box(-10.0, 10.0, (3,), np.float32)
+    action_space = spaces.Box(-2.0, 2.0, (1,), np.float32)
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self.t = 0
+        return np.zeros(3, np.float32), {}
+
+    def step(self, action):
+        self.t += 1
+        obs = np.full(3, np.nan if self.t == 7 else 0.0, np.float32)
+        return obs, 0.0, False, self.t >= 50, {}
+
+
+class _Unseeded(_NaNAfter):
+    """An env whose dynamics ignore the reset seed (global numpy randomness)."""
+
+    def step(self, action):
+        self.t += 1
+        return np.random.random(3).astype(np.float32), 0.0, False, self.t >= 50, {}
+
+
+def test_non_finite_observation_names_the_step(tiny):
+    gymnasium.register("FrugalTestNaN-v0", entry_point=_NaNAfter)
+    with pytest.raises(InputError, match="non-finite observation at training step 6"):
+        train("sac", tiny("sac"), "FrugalTestNaN-v0", steps=20, eval_every=20)
+
+
+def test_resume_refuses_a_non_deterministic_env(tiny, tmp_path):
+    gymnasium.register("FrugalTestUnseeded-v0", entry_point=_Unseeded)
+    out = tmp_path / "run"
+    kw = {"steps": 30, "eval_every": 30, "eval_episodes": 1, "out": out}
+    train("sac", tiny("sac", warmup_steps=100), "FrugalTestUnseeded-v0", checkpoint_every=20,
+          **kw)
+    (out / "summary.json").unlink()  # pretend it was killed after the last checkpoint
+    ckpt = load_checkpoint(out / "checkpoint.npz")
+    assert ckpt.meta["t"] == 30
+    with pytest.raises(InputError, match="not deterministic"):
+        train("sac", tiny("sac", warmup_steps=100), "FrugalTestUnseeded-v0",
+              checkpoint_every=20, resume=True, **kw)
