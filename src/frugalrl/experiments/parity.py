@@ -81,8 +81,9 @@ class ParityConfig:
 def make_config(scale: str) -> ParityConfig:
     """The ``quick`` (CPU minutes) or ``paper`` (thesis-like probe) configuration.
 
-    Quick departs from App. 4.A to fit 2 CPU cores in a few minutes: d=6 (64 inputs), Adam
-    lr 1e-3 (not 1e-4) with 1000 steps (not 4000), 128-example batches, 3 seeds (not 8).
+    Quick departs from App. 4.A to fit 2 CPU cores in a few minutes: d=6 (64 inputs), a
+    2x256 probe (not 2x512), Adam lr 1e-3 (not 1e-4) with 1000 steps (not 4000),
+    128-example batches, sizes up to 4096, 3 seeds (not 8).
     Paper uses the App. 4.A probe (2x512, Adam 1e-4, 4000 steps, batch 256) with 8 seeds
     and d=8 (256 inputs). Both grids are powers of two from 4 and reach far past the point
     where raw bits are learned, so that MDL -- which keeps paying for the early, confidently
@@ -94,12 +95,12 @@ def make_config(scale: str) -> ParityConfig:
             bits=6,
             weight=6,
             noise=0.1,
-            n_train=8192,
+            n_train=4096,
             n_val=1000,
-            sizes=tuple(2**k for k in range(2, 14)),
+            sizes=tuple(2**k for k in range(2, 13)),
             small_n=16,
             probe_seeds=1,
-            hidden=(512, 512),
+            hidden=(256, 256),
             learning_rate=1e-3,
             steps=1000,
             batch_size=128,
