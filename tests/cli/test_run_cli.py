@@ -18,7 +18,11 @@ def test_list_shows_only_real_experiments(capsys):
     assert main(["list"]) == 0
     out = capsys.readouterr().out
     names = [line.split()[0] for line in out.splitlines()]
-    assert names == ["parity", "mnist"] and "_selftest" not in out
+    from frugalrl.runner.registry import experiment_names
+
+    assert names == experiment_names() and "_selftest" not in out
+    assert {"parity", "mnist"} <= set(names)
+    assert all(" (cannot import" not in line for line in out.splitlines()), out
 
 
 def test_run_then_report(tmp_path, capsys):

@@ -16,13 +16,34 @@ def _err_line(capsys):
 def test_train_writes_the_run_directory(tmp_path, capsys):
     out = tmp_path / "run"
     # DDQN's default warm-up is 1000 random steps, so 300 steps train nothing: seconds
-    argv = ["train", "ddqn", "--env", "CartPole-v1", "--steps", "300", "--eval-every", "150",
-            "--eval-episodes", "2", "--checkpoint-every", "100", "--out", str(out),
-            "--no-progress"]
+    argv = [
+        "train",
+        "ddqn",
+        "--env",
+        "CartPole-v1",
+        "--steps",
+        "300",
+        "--eval-every",
+        "150",
+        "--eval-episodes",
+        "2",
+        "--checkpoint-every",
+        "100",
+        "--out",
+        str(out),
+        "--no-progress",
+    ]
     assert main(argv) == 0
     assert "final evaluation return" in capsys.readouterr().out
-    for name in ("config.json", "metrics.csv", "episodes.csv", "checkpoint.npz", "summary.json",
-                 "report.md", "plots/learning_curve.png"):
+    for name in (
+        "config.json",
+        "metrics.csv",
+        "episodes.csv",
+        "checkpoint.npz",
+        "summary.json",
+        "report.md",
+        "plots/learning_curve.png",
+    ):
         assert (out / name).is_file(), name
     run = json.loads((out / "config.json").read_text())["run"]
     assert run["agent"] == "ddqn" and run["preset"] == "default" and run["steps"] == 300
@@ -41,7 +62,10 @@ def test_train_writes_the_run_directory(tmp_path, capsys):
         (["train", "sac", "--env", "Pendulm-v1"], "close matches: Pendulum-v1"),
         (["train", "ddqn", "--env", "Pendulum-v1"], "ddqn needs discrete"),
         (["train", "sac", "--env", "CartPole-v1"], "sac needs continuous"),
-        (["train", "sac", "--env", "Pendulum-v1", "--preset", "huge"], "known: deep-paper, default"),
+        (
+            ["train", "sac", "--env", "Pendulum-v1", "--preset", "huge"],
+            "known: deep-paper, default",
+        ),
         (["train", "sac", "--env", "Pendulum-v1", "--steps", "0"], "--steps"),
         (["train", "ppo", "--env", "Pendulum-v1"], "invalid choice"),
     ],

@@ -24,8 +24,13 @@ def test_configs_cells_and_registration():
 
 
 def _metrics(best, final=None):
-    return {"best_eval_return": best, "final_eval_return": best if final is None else final,
-            "env_steps_per_s": 100.0, "eval_step": [1], "eval_return": [best]}
+    return {
+        "best_eval_return": best,
+        "final_eval_return": best if final is None else final,
+        "env_steps_per_s": 100.0,
+        "eval_step": [1],
+        "eval_return": [best],
+    }
 
 
 def test_claims_read_the_numbers():
@@ -43,15 +48,23 @@ def test_claims_read_the_numbers():
     assert claims["sac-pendulum"].evidence["best_eval_return_min"] == -280.0
     assert not claims["td3-pendulum"].reproduced
     assert not claims["ddqn-cartpole"].reproduced  # a claim needs every seed
-    assert "-250" in claims["sac-pendulum"].statement and "10000" in claims["sac-pendulum"].statement
+    assert (
+        "-250" in claims["sac-pendulum"].statement and "10000" in claims["sac-pendulum"].statement
+    )
 
 
 def test_tiny_end_to_end(tmp_path):
+    # warm-up longer than the budget: no gradient step is compiled, the glue is what is tested
     cfg = replace(
         exp.make_config("quick"),
-        sac_steps=200, td3_steps=200, ddqn_steps=200,
-        pendulum_eval_every=100, cartpole_eval_every=200, eval_episodes=1,
-        pendulum_warmup=100, hidden=(16, 16),
+        sac_steps=200,
+        td3_steps=200,
+        ddqn_steps=200,
+        pendulum_eval_every=100,
+        cartpole_eval_every=200,
+        eval_episodes=1,
+        pendulum_warmup=1000,
+        hidden=(16, 16),
     )
     metrics = {}
     for cell in exp.cells(cfg):
@@ -63,7 +76,7 @@ def test_tiny_end_to_end(tmp_path):
     assert metrics["sac-pendulum-seed0"]["eval_step"] == [100, 200]
     claims = exp.claims(cfg, metrics)
     assert len(claims) == 3
-    for c in claims:  # 200 steps of training cannot reach the thresholds
+    for c in claims:  # 200 random steps cannot reach the thresholds
         assert not c.reproduced and c.evidence["seeds_finished"] == 1.0
     (path,) = exp.plots(cfg, metrics, tmp_path)
     assert path.stat().st_size > 1000

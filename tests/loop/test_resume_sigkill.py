@@ -12,7 +12,7 @@ import numpy as np
 
 from frugalrl.loop import TIMING_KEYS, load_checkpoint
 
-STEPS, CHECKPOINT_EVERY = 700, 150  # Pendulum episodes are 200 steps: checkpoints mid-episode
+STEPS, CHECKPOINT_EVERY = 500, 150  # Pendulum episodes are 200 steps: checkpoints mid-episode
 
 CHILD = textwrap.dedent(
     """
@@ -38,21 +38,28 @@ CHILD = textwrap.dedent(
                                  batch_size=32, warmup_steps=100, buffer_size=10_000)
     out, resume = sys.argv[1], sys.argv[2] == "resume"
     train("sac", config, "FrugalTestSlowPendulum-v0", steps={steps}, seed=11, out=out,
-          eval_every=350, eval_episodes=2, checkpoint_every={every}, resume=resume)
+          eval_every=250, eval_episodes=1, checkpoint_every={every}, resume=resume)
     """
 ).format(steps=STEPS, every=CHECKPOINT_EVERY)
 
 
-def _child(script, out, mode):
-    return subprocess.Popen([sys.executable, str(script), str(out), mode], env=dict(os.environ))
+def _child(script, out, mode, cache):
+    # a shared persistent compilation cache: the later processes load the compiled update
+    env = {
+        **os.environ,
+        "JAX_COMPILATION_CACHE_DIR": str(cache),
+        "JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS": "0",
+    }
+    return subprocess.Popen([sys.executable, str(script), str(out), mode], env=env)
 
 
 def test_sigkill_then_resume_equals_uninterrupted(tmp_path):
     script = tmp_path / "child.py"
     script.write_text(CHILD)
     killed, clean = tmp_path / "killed", tmp_path / "clean"
-    proc = _child(script, killed, "fresh")
-    reference = _child(script, clean, "fresh")  # the uninterrupted run, in parallel
+    cache = tmp_path / "jax-cache"
+    proc = _child(script, killed, "fresh", cache)
+    reference = _child(script, clean, "fresh", cache)  # the uninterrupted run, in parallel
     checkpoint = killed / "checkpoint.npz"
     deadline = time.monotonic() + 120
     while not checkpoint.exists() and proc.poll() is None and time.monotonic() < deadline:
@@ -64,7 +71,7 @@ def test_sigkill_then_resume_equals_uninterrupted(tmp_path):
     t_killed = load_checkpoint(checkpoint).meta["t"]
     assert 0 < t_killed < STEPS
 
-    resumed = _child(script, killed, "resume")
+    resumed = _child(script, killed, "resume", cache)
     assert resumed.wait(timeout=180) == 0
     assert reference.wait(timeout=180) == 0
     a = json.loads((killed / "summary.json").read_text())["metrics"]

@@ -1,6 +1,7 @@
 """The training loop: determinism, exact resume, run directory, bad input."""
 
 import csv
+import importlib
 import json
 
 import gymnasium
@@ -8,7 +9,6 @@ import numpy as np
 import pytest
 from gymnasium import spaces
 
-import importlib
 from frugalrl.core.errors import InputError
 from frugalrl.loop import TIMING_KEYS, load_checkpoint, load_trained_agent, train
 
@@ -87,14 +87,22 @@ def test_resume_after_a_crash_mid_episode_is_exact(tiny, tmp_path, monkeypatch):
 
 
 def test_ddqn_on_cartpole_runs_with_discrete_actions(tiny):
-    m = train("ddqn", tiny("ddqn"), "CartPole-v1", steps=300, seed=0, eval_every=300,
-              eval_episodes=2)
+    m = train(
+        "ddqn", tiny("ddqn"), "CartPole-v1", steps=300, seed=0, eval_every=300, eval_episodes=2
+    )
     assert m["steps"] == 300 and m["episodes"] >= 1 and m["eval_return"][0] >= 1.0
 
 
 def test_td3_runs_and_updates_per_step_are_fused(tiny):
-    m = train("td3", tiny("td3", updates_per_step=3), "Pendulum-v1", steps=200, seed=0,
-              eval_every=200, eval_episodes=1)
+    m = train(
+        "td3",
+        tiny("td3", updates_per_step=3),
+        "Pendulum-v1",
+        steps=200,
+        seed=0,
+        eval_every=200,
+        eval_episodes=1,
+    )
     assert m["updates"] == 3 * (200 - 100 + 1)
 
 
@@ -123,8 +131,17 @@ def test_resume_errors(tiny, tmp_path):
     with pytest.raises(InputError, match=r"different config \(seed, steps differ\)"):
         _run(tiny, out, steps=130, eval_every=120, seed=9, resume=True)
     with pytest.raises(InputError, match="agent_config.batch_size"):
-        train("sac", tiny("sac", batch_size=16), "Pendulum-v1", steps=120, seed=3,
-              eval_every=120, eval_episodes=2, out=out, resume=True)
+        train(
+            "sac",
+            tiny("sac", batch_size=16),
+            "Pendulum-v1",
+            steps=120,
+            seed=3,
+            eval_every=120,
+            eval_episodes=2,
+            out=out,
+            resume=True,
+        )
     (out / "checkpoint.npz").unlink()
     (out / "summary.json").unlink()
     with pytest.raises(InputError, match="--resume: no checkpoint"):
@@ -152,12 +169,15 @@ class _NaNAfter(gymnasium.Env):
         return obs, 0.0, False, self.t >= 50, {}
 
 
+_UNSEEDED = np.random.default_rng()  # deliberately not seeded by reset
+
+
 class _Unseeded(_NaNAfter):
     """An env whose dynamics ignore the reset seed (global numpy randomness)."""
 
     def step(self, action):
         self.t += 1
-        return np.random.random(3).astype(np.float32), 0.0, False, self.t >= 50, {}
+        return _UNSEEDED.random(3).astype(np.float32), 0.0, False, self.t >= 50, {}
 
 
 def test_non_finite_observation_names_the_step(tiny):
@@ -170,11 +190,16 @@ def test_resume_refuses_a_non_deterministic_env(tiny, tmp_path):
     gymnasium.register("FrugalTestUnseeded-v0", entry_point=_Unseeded)
     out = tmp_path / "run"
     kw = {"steps": 30, "eval_every": 30, "eval_episodes": 1, "out": out}
-    train("sac", tiny("sac", warmup_steps=100), "FrugalTestUnseeded-v0", checkpoint_every=20,
-          **kw)
+    train("sac", tiny("sac", warmup_steps=100), "FrugalTestUnseeded-v0", checkpoint_every=20, **kw)
     (out / "summary.json").unlink()  # pretend it was killed after the last checkpoint
     ckpt = load_checkpoint(out / "checkpoint.npz")
     assert ckpt.meta["t"] == 30
     with pytest.raises(InputError, match="not deterministic"):
-        train("sac", tiny("sac", warmup_steps=100), "FrugalTestUnseeded-v0",
-              checkpoint_every=20, resume=True, **kw)
+        train(
+            "sac",
+            tiny("sac", warmup_steps=100),
+            "FrugalTestUnseeded-v0",
+            checkpoint_every=20,
+            resume=True,
+            **kw,
+        )

@@ -236,7 +236,9 @@ def test_reproduce_runs_every_experiment_and_survives_a_broken_one(tmp_path, mon
 
 
 def test_registry_lists_real_experiments_and_reports_import_errors(monkeypatch):
-    assert reg.experiment_names() == ["parity", "mnist"]
+    visible = reg.experiment_names()
+    assert visible[:2] == ["parity", "mnist"] and not any(n.startswith("_") for n in visible)
+    assert visible == [n for n in reg._BUILTIN if not n.startswith("_")]
     assert "_selftest" in reg.experiment_names(include_hidden=True)
     monkeypatch.setattr(reg, "_registry", {"ok": "frugalrl.runner._selftest", "bad": "no.such"})
     rows = {r.name: r for r in reg.list_experiments()}

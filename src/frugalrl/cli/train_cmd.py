@@ -27,7 +27,12 @@ def _int(minimum: int) -> Any:
 def _train(args: argparse.Namespace) -> int:
     from frugalrl.loop import train
 
-    out = Path(args.out) if args.out else Path("runs") / f"{args.agent}-{args.env.replace(':', '_').replace('/', '_')}-seed{args.seed}"
+    out = (
+        Path(args.out)
+        if args.out
+        else Path("runs")
+        / f"{args.agent}-{args.env.replace(':', '_').replace('/', '_')}-seed{args.seed}"
+    )
     metrics = train(
         args.agent,
         None,

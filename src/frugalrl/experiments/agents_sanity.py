@@ -8,10 +8,9 @@ deterministic evaluation (mean over ``eval_episodes`` episodes with fixed start 
 every ``eval_every`` steps. "Reaches" means the best of those evaluations, the usual
 reading of a learning curve; the final evaluation is reported beside it.
 
-Quick scale uses smaller budgets with the same Pendulum threshold (SAC and TD3 reach it
-within 10k steps) and a lower CartPole threshold (DDQN's 25k-step curve is not yet at
-the maximum for every seed); the thresholds are fields of the config and are printed in
-the report. A claim that fails is reported as not reproduced.
+Quick scale uses smaller budgets (10k steps on Pendulum, 25k on CartPole, one seed) with
+the same thresholds; the thresholds are fields of the config and are printed in the
+report. A claim that fails is reported as not reproduced, never tuned away.
 
 Departures from the presets, all on Pendulum (a 200-step task): TD3 warms up for 1000
 random steps instead of the 25k of its MuJoCo default (25k would exceed the budget).
@@ -62,7 +61,7 @@ class AgentsSanityConfig:
 
 
 def make_config(scale: str) -> AgentsSanityConfig:
-    """Quick: 1 seed, 10k/10k/25k steps, CartPole threshold 400; paper: 5 seeds, 20k/20k/50k.
+    """Quick: 1 seed, 10k/10k/25k steps; paper: 5 seeds, 20k/20k/50k; thresholds -250 / 475.
 
     Raises:
       InputError: unknown scale.
@@ -88,7 +87,7 @@ def make_config(scale: str) -> AgentsSanityConfig:
         td3_steps=10_000,
         ddqn_steps=25_000,
         pendulum_threshold=-250.0,
-        cartpole_threshold=400.0,
+        cartpole_threshold=475.0,
         pendulum_eval_every=1000,
         cartpole_eval_every=2500,
         eval_episodes=5,
@@ -99,7 +98,9 @@ def make_config(scale: str) -> AgentsSanityConfig:
 def cells(config: AgentsSanityConfig) -> list[Cell]:
     """One cell per (agent, seed)."""
     return [
-        Cell(id=f"{agent}-{env.split('-')[0].lower()}-seed{seed}", params={"agent": agent}, seed=seed)
+        Cell(
+            id=f"{agent}-{env.split('-')[0].lower()}-seed{seed}", params={"agent": agent}, seed=seed
+        )
         for agent, env in TASKS.items()
         for seed in range(config.seeds)
     ]

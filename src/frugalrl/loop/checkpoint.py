@@ -195,7 +195,9 @@ def restore_agent_state(template: Any, leaves: list[np.ndarray]) -> Any:
             data = np.asarray(jax.random.key_data(r))
             if data.shape != leaf.shape or data.dtype != leaf.dtype:
                 raise InputError(f"--resume: agent key {i} does not match this agent's state")
-            out.append(jax.random.wrap_key_data(leaf, impl=jax.random.key_impl(r)))
+            out.append(
+                jax.random.wrap_key_data(jax.numpy.asarray(leaf), impl=jax.random.key_impl(r))
+            )
             continue
         r_np = np.asarray(r)
         if r_np.shape != leaf.shape or r_np.dtype != leaf.dtype:

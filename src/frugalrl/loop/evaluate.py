@@ -55,7 +55,9 @@ def check_finite(obs: Any, reward: Any, *, step: int, env_id: str, what: str = "
             f"(entries {bad.tolist()[:5]})"
         )
     if not np.isfinite(reward):
-        raise InputError(f"env: {env_id} returned a non-finite reward {reward!r} at {what} step {step}")
+        raise InputError(
+            f"env: {env_id} returned a non-finite reward {reward!r} at {what} step {step}"
+        )
 
 
 @dataclass(frozen=True)
@@ -119,8 +121,8 @@ def evaluate(
         total, length, done = 0.0, 0, False
         while not done and length < max_episode_steps:
             action = np.asarray(jax.device_get(act(params, obs)))
-            action = int(action) if discrete else np.clip(action, -1.0, 1.0)
-            obs, reward, terminated, truncated, _ = env.step(action)
+            env_action = int(action) if discrete else np.clip(action, -1.0, 1.0)
+            obs, reward, terminated, truncated, _ = env.step(env_action)
             length += 1
             check_finite(obs, reward, step=length, env_id=env_id, what=f"evaluation episode {j}")
             total += float(reward)

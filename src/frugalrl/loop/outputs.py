@@ -180,7 +180,9 @@ def write_report(
     """Write ``plots/learning_curve.png``, the CSV tables and ``report.md`` (atomic)."""
     write_tables(root, evals, episodes)
     title = f"{run['agent']} ({run['preset']}) on {run['env']}, seed {run['seed']}"
-    atomic_write_bytes(root / "plots" / "learning_curve.png", plot_learning_curve(evals, episodes, title))
+    atomic_write_bytes(
+        root / "plots" / "learning_curve.png", plot_learning_curve(evals, episodes, title)
+    )
     lines = [
         f"# {title}",
         "",

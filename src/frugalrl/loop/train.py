@@ -260,7 +260,7 @@ def train(
         load = root is not None and _prepare_out(root, run, resume)
         if load and root is not None and (root / SUMMARY_FILE).is_file():
             return dict(read_json(root / SUMMARY_FILE)["metrics"])
-        loop = _Loop(agent, config, spec, env, eval_env, run, root, checkpoint_every)
+        loop = TrainLoop(agent, config, spec, env, eval_env, run, root, checkpoint_every)
         if load:
             loop.restore()
         return loop.run(progress=progress, tensorboard=tensorboard)
@@ -269,7 +269,7 @@ def train(
         eval_env.close()
 
 
-class _Loop:
+class TrainLoop:
     """The mutable edge of a training run (env, buffer, counters); see :func:`train`."""
 
     def __init__(
@@ -369,7 +369,8 @@ class _Loop:
             return _random_action(self.spec, key)
         return np.asarray(self.agent.act(self.state, self.obs, key, False))
 
-    def _step(self) -> None:
+    def step(self) -> None:
+        """One environment step (act, env.step, store) and, after warm-up, its updates."""
         k_act, k_sample, k_update = self.keys(self.t)
         action = self._act(k_act)
         env_action = _env_action(action, self.spec.discrete)
@@ -439,7 +440,7 @@ class _Loop:
         try:
             start = time.perf_counter()
             while self.t < self.steps:
-                self._step()
+                self.step()
                 bar.advance(self.t)
                 if self.t % eval_every == 0 or self.t == self.steps:
                     row = self._evaluate()

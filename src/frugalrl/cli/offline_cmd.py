@@ -1,0 +1,166 @@
+"""``frugalrl offline train | evaluate``: offline RL on a user's HDF5 file (thesis ch. 7)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+from typing import Any
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 0, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 0, got {value}")
+    return value
+
+
+def _hidden(text: str) -> tuple[int, ...]:
+    try:
+        out = tuple(int(x) for x in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected widths like 256,256, got {text!r}") from None
+    if not out or min(out) < 1:
+        raise argparse.ArgumentTypeError(f"expected positive widths, got {text!r}")
+    return out
+
+
+def register(sub: Any) -> None:
+    """Add ``offline train`` and ``offline evaluate`` to the ``frugalrl`` parser."""
+    from frugalrl.offline.drivers import ALGOS
+
+    p = sub.add_parser("offline", help="offline RL on a logged HDF5 dataset (D4RL or Minari)")
+    osub = p.add_subparsers(dest="offline_command", metavar="SUBCOMMAND")
+    osub.required = True
+    t = osub.add_parser("train", help="train BC / one-step / multi-step / iterative on a dataset")
+    t.add_argument("--data", required=True, help="D4RL-layout .hdf5, Minari .hdf5 or folder")
+    t.add_argument("--algo", required=True, choices=sorted(ALGOS))
+    t.add_argument("--format", choices=("auto", "d4rl", "minari"), default="auto")
+    t.add_argument("--preset", choices=("quick", "paper"), default="quick")
+    t.add_argument("--alpha", type=float, help="reverse-KL strength (eq. 7.4)")
+    t.add_argument("--M", type=int, help="Easy BCQ candidates (eq. 7.3)")
+    t.add_argument("--tau", type=float, help="exp-weighted imitation temperature (eq. 7.5)")
+    t.add_argument("--steps", type=_positive_int, help="policy gradient steps (pi_steps)")
+    t.add_argument("--bc-steps", type=_positive_int, help="behaviour-cloning steps")
+    t.add_argument("--q-steps", type=_positive_int, help="SARSA FQE steps for Q^beta")
+    t.add_argument("--multi-q-steps", type=_positive_int, help="multi-step FQE steps per step")
+    t.add_argument("--batch-size", type=int)
+    t.add_argument("--hidden", type=_hidden, help="hidden widths of both networks, e.g. 256,256")
+    t.add_argument("--normalize", action="store_true", help="standardise observations")
+    t.add_argument("--rescale-actions", action="store_true",
+                   help="map the data's action range linearly onto [-1, 1]")  # fmt: skip
+    t.add_argument("--seed", type=int, default=0)
+    t.add_argument("--out", help="run folder (default runs/offline-ALGO)")
+    t.add_argument("--force", action="store_true", help="replace an agent already in --out")
+    t.add_argument("--no-progress", action="store_true")
+    t.set_defaults(func=_train)
+    e = osub.add_parser("evaluate", help="roll out a trained agent in an environment")
+    e.add_argument("--run", required=True, help="folder written by 'offline train'")
+    e.add_argument("--env", required=True, help="environment id, e.g. Hopper-v5")
+    e.add_argument("--episodes", type=int, default=10)
+    e.add_argument("--seed", type=int, default=0)
+    e.add_argument("--ref-min", type=float, help="own random-policy return for the score")
+    e.add_argument("--ref-max", type=float, help="own expert return for the score")
+    e.set_defaults(func=_evaluate)
+
+
+def _train(args: argparse.Namespace) -> int:
+    from frugalrl.core.errors import InputError
+    from frugalrl.core.io import atomic_write_json, atomic_write_text
+    from frugalrl.offline.api import OfflineAgent
+    from frugalrl.offline.loaders import load_dataset
+
+    out = Path(args.out or f"runs/offline-{args.algo}")
+    if (out / "agent.json").exists() and not args.force:
+        raise InputError(f"--out: {out} already holds a trained agent; pass --force to replace it")
+    ds = load_dataset(args.data, format=args.format, rescale_actions=bool(args.rescale_actions))
+    overrides: dict[str, Any] = {}
+    for opt, field in (("alpha", "alpha"), ("M", "M"), ("tau", "temperature"),
+                       ("steps", "pi_steps"), ("bc_steps", "bc_steps"), ("q_steps", "q_steps"),
+                       ("multi_q_steps", "multi_q_steps"), ("batch_size", "batch_size"),
+                       ("hidden", "hidden")):  # fmt: skip
+        if getattr(args, opt) is not None:
+            overrides[field] = getattr(args, opt)
+    if args.normalize:
+        overrides["normalize_obs"] = True
+    try:
+        agent = OfflineAgent(args.algo, preset=args.preset, seed=args.seed, **overrides)
+    except InputError as err:  # name the CLI option rather than the config field
+        raise InputError(f"--{str(err).split(':', 1)[0].replace('_', '-')}: {err}") from None
+    print(
+        f"{args.algo}: {ds.size} steps, {ds.num_episodes} episodes, obs {ds.obs_dim}, "
+        f"act {ds.act_dim} from {args.data}"
+    )
+    t0 = time.perf_counter()
+    if args.no_progress:
+        agent.fit(ds)
+    else:
+        from rich.progress import Progress
+
+        with Progress(transient=True) as bar:
+            tasks: dict[str, Any] = {}
+
+            def progress(phase: str, done: int, total: int) -> None:
+                if phase not in tasks:
+                    tasks[phase] = bar.add_task(phase, total=total)
+                bar.update(tasks[phase], completed=done)
+
+            agent.fit(ds, progress=progress)
+    wall = time.perf_counter() - t0
+    agent.save(out)
+    lines = [json.dumps(row) for row in agent.history]
+    atomic_write_text(out / "history.jsonl", "\n".join(lines) + ("\n" if lines else ""))
+    atomic_write_json(
+        out / "train.json",
+        {
+            "data": str(args.data),
+            "algo": args.algo,
+            "preset": args.preset,
+            "steps": ds.size,
+            "episodes": ds.num_episodes,
+            "dataset_metadata": {k: v for k, v in ds.metadata.items() if not isinstance(v, list)},
+            "mean_episode_return": float(ds.episode_returns().mean()),
+            "wall_seconds": wall,
+            "final": agent.history[-1] if agent.history else {},
+        },
+    )
+    print(f"trained in {wall:.1f} s -> {out}")
+    return 0
+
+
+def _evaluate(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from frugalrl.core.errors import InputError
+    from frugalrl.core.io import atomic_write_json
+    from frugalrl.offline.api import OfflineAgent, evaluate_policy
+    from frugalrl.offline.scores import normalized_score, reference_returns
+
+    if args.episodes < 1:
+        raise InputError(f"--episodes: must be >= 1, got {args.episodes}")
+    agent = OfflineAgent.load(args.run)
+    returns = evaluate_policy(agent, args.env, episodes=args.episodes, seed=args.seed)
+    result: dict[str, Any] = {
+        "env": args.env,
+        "episodes": args.episodes,
+        "returns": returns.tolist(),
+        "mean_return": float(returns.mean()),
+        "std_return": float(returns.std()),
+    }
+    try:
+        ref = reference_returns(args.env, args.ref_min, args.ref_max)
+    except InputError:
+        ref = None
+    if ref is not None:
+        scores = normalized_score(returns, ref_min=ref["min"], ref_max=ref["max"])
+        result.update(normalized_score=float(np.mean(scores)), reference=ref)
+    atomic_write_json(Path(args.run) / "eval.json", result)
+    msg = f"{args.env}: mean return {result['mean_return']:.2f} ± {result['std_return']:.2f}"
+    if ref is not None:
+        msg += f", normalised score {result['normalized_score']:.1f} ({ref['source']})"
+    print(msg)
+    return 0

@@ -1,0 +1,95 @@
+"""``frugalrl offline train | evaluate`` smoke runs on tiny generated HDF5 files."""
+
+import argparse
+import importlib
+import json
+
+import pytest
+
+from frugalrl.cli import offline_cmd
+from frugalrl.offline import generate_random, load_d4rl, write_minari
+
+cli_main = importlib.import_module("frugalrl.cli.main")
+
+
+def run(argv, monkeypatch):
+    """``frugalrl ARGV`` with the offline commands registered (whether or not main has them)."""
+    orig = cli_main.build_parser
+
+    def build():
+        parser = orig()
+        for action in parser._actions:
+            if isinstance(action, argparse._SubParsersAction) and "offline" not in action.choices:
+                offline_cmd.register(action)
+        return parser
+
+    monkeypatch.setattr(cli_main, "build_parser", build)
+    return cli_main.main(argv)
+
+
+TINY = ["--hidden", "16,16", "--batch-size", "32", "--bc-steps", "50", "--q-steps", "50",
+        "--steps", "20", "--no-progress"]  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def d4rl_file(tmp_path_factory):
+    path = tmp_path_factory.mktemp("data") / "pendulum-random.hdf5"
+    generate_random("Pendulum-v1", 240, seed=0, path=path)
+    return path
+
+
+def test_train_on_d4rl_file_then_evaluate(d4rl_file, tmp_path, monkeypatch, capsys):
+    before = d4rl_file.read_bytes()
+    out = tmp_path / "run"
+    code = run(["offline", "train", "--data", str(d4rl_file), "--algo", "onestep-revkl",
+                "--alpha", "0.3", "--out", str(out), *TINY], monkeypatch)  # fmt: skip
+    assert code == 0
+    assert d4rl_file.read_bytes() == before  # nothing written into the user's file
+    assert {"agent.json", "params.npz", "history.jsonl", "train.json"} <= {
+        p.name for p in out.iterdir()
+    }
+    meta = json.loads((out / "agent.json").read_text())
+    assert meta["config"]["alpha"] == 0.3 and meta["config"]["pi_steps"] == 20
+    rows = [json.loads(line) for line in (out / "history.jsonl").read_text().splitlines()]
+    assert rows[-1]["phase"] == "pi" and rows[-1]["step"] == 20
+    evaluate = ["offline", "evaluate", "--run", str(out), "--env", "Pendulum-v1", "--episodes", "1"]
+    code = run(evaluate, monkeypatch)
+    assert code == 0
+    result = json.loads((out / "eval.json").read_text())
+    assert len(result["returns"]) == 1 and result["mean_return"] < 0  # Pendulum rewards are <= 0
+    assert "Pendulum-v1: mean return" in capsys.readouterr().out
+    # an agent already in --out is not silently replaced
+    train_bc = ["offline", "train", "--data", str(d4rl_file), "--algo", "bc", "--out", str(out)]
+    again = run([*train_bc, *TINY], monkeypatch)
+    assert again == 2
+    # an environment whose spaces differ from the data's
+    bad = run(["offline", "evaluate", "--run", str(out), "--env", "MountainCarContinuous-v0",
+               "--episodes", "1"], monkeypatch)  # fmt: skip
+    assert bad == 2
+    assert "obs_dim" in capsys.readouterr().err
+
+
+def test_train_on_minari_file(d4rl_file, tmp_path, monkeypatch):
+    minari = write_minari(tmp_path / "main_data.hdf5", load_d4rl(d4rl_file))
+    out = tmp_path / "bc"
+    argv = ["offline", "train", "--data", str(minari), "--algo", "bc", "--out", str(out), *TINY]
+    code = run(argv, monkeypatch)
+    assert code == 0
+    train = json.loads((out / "train.json").read_text())
+    assert train["dataset_metadata"]["format"] == "minari" and train["steps"] == 240
+
+
+def test_bad_inputs_exit_2_with_one_line(tmp_path, monkeypatch, capsys):
+    junk = tmp_path / "junk.hdf5"
+    junk.write_text("hello")
+    assert run(["offline", "train", "--data", str(junk), "--algo", "bc", *TINY], monkeypatch) == 2
+    err = capsys.readouterr().err
+    assert "not a readable HDF5 file" in err and "Traceback" not in err
+    assert (
+        run(["offline", "evaluate", "--run", str(tmp_path), "--env", "Pendulum-v1"], monkeypatch)
+        == 2
+    )
+    assert "run:" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exc:
+        run(["offline", "train", "--data", str(junk), "--algo", "nope"], monkeypatch)
+    assert exc.value.code == 2

@@ -1,0 +1,65 @@
+"""Run-directory outputs: CSV tables, TensorBoard rows, the report."""
+
+import csv
+import math
+
+from frugalrl.loop import outputs
+
+
+class _Writer:
+    def __init__(self):
+        self.scalars, self.flushed = [], 0
+
+    def add_scalar(self, key, value, step):
+        self.scalars.append((key, value, step))
+
+    def flush(self):
+        self.flushed += 1
+
+
+ROWS = [
+    {"step": 10, "eval_return": -5.0, "eval_return_std": 1.0, "train_return": math.nan},
+    {"step": 20, "eval_return": -2.5, "eval_return_std": 0.5, "train_return": -3.0},
+]
+EPISODES = [{"episode": 0, "step": 15, "return": -3.0, "length": 15}]
+RUN = {
+    "agent": "sac",
+    "preset": "default",
+    "env": "Pendulum-v1",
+    "seed": 0,
+    "agent_config": {"gamma": 0.99},
+}
+
+
+def test_tables_round_trip_numbers(tmp_path):
+    outputs.write_tables(tmp_path, ROWS, EPISODES)
+    rows = list(csv.DictReader((tmp_path / "metrics.csv").open()))
+    assert [float(r["eval_return"]) for r in rows] == [-5.0, -2.5]
+    assert math.isnan(float(rows[0]["train_return"]))
+    assert next(csv.DictReader((tmp_path / "episodes.csv").open()))["length"] == "15"
+
+
+def test_tensorboard_logs_every_number_at_its_step():
+    w = _Writer()
+    outputs.log_tensorboard(w, ROWS[1])
+    assert ("eval_return", -2.5, 20) in w.scalars and w.flushed == 1
+    assert all(key != "step" for key, _, _ in w.scalars)
+
+
+def test_report_and_plot(tmp_path):
+    metrics = {
+        "steps": 20,
+        "episodes": 1,
+        "updates": 10,
+        "final_eval_return": -2.5,
+        "best_eval_return": -2.5,
+        "final_train_return": -3.0,
+        "wall_s": 1.0,
+        "env_steps_per_s": 20.0,
+    }
+    outputs.write_report(tmp_path, RUN, ROWS, EPISODES, metrics)
+    text = (tmp_path / "report.md").read_text()
+    assert "| final evaluation return | -2.50 |" in text and "| 20 | -2.50 | 0.50 |" in text
+    assert (tmp_path / "plots" / "learning_curve.png").read_bytes()[:4] == b"\x89PNG"
+    bar = outputs.ProgressBar(10, 0, enabled=False)
+    bar.advance(5), bar.set_eval(1.0), bar.close()  # disabled: no-ops
