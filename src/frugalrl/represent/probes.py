@@ -5,14 +5,16 @@ of updates* whatever the subset size n (App. 4.A). Each step uses a batch of
 ``min(n, batch_size)`` examples: the whole subset when ``n <= batch_size``, otherwise
 positions drawn uniformly (with replacement) from the probe's own subset.
 
-Probes are grouped by their effective batch size ``b = min(n, batch_size)``. All probes of
+Probes are grouped by the static batch width of their program: ``batch_size`` for every
+``n >= batch_size``, and for smaller n the next power of two (rows past n masked out of the
+loss), so a few compiled programs serve any grid of sizes. All probes of
 a group train in one ``jax.vmap`` of a ``lax.scan`` over steps; the group is cut into
 chunks of at most ``max_parallel`` probes, the last chunk padded (by repeating a probe,
 whose result is discarded) so every chunk of a group has one shape and the jitted program
 compiles once per group shape. Each chunk is one call of the jitted program. Inside the
 random-batch group (``b == batch_size``) the subset size n is a per-probe traced value and
 index arrays are padded to N, so the compiled shape does not depend on the grid of sizes;
-the full-batch groups (``n < batch_size``, one per distinct n) need no padding.
+the bucketed full-batch groups pad each subset to the bucket width.
 
 Losses (natural units): classification -> "nll" (cross-entropy, nats) and "error" (0-1);
 regression -> "nll" (Gaussian NLL with a *fixed unit variance* in standardised target
@@ -120,10 +122,13 @@ def _init(key: jax.Array, sizes: tuple[int, ...], config: ProbeConfig):
     return params, opt_state, batch_key
 
 
-def _adam_step(params, opt_state, xb, yb, task: str, config: ProbeConfig):
+def _adam_step(params, opt_state, xb, yb, task: str, config: ProbeConfig, mask=None):
     def loss_fn(p):
-        out = mlp_apply(p, xb, config.activation)
-        return jnp.mean(_example_losses(out, yb, task)["nll"])
+        nll = _example_losses(mlp_apply(p, xb, config.activation), yb, task)["nll"]
+        if mask is None:
+            return jnp.mean(nll)
+        # Padded rows of a bucketed full batch carry zero weight.
+        return jnp.sum(jnp.where(mask, nll, 0.0)) / jnp.sum(mask)
 
     loss, grads = jax.value_and_grad(loss_fn)(params)
     updates, opt_state = optax.adam(config.learning_rate).update(grads, opt_state, params)
@@ -131,15 +136,22 @@ def _adam_step(params, opt_state, xb, yb, task: str, config: ProbeConfig):
 
 
 def _train_one(key, idx, n, x, y, *, sizes, task, config, batch):
-    """Train one probe on ``x[idx[:n]]`` (idx padded beyond n); ``batch = min(n, bs)``."""
+    """Train one probe on ``x[idx[:n]]`` (idx padded beyond n).
+
+    ``batch`` is the group's static batch width. A probe whose whole subset is its batch
+    (``n <= batch`` with small batches, or ``n == batch``) uses the first ``batch`` rows of
+    ``idx`` with rows past ``n`` masked out; otherwise it draws ``batch`` positions.
+    """
     params, opt_state, batch_key = _init(key, sizes, config)
     full = jnp.arange(batch)
+    whole = (n <= batch) if config.small_batches else (n == batch)
+    mask = jnp.where(whole, full < n, True)
 
     def step(carry, t):
         params, opt_state = carry
         drawn = jax.random.randint(jax.random.fold_in(batch_key, t), (batch,), 0, n)
-        rows = idx[jnp.where(n == batch, full, drawn)]
-        params, opt_state, _ = _adam_step(params, opt_state, x[rows], y[rows], task, config)
+        rows = idx[jnp.where(whole, full, drawn)]
+        params, opt_state, _ = _adam_step(params, opt_state, x[rows], y[rows], task, config, mask)
         return (params, opt_state), None
 
     (params, _), _ = jax.lax.scan(step, (params, opt_state), jnp.arange(config.steps))
@@ -152,8 +164,16 @@ def _train_chunk(keys, idx, ns, x, y, *, sizes, task, config, batch):
     return jax.vmap(fn, in_axes=(0, 0, 0, None, None))(keys, idx, ns, x, y)
 
 
-def _effective_batch(n: int, config: ProbeConfig) -> int:
-    return min(n, config.batch_size) if config.small_batches else config.batch_size
+def _group_width(n: int, config: ProbeConfig) -> int:
+    """Static batch width of the compiled program that trains a size-``n`` probe.
+
+    Full-batch probes are bucketed to the next power of two (rows past n masked), so a
+    handful of programs serve every grid of sizes -- refinement rounds and prequential
+    blocks included -- instead of one compile per distinct small n.
+    """
+    if not config.small_batches or n >= config.batch_size:
+        return config.batch_size
+    return min(1 << (int(n) - 1).bit_length(), config.batch_size)
 
 
 def _typed_keys(keys: jax.Array) -> jax.Array:
@@ -201,12 +221,12 @@ def train_probes(
     subs = [_check_subset(i, s, data.n_train) for i, s in enumerate(subsets)]
     sizes = _sizes(data, config)
     x, y = jnp.asarray(data.x_train), jnp.asarray(data.y_train)
-    batches = np.array([_effective_batch(s.size, config) for s in subs])
+    batches = np.array([_group_width(s.size, config) for s in subs])
     results: list[tuple[np.ndarray, ProbeParams]] = []
     for b in np.unique(batches):
         members = np.flatnonzero(batches == b)
-        # Random-batch groups pad indices to N so the compiled shape is independent of
-        # the grid of sizes; full-batch groups (n == b) need exactly b indices.
+        # The batch_size group pads indices to N so its compiled shape is independent of
+        # the grid of sizes; bucketed full-batch groups (n <= b) need exactly b indices.
         width = data.n_train if b == config.batch_size else int(b)
         chunk = min(config.max_parallel, members.size)
         for start in range(0, members.size, chunk):
