@@ -1,9 +1,9 @@
 """Environment ids that frugalrl itself registers with Gymnasium (the ``frugalrl/`` namespace).
 
 Later chapters (DEEP's exploration tasks, DynE's environments, the offline benchmark)
-add their environments here, one line each in :data:`FRUGALRL_ENVS`; nothing is
-registered yet. :func:`register_envs` is idempotent and runs when :mod:`frugalrl.envs`
-is imported, so ``gymnasium.make("frugalrl/NAME-v0")`` works after that import.
+add their environments here, one line each in :data:`FRUGALRL_ENVS`.
+:func:`register_envs` is idempotent and runs when :mod:`frugalrl` is imported, so
+``gymnasium.make("frugalrl/NAME-v0")`` works after ``import frugalrl``.
 """
 
 from __future__ import annotations
@@ -32,8 +32,15 @@ class EnvEntry:
     kwargs: Mapping[str, Any] = field(default_factory=dict)
 
 
-FRUGALRL_ENVS: dict[str, EnvEntry] = {}
-"""``"frugalrl/NAME-vN" -> EnvEntry``; empty until a chapter adds its environments."""
+FRUGALRL_ENVS: dict[str, EnvEntry] = {
+    "frugalrl/GridWorld-v0": EnvEntry(
+        "frugalrl.envs.gridworld:GridWorldEnv",
+        max_episode_steps=100,
+        summary="40x40 exploration grid-world, start lower-left, goal upper-right (App. 3.A)",
+        kwargs={"size": 40, "max_episode_steps": 100},
+    ),
+}
+"""``"frugalrl/NAME-vN" -> EnvEntry``, one line per environment a chapter adds."""
 
 
 def register_envs() -> list[str]:

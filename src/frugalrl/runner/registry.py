@@ -17,6 +17,8 @@ _BUILTIN: dict[str, str] = {
     "parity": "frugalrl.experiments.parity",
     "mnist": "frugalrl.experiments.mnist",
     "agents-sanity": "frugalrl.experiments.agents_sanity",
+    "gridworld-warmstart": "frugalrl.experiments.gridworld_warmstart",
+    "gridworld-exploration": "frugalrl.experiments.gridworld_exploration",
     "_selftest": "frugalrl.runner._selftest",
 }
 

@@ -1,0 +1,148 @@
+"""``gridworld-exploration``: pure exploration coverage on the 40x40 grid-world without
+rewards (thesis Fig 3.3, §3.3).
+
+Methods: uniform random actions; BBE (DDQN on the bonus logged at collection, Alg. 1);
+fast-adapting (DEEP's exploration Q of §3.4.3: bonus recomputed at update time, 10
+updates per step, optimism; with no task reward the task policy is uniform, so the
+behaviour is the exploration policy). Claim (mean over seeds): distinct states visited
+after N episodes order fast-adapting > BBE > uniform.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import gymnasium
+import jax
+import numpy as np
+
+from frugalrl.experiments._gridworld_explore import GridMethods, env, make_method, position
+from frugalrl.explore import run_online
+from frugalrl.runner.experiment import Cell, Claim, Experiment, Metrics
+
+METHODS = ("uniform", "bbe", "fast")
+
+
+@dataclass(frozen=True, eq=False)
+class Uniform:
+    """Uniformly random actions (undirected exploration), with the loop's interface."""
+
+    num_actions: int = 4
+    """Number of actions."""
+    discrete = True
+
+    def init(self, key: jax.Array, spec: Any) -> jax.Array:
+        """No learnable state."""
+        return key
+
+    def act(self, state: Any, obs: Any, key: jax.Array, deterministic: bool = False) -> Any:
+        """A uniform action."""
+        return jax.random.randint(key, (), 0, self.num_actions)
+
+    def observe_transition(self, state: Any, obs: Any, action: Any, reward: float, key: Any):
+        """Nothing to count."""
+        return state, reward
+
+    def train(self, state: Any, replay: Any, key: Any) -> tuple[Any, dict]:
+        """Nothing to learn."""
+        return state, {}
+
+
+@dataclass(frozen=True)
+class ExplorationConfig:
+    """Config of the coverage study (Fig 3.3)."""
+
+    seeds: int = 2
+    """Seeds per method."""
+    episodes: int = 100
+    """Episodes of 100 steps."""
+    methods: GridMethods = field(default_factory=GridMethods)
+    """Networks and schedules."""
+
+
+def make_config(scale: str) -> ExplorationConfig:
+    """Quick: 2 seeds x 12 episodes with 2x64 networks; paper: 5 seeds x 100, 2x512."""
+    if scale == "paper":
+        return ExplorationConfig(seeds=5, episodes=100)
+    return ExplorationConfig(seeds=2, episodes=12, methods=GridMethods(hidden=(64, 64)))
+
+
+def cells(config: ExplorationConfig) -> list[Cell]:
+    """One cell per (method, seed)."""
+    return [Cell(f"{m}-seed{s}", {"method": m}, s) for m in METHODS for s in range(config.seeds)]
+
+
+def run_cell(config: ExplorationConfig, cell: Cell, workdir: Path) -> Metrics:
+    """Explore the reward-free grid-world; record the distinct states after each episode."""
+    name = str(cell.params["method"])
+    method = (
+        Uniform()
+        if name == "uniform"
+        else make_method("deep" if name == "fast" else "bbe", config.methods)
+    )
+    reward_free = gymnasium.wrappers.TransformReward(env(config.methods.size), lambda r: 0.0)
+    res = run_online(
+        method, reward_free, episodes=config.episodes, seed=cell.seed, state_id=position
+    )
+    return {
+        "method": name,
+        "distinct_states": res.distinct_states,
+        "final_distinct_states": float(res.distinct_states[-1]),
+    }
+
+
+def claims(config: ExplorationConfig, metrics: dict[str, Metrics]) -> list[Claim]:
+    """Fig 3.3's ordering of the final coverage."""
+    cov = {}
+    for m in METHODS:
+        vals = [v["final_distinct_states"] for v in metrics.values() if v.get("method") == m]
+        cov[m] = float(np.mean(vals)) if vals else float("nan")
+    return [
+        Claim(
+            "coverage-ordering",
+            f"Fig 3.3: after {config.episodes} episodes, coverage orders "
+            "fast-adapting > BBE > uniform.",
+            bool(cov["fast"] > cov["bbe"] > cov["uniform"]),
+            {f"distinct_states_{m}": v for m, v in cov.items()},
+        )
+    ]
+
+
+def plots(config: ExplorationConfig, metrics: dict[str, Metrics], outdir: Path) -> list[Path]:
+    """Fig 3.3: distinct states visited vs episode (mean over seeds)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(4.5, 3.2))
+    for m in METHODS:
+        runs = [
+            np.asarray(v["distinct_states"], float)
+            for v in metrics.values()
+            if v.get("method") == m
+        ]
+        if runs:
+            ds = np.mean(runs, 0)
+            ax.plot(np.arange(1, len(ds) + 1), ds, label=m)
+    ax.set_xlabel("episode")
+    ax.set_ylabel("distinct states visited")
+    ax.legend()
+    fig.tight_layout()
+    path = outdir / "gridworld_exploration.png"
+    fig.savefig(path, dpi=80)
+    plt.close(fig)
+    return [path]
+
+
+EXPERIMENT = Experiment(
+    name="gridworld-exploration",
+    summary="Fig 3.3: pure-exploration coverage, fast-adapting vs BBE vs uniform.",
+    make_config=make_config,
+    cells=cells,
+    run_cell=run_cell,
+    claims=claims,
+    plots=plots,
+)

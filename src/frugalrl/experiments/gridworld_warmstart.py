@@ -1,0 +1,171 @@
+"""``gridworld-warmstart``: DDQN vs BBE vs DEEP on the warm-started 40x40 grid-world
+(thesis Fig 3.2, Fig 3.7, App. 3.A).
+
+Each run first logs 20 episodes of a skilled policy (uniformly up/right, 10% random) into
+the replay and the counts, then trains online. Claims (means over seeds):
+
+- DEEP's task return rises as fast as DDQN's: the area under DEEP's evaluation-return
+  curve is at least 80% of DDQN's;
+- BBE's lags: its area is below both DDQN's and DEEP's;
+- DEEP visits more distinct states than DDQN and than BBE.
+
+Seed 0 of every method writes its Fig 3.7 panel (visits, novelty reward, task value,
+novelty value, last trajectory) as ``panel-METHOD.png`` in its cell folder.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from frugalrl.envs.gridworld import skilled_action
+from frugalrl.experiments._gridworld_explore import (
+    GridMethods,
+    env,
+    make_method,
+    panel_arrays,
+    position,
+    save_panel,
+)
+from frugalrl.explore import run_online
+from frugalrl.runner.experiment import Cell, Claim, Experiment, Metrics
+
+METHODS = ("ddqn", "bbe", "deep")
+
+
+@dataclass(frozen=True)
+class WarmstartConfig:
+    """Config of the warm-start study (Fig 3.2)."""
+
+    seeds: int = 2
+    """Seeds per method."""
+    episodes: int = 100
+    """Training episodes after the warm start (Fig 3.7 shows episode 100)."""
+    warmstart_episodes: int = 20
+    """Skilled episodes logged first (Fig 3.2)."""
+    eval_every: int = 2
+    """Evaluate the task policy every this many episodes."""
+    methods: GridMethods = field(default_factory=GridMethods)
+    """Networks and schedules."""
+    auc_ratio: float = 0.8
+    """DEEP's return area must reach this fraction of DDQN's to count as 'as fast'."""
+
+
+def make_config(scale: str) -> WarmstartConfig:
+    """Quick: 2 seeds, 24 episodes, 2x64 networks; paper: 5 seeds, 100 episodes, 2x512."""
+    if scale == "paper":
+        return WarmstartConfig(seeds=5, episodes=100)
+    return WarmstartConfig(seeds=2, episodes=24, eval_every=2, methods=GridMethods(hidden=(64, 64)))
+
+
+def cells(config: WarmstartConfig) -> list[Cell]:
+    """One cell per (method, seed)."""
+    return [Cell(f"{m}-seed{s}", {"method": m}, s) for m in METHODS for s in range(config.seeds)]
+
+
+def run_cell(config: WarmstartConfig, cell: Cell, workdir: Path) -> Metrics:
+    """Warm start, train, evaluate; seed 0 writes its Fig 3.7 panel."""
+    name = str(cell.params["method"])
+    method = make_method(name, config.methods)
+    res = run_online(
+        method,
+        env(config.methods.size),
+        episodes=config.episodes,
+        seed=cell.seed,
+        warmstart_episodes=config.warmstart_episodes,
+        warmstart_policy=skilled_action,
+        eval_every=config.eval_every,
+        state_id=position,
+    )
+    if cell.seed == 0:
+        arrays = panel_arrays(
+            method, res.state, config.methods.size, res.visits, res.last_trajectory
+        )
+        save_panel(
+            arrays, f"{name} after {config.episodes} episodes", workdir / f"panel-{name}.png"
+        )
+    ev = res.eval_return[~np.isnan(res.eval_return)]
+    return {
+        "method": name,
+        "eval_return": ev,
+        "eval_auc": float(np.mean(ev)),
+        "final_eval_return": float(ev[-1]),
+        "train_return": res.train_return,
+        "distinct_states": res.distinct_states,
+        "final_distinct_states": float(res.distinct_states[-1]),
+    }
+
+
+def _mean(metrics: dict[str, Metrics], method: str, key: str) -> float:
+    vals = [m[key] for m in metrics.values() if m.get("method") == method]
+    return float(np.mean(vals)) if vals else float("nan")
+
+
+def claims(config: WarmstartConfig, metrics: dict[str, Metrics]) -> list[Claim]:
+    """The three claims of Fig 3.2, from the mean over seeds."""
+    auc = {m: _mean(metrics, m, "eval_auc") for m in METHODS}
+    states = {m: _mean(metrics, m, "final_distinct_states") for m in METHODS}
+    ev = {f"eval_auc_{m}": v for m, v in auc.items()}
+    sv = {f"distinct_states_{m}": v for m, v in states.items()}
+    return [
+        Claim(
+            "deep-as-fast-as-ddqn",
+            f"Fig 3.2a: DEEP's task return rises as fast as DDQN's (area >= "
+            f"{config.auc_ratio:.0%} of DDQN's).",
+            bool(auc["deep"] >= config.auc_ratio * auc["ddqn"]),
+            ev,
+        ),
+        Claim(
+            "bbe-lags",
+            "Fig 3.2a: BBE's task return lags DDQN's and DEEP's.",
+            bool(auc["bbe"] < auc["ddqn"] and auc["bbe"] < auc["deep"]),
+            ev,
+        ),
+        Claim(
+            "deep-visits-more",
+            "Fig 3.2b: DEEP visits more distinct states than DDQN and BBE.",
+            bool(states["deep"] > states["ddqn"] and states["deep"] > states["bbe"]),
+            sv,
+        ),
+    ]
+
+
+def plots(config: WarmstartConfig, metrics: dict[str, Metrics], outdir: Path) -> list[Path]:
+    """Fig 3.2: evaluation return and distinct states visited per method (mean over seeds)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (a, b) = plt.subplots(1, 2, figsize=(9, 3.2))
+    for m in METHODS:
+        runs = [v for v in metrics.values() if v.get("method") == m]
+        if not runs:
+            continue
+        ev = np.mean([np.asarray(r["eval_return"], float) for r in runs], 0)
+        a.plot(np.arange(1, len(ev) + 1) * config.eval_every, ev, label=m)
+        ds = np.mean([np.asarray(r["distinct_states"], float) for r in runs], 0)
+        b.plot(np.arange(1, len(ds) + 1), ds, label=m)
+    a.set_xlabel("episode")
+    a.set_ylabel("task return (evaluation)")
+    b.set_xlabel("episode")
+    b.set_ylabel("distinct states visited")
+    a.legend()
+    fig.tight_layout()
+    path = outdir / "gridworld_warmstart.png"
+    fig.savefig(path, dpi=80)
+    plt.close(fig)
+    return [path]
+
+
+EXPERIMENT = Experiment(
+    name="gridworld-warmstart",
+    summary="Fig 3.2: warm-started grid-world, DDQN vs BBE vs DEEP (return, states visited).",
+    make_config=make_config,
+    cells=cells,
+    run_cell=run_cell,
+    claims=claims,
+    plots=plots,
+)

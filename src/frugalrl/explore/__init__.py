@@ -1,0 +1,60 @@
+"""Exploration (thesis ch. 3): pseudo-counts, bonuses, BBE and DEEP.
+
+- :class:`TabularCounter`, :class:`KernelCounter`: visit counts and kernel pseudo-counts
+  (App. 3.B) as pure-JAX pytree states with jittable ``insert`` and queries.
+- :func:`count_bonus`, :func:`optimism_weight`, :func:`optimistic_value` (eq. 3.1, 3.3).
+- :func:`bbe` (Alg. 1), :func:`deep` (Alg. 2), :func:`plain`; :func:`run_online` runs any
+  of them on a Gymnasium env.
+"""
+
+from frugalrl.explore.bbe import BBE, BBE_SCALES, BBEState, Plain, bbe, plain
+from frugalrl.explore.bonuses import count_bonus, optimism_weight, optimistic_value
+from frugalrl.explore.counts import (
+    KernelCounter,
+    KernelCountState,
+    TabularCounter,
+    TabularCountState,
+    brute_force_counts,
+    rule_of_thumb_bandwidth,
+)
+from frugalrl.explore.deep import (
+    DEEP,
+    DEEP_PRESETS,
+    DEEPBatch,
+    DEEPConfig,
+    DEEPState,
+    ExploreQState,
+    deep,
+    exploration_target,
+)
+from frugalrl.explore.loop import RunResult, evaluate, run_online, spec_of
+
+__all__ = [
+    "BBE",
+    "BBE_SCALES",
+    "DEEP",
+    "DEEP_PRESETS",
+    "BBEState",
+    "DEEPBatch",
+    "DEEPConfig",
+    "DEEPState",
+    "ExploreQState",
+    "KernelCountState",
+    "KernelCounter",
+    "Plain",
+    "RunResult",
+    "TabularCountState",
+    "TabularCounter",
+    "bbe",
+    "brute_force_counts",
+    "count_bonus",
+    "deep",
+    "evaluate",
+    "exploration_target",
+    "optimism_weight",
+    "optimistic_value",
+    "plain",
+    "rule_of_thumb_bandwidth",
+    "run_online",
+    "spec_of",
+]

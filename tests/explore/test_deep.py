@@ -1,0 +1,134 @@
+"""Bonuses, optimism, the exploration target, SNIS behaviour sampling, and a DEEP smoke run."""
+
+import itertools
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from frugalrl.agents import DDQNConfig
+from frugalrl.core.errors import InputError
+from frugalrl.core.types import EnvSpec
+from frugalrl.envs.gridworld import GridWorldEnv, decode, state_index
+from frugalrl.explore import (
+    DEEPConfig,
+    TabularCounter,
+    count_bonus,
+    deep,
+    exploration_target,
+    optimism_weight,
+    optimistic_value,
+    plain,
+    run_online,
+)
+
+
+def test_bonus_clipped_to_unit_interval():
+    n = jnp.array([0.0, 0.25, 1.0, 4.0, 100.0])
+    np.testing.assert_allclose(count_bonus(n), [1.0, 1.0, 1.0, 0.5, 0.1], rtol=1e-6)
+
+
+@pytest.mark.parametrize("form", ["thesis", "code"])
+def test_optimism_weight_and_value(form):
+    n = np.array([0.0, 1.0, 9.0, 1e6])
+    c = 0.5
+    want = np.sqrt(n) / (np.sqrt(n) + c) if form == "thesis" else np.sqrt(n) / np.sqrt(n + c)
+    np.testing.assert_allclose(optimism_weight(n, c, form), want, rtol=1e-6)
+    q = np.array([3.0, 2.0, 1.0, 0.5])
+    np.testing.assert_allclose(
+        optimistic_value(q, n, 0.9, c, form), want * q + (1 - want) * 10.0, rtol=1e-5
+    )
+    with pytest.raises(InputError, match="form"):
+        optimism_weight(n, c, "other")
+
+
+def test_exploration_target_matches_numpy_with_clipping():
+    rng = np.random.default_rng(0)
+    b, k, gamma, tau, c = 6, 5, 0.9, 0.1, 1e-3
+    bonus = rng.uniform(0, 1, b)
+    term = np.array([0, 1, 0, 0, 1, 0], np.float32)
+    q_on = rng.uniform(-5, 15, (b, k))
+    q_tg = rng.uniform(-5, 15, (b, k))
+    q_tg[0] = 50.0  # pushes row 0 above 1/(1-gamma) = 10
+    q_tg[2] = -80.0  # pushes row 2 below 0
+    counts = rng.uniform(0, 3, (b, k))
+    counts[3] = 0.0
+    y = exploration_target(
+        bonus, term, q_on, q_tg, counts, gamma=gamma, temperature=tau, prior_count=c
+    )
+    w = np.sqrt(counts) / (np.sqrt(counts) + c)
+    on, tg = w * q_on + (1 - w) * 10, w * q_tg + (1 - w) * 10
+    p = np.exp((on - on.max(1, keepdims=True)) / tau)
+    p /= p.sum(1, keepdims=True)
+    want = np.clip(bonus + gamma * (1 - term) * (p * tg).sum(1), 0, 10)
+    np.testing.assert_allclose(np.asarray(y), want, rtol=1e-5, atol=1e-5)
+    assert float(y[0]) == pytest.approx(10.0) and float(y[2]) == pytest.approx(0.0)
+    y_plain = exploration_target(bonus, term, q_on, q_tg, None, gamma=gamma, temperature=tau)
+    p = np.exp((q_on - q_on.max(1, keepdims=True)) / tau)
+    p /= p.sum(1, keepdims=True)
+    want = np.clip(bonus + gamma * (1 - term) * (p * q_tg).sum(1), 0, 10)
+    np.testing.assert_allclose(np.asarray(y_plain), want, rtol=1e-5, atol=1e-5)
+
+
+def _zero_index(obs):
+    return jnp.zeros(jnp.shape(obs)[:-1], jnp.int32)
+
+
+def test_snis_behaviour_matches_exact_distribution():
+    spec = EnvSpec(obs_dim=2, num_actions=3)
+    counter = TabularCounter(1, 3, _zero_index)
+    for kc in (4, 64):
+        m = deep(
+            "ddqn",
+            counter,
+            task_config=DDQNConfig(hidden=(8,), temperature=0.5),
+            config=DEEPConfig(hidden=(8,), behaviour_candidates=kc, temperature=20.0),
+        )
+        st = m.init(jax.random.PRNGKey(0), spec)
+        counts = st.counts
+        for a in (0, 0, 0, 0, 1):
+            counts = counter.insert(counts, jnp.zeros(2), jnp.array(a), None)
+        st = st.replace(counts=counts)
+        obs = jnp.array([0.3, -0.2])
+        logits = np.asarray(m.behaviour_logits(st, obs, jnp.arange(3)), np.float64)
+        keys = jax.random.split(jax.random.PRNGKey(1), 20000)
+        acts = np.asarray(jax.vmap(lambda k, m=m, st=st, obs=obs: m.act(st, obs, k, False))(keys))
+        freq = np.bincount(acts, minlength=3) / len(acts)
+        product = np.exp(logits - logits.max())
+        product /= product.sum()
+        if kc == 4:  # exact SNIS law: enumerate every uniform candidate tuple
+            exact = np.zeros(3)
+            for tup in itertools.product(range(3), repeat=kc):
+                w = np.exp(logits[list(tup)] - logits.max())
+                for i, a in enumerate(tup):
+                    exact[a] += w[i] / w.sum() / 3**kc
+            np.testing.assert_allclose(freq, exact, atol=0.015)
+            assert np.abs(exact - product).max() > 0.02  # small K is biased towards uniform
+        else:
+            np.testing.assert_allclose(freq, product, atol=0.02)
+    with pytest.raises(InputError, match="task_agent"):
+        deep("sac", counter).init(jax.random.PRNGKey(0), spec)
+
+
+def test_deep_explores_more_than_greedy_ddqn():
+    env = GridWorldEnv(size=12, max_episode_steps=30)
+    counter = TabularCounter(144, 4, state_index)
+    tc = DDQNConfig(hidden=(32,), warmup_steps=64, batch_size=32, target_update_period=20)
+    dc = DEEPConfig(
+        hidden=(32,),
+        updates_per_step=2,
+        batch_size=32,
+        warmup_steps=64,
+        update_candidates=None,
+        behaviour_candidates=16,
+    )
+    runs = {}
+    for name, method in (
+        ("deep", deep("ddqn", counter, task_config=tc, config=dc)),
+        ("ddqn", plain("ddqn", config=tc)),
+    ):
+        res = run_online(method, env, episodes=6, seed=0, state_id=decode, eval_every=6)
+        runs[name] = int(res.distinct_states[-1])
+        assert np.isfinite(res.eval_return[-1])
+    assert runs["deep"] > runs["ddqn"], runs
