@@ -7,7 +7,16 @@ import pytest
 
 import frugalrl
 
-SUBPACKAGES = ["frugalrl.core", "frugalrl.represent", "frugalrl.runner", "frugalrl.agents"]
+SUBPACKAGES = [
+    "frugalrl.core",
+    "frugalrl.represent",
+    "frugalrl.runner",
+    "frugalrl.agents",
+    "frugalrl.bandits",
+    "frugalrl.explore",
+    "frugalrl.envs",
+    "frugalrl.loop",
+]
 
 
 def test_version():

@@ -85,14 +85,16 @@ def test_policy_learner_overfits_logged_actions():
     assert imitation.mean() > 0.75
 
 
-def test_dr_without_crossfit_runs_and_crossfit_differs():
-    _, data, test = _data(1)
+def test_dr_crossfit_trains_a_policy():
+    # Without cross-fitting DR reduces to the value-based learner (Lemma 6.11); with
+    # two-fold cross-fitting q̂ comes from held-out halves and the policy is a softmax.
+    prob, data, test = _data(1)
     cfg = _cfg("dr")
-    keys = jax.random.split(jax.random.PRNGKey(0), 1)
-    a = train_dr(keys, data, cfg, test, cross_fit=False)
-    b = train_dr(keys, data, cfg, test, cross_fit=True)
-    assert np.isfinite(a.curves["test_value"]).all() and np.isfinite(b.curves["test_value"]).all()
-    assert not np.allclose(a.curves["train_objective"], b.curves["train_objective"])
+    res = train_dr(jax.random.split(jax.random.PRNGKey(0), 1), data, cfg, test, cross_fit=True)
+    assert np.isfinite(res.curves["test_value"]).all()
+    probs = population_probs(res.params, prob.test.contexts, cfg)
+    np.testing.assert_allclose(probs.sum(-1), 1.0, rtol=1e-5)
+    assert 0.0 < probs.min() and probs.max() < 1.0  # a softmax policy, not a greedy one
 
 
 def test_train_bad_input():

@@ -42,3 +42,14 @@ def test_written_files_follow_umask(tmp_path):
     finally:
         os.umask(old)
     assert (path.stat().st_mode & 0o777) == 0o644
+
+
+def test_dataclasses_become_dicts():
+    from dataclasses import dataclass
+
+    @dataclass(frozen=True)
+    class Inner:
+        lr: float = 0.1
+        sizes: tuple[int, ...] = (1, 2)
+
+    assert to_jsonable({"cfg": Inner()}) == {"cfg": {"lr": 0.1, "sizes": [1, 2]}}

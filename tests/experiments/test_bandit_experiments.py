@@ -66,25 +66,41 @@ def test_error_tiny(tmp_path):
         seeds=2,
         problem=PROBLEM,
         learner=TINY,
-        learners=("full", "policy", "value"),
+        learners=("full", "policy"),
     )
     metrics, claims, plots = _run(bandit_error.EXPERIMENT, cfg, tmp_path)
     assert len(metrics["policy"]["test_values"]) == 2
-    assert (
-        metrics["policy"]["optimal_values"] == metrics["value"]["optimal_values"]
-    )  # same datasets
+    assert metrics["policy"]["optimal_values"] == metrics["full"]["optimal_values"]  # same data
     (claim,) = claims
+    assert not claim.reproduced  # the value-based cell is missing
+    dec = bandit_error.decompositions(cfg, metrics)
     ff = sum(metrics["full"]["test_values"]) / 2
     pb = sum(metrics["policy"]["test_values"]) / 2
-    assert claim.evidence["policy_bandit_mean"] == pytest.approx(ff - pb, abs=1e-6)
+    assert dec["policy"]["bandit_mean"] == pytest.approx(ff - pb, abs=1e-6)
     assert plots and plots[0].exists()
+
+
+def test_error_claim_from_numbers():
+    cfg = bandit_error.make_config("quick")
+    opt = [0.6, 0.5]
+    metrics = {
+        "full": {"test_values": [0.58, 0.49], "optimal_values": opt},
+        "policy": {"test_values": [0.3, 0.3], "optimal_values": opt},
+        "value": {"test_values": [0.58, 0.48], "optimal_values": opt},
+    }
+    (claim,) = bandit_error.claims(cfg, metrics)
+    assert claim.reproduced
+    assert claim.evidence["policy_bandit_mean"] == pytest.approx(0.235)
+    assert claim.evidence["value_bandit_mean"] == pytest.approx(0.005)
+    metrics["value"]["test_values"] = [0.4, 0.4]
+    assert not bandit_error.claims(cfg, metrics)[0].reproduced
 
 
 def test_classification_tiny(tmp_path):
     cfg = replace(
         bandit_classification.make_config("quick"),
         num_train=100,
-        learners=("full", "value", "policy-stable"),
+        learners=("full", "value"),
         num_test=50,
         dataset="sklearn",
         learner=LearnerConfig(
@@ -92,7 +108,7 @@ def test_classification_tiny(tmp_path):
         ),
     )
     metrics, claims, plots = _run(bandit_classification.EXPERIMENT, cfg, tmp_path)
-    assert len(metrics) == 6
+    assert len(metrics) == 4
     assert metrics["handcrafted-full"]["test_values"] == metrics["uniform-full"]["test_values"]
     assert metrics["handcrafted-value"]["behaviour_error"] == pytest.approx(0.49, abs=0.01)
     assert [c.id for c in claims] == [
@@ -100,9 +116,10 @@ def test_classification_tiny(tmp_path):
         "handcrafted-bandit-error-ordering",
         "handcrafted-stable-close-to-value",
     ]
-    assert not claims[0].reproduced  # the unstable learner's cells are missing
-    gap = claims[2].evidence["stable_minus_value_bandit"]
-    assert claims[2].reproduced == (abs(gap) <= cfg.close_tol)
+    assert not any(c.reproduced for c in claims)  # the policy learners' cells are missing
+    dec = bandit_classification.decompositions(cfg, metrics, "uniform")
+    want = metrics["uniform-full"]["test_values"][0] - metrics["uniform-value"]["test_values"][0]
+    assert dec["value"]["bandit_mean"] == pytest.approx(want, abs=1e-6)
     assert (tmp_path / "data_source.txt").exists()
     assert len(plots) == 4
 

@@ -19,6 +19,9 @@ _BUILTIN: dict[str, str] = {
     "agents-sanity": "frugalrl.experiments.agents_sanity",
     "gridworld-warmstart": "frugalrl.experiments.gridworld_warmstart",
     "gridworld-exploration": "frugalrl.experiments.gridworld_exploration",
+    "bandit-stability": "frugalrl.experiments.bandit_stability",
+    "bandit-error": "frugalrl.experiments.bandit_error",
+    "bandit-classification": "frugalrl.experiments.bandit_classification",
     "_selftest": "frugalrl.runner._selftest",
 }
 
