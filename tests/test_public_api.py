@@ -16,6 +16,7 @@ SUBPACKAGES = [
     "frugalrl.explore",
     "frugalrl.envs",
     "frugalrl.loop",
+    "frugalrl.offline",
 ]
 
 

@@ -90,6 +90,9 @@ def test_bad_inputs_exit_2_with_one_line(tmp_path, monkeypatch, capsys):
         == 2
     )
     assert "run:" in capsys.readouterr().err
+    argv = ["offline", "train", "--data", str(junk), "--algo", "onestep-revkl", "--alpha", "-1"]
+    assert run(argv, monkeypatch) == 2
+    assert "--alpha: must be positive" in capsys.readouterr().err
     with pytest.raises(SystemExit) as exc:
         run(["offline", "train", "--data", str(junk), "--algo", "nope"], monkeypatch)
     assert exc.value.code == 2

@@ -25,7 +25,7 @@ class _Parser(argparse.ArgumentParser):
 
 def build_parser() -> argparse.ArgumentParser:
     """Build the full argument parser with every subcommand registered."""
-    from frugalrl.cli import represent_cmd, run_cmds, train_cmd
+    from frugalrl.cli import offline_cmd, represent_cmd, run_cmds, train_cmd
 
     parser = _Parser(
         prog="frugalrl",
@@ -36,6 +36,7 @@ def build_parser() -> argparse.ArgumentParser:
     run_cmds.register(sub)
     represent_cmd.register(sub)
     train_cmd.register(sub)
+    offline_cmd.register(sub)
     return parser
 
 

@@ -29,6 +29,10 @@ def _hidden(text: str) -> tuple[int, ...]:
     return out
 
 
+_OPTION = {"temperature": "tau", "pi_steps": "steps", "normalize_obs": "normalize"}
+"""Config field -> the CLI option that sets it (for error messages)."""
+
+
 def register(sub: Any) -> None:
     """Add ``offline train`` and ``offline evaluate`` to the ``frugalrl`` parser."""
     from frugalrl.offline.drivers import ALGOS
@@ -77,7 +81,6 @@ def _train(args: argparse.Namespace) -> int:
     out = Path(args.out or f"runs/offline-{args.algo}")
     if (out / "agent.json").exists() and not args.force:
         raise InputError(f"--out: {out} already holds a trained agent; pass --force to replace it")
-    ds = load_dataset(args.data, format=args.format, rescale_actions=bool(args.rescale_actions))
     overrides: dict[str, Any] = {}
     for opt, field in (("alpha", "alpha"), ("M", "M"), ("tau", "temperature"),
                        ("steps", "pi_steps"), ("bc_steps", "bc_steps"), ("q_steps", "q_steps"),
@@ -90,7 +93,10 @@ def _train(args: argparse.Namespace) -> int:
     try:
         agent = OfflineAgent(args.algo, preset=args.preset, seed=args.seed, **overrides)
     except InputError as err:  # name the CLI option rather than the config field
-        raise InputError(f"--{str(err).split(':', 1)[0].replace('_', '-')}: {err}") from None
+        field, _, rest = str(err).partition(":")
+        option = _OPTION.get(field, field.replace("_", "-"))
+        raise InputError(f"--{option}:{rest}") from None
+    ds = load_dataset(args.data, format=args.format, rescale_actions=bool(args.rescale_actions))
     print(
         f"{args.algo}: {ds.size} steps, {ds.num_episodes} episodes, obs {ds.obs_dim}, "
         f"act {ds.act_dim} from {args.data}"

@@ -22,6 +22,7 @@ _BUILTIN: dict[str, str] = {
     "bandit-stability": "frugalrl.experiments.bandit_stability",
     "bandit-error": "frugalrl.experiments.bandit_error",
     "bandit-classification": "frugalrl.experiments.bandit_classification",
+    "offline-gridworld": "frugalrl.experiments.offline_gridworld",
     "_selftest": "frugalrl.runner._selftest",
 }
 

@@ -1,0 +1,227 @@
+"""A d3rlpy-like front door: ``OfflineAgent(algo).fit(dataset)``, ``predict``, save/load.
+
+The class only holds state at the edge (a :class:`~frugalrl.offline.drivers.FitResult`,
+the config, observation statistics); the work is the pure functions of
+:mod:`frugalrl.offline.drivers`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import io
+import os
+from pathlib import Path
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from frugalrl.core.errors import InputError
+from frugalrl.core.io import atomic_write_bytes, atomic_write_json, read_json
+from frugalrl.offline.bc import PolicyConfig
+from frugalrl.offline.dataset import OfflineDataset
+from frugalrl.offline.drivers import FitResult, OfflineConfig, act, fit, make_config
+from frugalrl.offline.fqe import QConfig
+
+_NETS = ("beta", "q_beta", "policy", "q")
+
+
+def _config_from_json(d: dict[str, Any]) -> OfflineConfig:
+    d = dict(d)
+    d["policy"] = PolicyConfig(**{**d["policy"], "hidden": tuple(d["policy"]["hidden"])})
+    d["q"] = QConfig(**{**d["q"], "hidden": tuple(d["q"]["hidden"])})
+    return OfflineConfig(**d)
+
+
+class OfflineAgent:
+    """An offline RL agent trained on a fixed dataset (thesis ch. 7).
+
+    Args:
+      algo: ``bc``, ``onestep-easybcq``, ``onestep-revkl``, ``onestep-expweight``,
+        ``multistep-revkl``, ``iterative-revkl`` (and the ``-expweight`` variants).
+      preset: ``"quick"`` (seconds to minutes on a CPU) or ``"paper"`` (App. 7.C).
+      seed: seed of every network initialisation and minibatch.
+      config: a full :class:`OfflineConfig` instead of ``algo``/``preset``/overrides.
+      **overrides: :class:`OfflineConfig` fields, e.g. ``alpha=0.3``, ``pi_steps=1000``.
+    """
+
+    def __init__(
+        self,
+        algo: str = "onestep-revkl",
+        *,
+        preset: str = "quick",
+        seed: int = 0,
+        config: OfflineConfig | None = None,
+        **overrides: Any,
+    ) -> None:
+        self.config = config if config is not None else make_config(algo, preset, **overrides)
+        self.algo = algo
+        self.seed = int(seed)
+        self.result: FitResult | None = None
+        self.obs_mean: np.ndarray | None = None
+        self.obs_std: np.ndarray | None = None
+        self.obs_dim: int | None = None
+        self.act_dim: int | None = None
+        self._key = jax.random.PRNGKey(self.seed + 1)
+
+    def fit(self, dataset: OfflineDataset, *, progress: Any = None) -> OfflineAgent:
+        """Train on ``dataset`` (normalising observations first if the config says).
+
+        Args:
+          dataset: the logged data.
+          progress: optional ``(phase, done, total)`` callback.
+
+        Returns:
+          ``self``.
+        """
+        if not isinstance(dataset, OfflineDataset):
+            raise InputError(
+                "dataset: expected an OfflineDataset (see frugalrl.offline.load_dataset)"
+            )
+        if self.config.normalize_obs:
+            dataset = dataset.normalized()
+            self.obs_mean = np.asarray(dataset.metadata["obs_mean"], np.float32)
+            self.obs_std = np.asarray(dataset.metadata["obs_std"], np.float32)
+        self.obs_dim, self.act_dim = dataset.obs_dim, dataset.act_dim
+        self.result = fit(jax.random.PRNGKey(self.seed), dataset, self.config, progress)
+        return self
+
+    @property
+    def history(self) -> list[dict[str, Any]]:
+        """Mean losses per chunk of training (empty before :meth:`fit`)."""
+        return [] if self.result is None else self.result.history
+
+    def _obs(self, obs: Any) -> tuple[jax.Array, bool]:
+        if self.result is None:
+            raise InputError("agent: not trained; call fit() or load() first")
+        x = np.asarray(obs, np.float32)
+        single = x.ndim == 1
+        x = x[None] if single else x
+        if x.ndim != 2 or x.shape[1] != self.obs_dim:
+            raise InputError(
+                f"obs: expected shape (B, {self.obs_dim}) or ({self.obs_dim},), got {np.shape(obs)}"
+            )
+        if not np.all(np.isfinite(x)):
+            raise InputError("obs: contains NaN/inf")
+        if self.obs_mean is not None and self.obs_std is not None:
+            x = (x - self.obs_mean) / self.obs_std
+        return jnp.asarray(x), single
+
+    def predict(self, obs: Any) -> np.ndarray:
+        """Deterministic actions (the policy mean; Easy BCQ's argmax over M samples).
+
+        Args:
+          obs: ``(obs_dim,)`` or ``(B, obs_dim)`` raw observations.
+
+        Returns:
+          Actions in ``[-1, 1]``, ``(act_dim,)`` or ``(B, act_dim)``.
+        """
+        x, single = self._obs(obs)
+        assert self.result is not None
+        self._key, k = jax.random.split(self._key)
+        a = np.asarray(act(self.result, x, self.config, k, deterministic=True))
+        return a[0] if single else a
+
+    def sample_action(self, obs: Any, key: jax.Array | None = None) -> np.ndarray:
+        """Stochastic actions from the policy (a key is drawn internally when not given)."""
+        x, single = self._obs(obs)
+        assert self.result is not None
+        if key is None:
+            self._key, key = jax.random.split(self._key)
+        a = np.asarray(act(self.result, x, self.config, key, deterministic=False))
+        return a[0] if single else a
+
+    def save(self, path: str | os.PathLike[str]) -> Path:
+        """Write ``agent.json`` and ``params.npz`` into the folder ``path`` (atomically)."""
+        if self.result is None:
+            raise InputError("agent: nothing to save; call fit() first")
+        out = Path(path)
+        arrays: dict[str, np.ndarray] = {}
+        for net in _NETS:
+            params = getattr(self.result, net)
+            for i, layer in enumerate(params or []):
+                for name, value in layer.items():
+                    arrays[f"{net}/{i}/{name}"] = np.asarray(value)
+        buf = io.BytesIO()
+        np.savez(buf, **arrays)  # type: ignore[arg-type]
+        atomic_write_bytes(out / "params.npz", buf.getvalue())
+        meta = {
+            "algo": self.algo,
+            "seed": self.seed,
+            "config": dataclasses.asdict(self.config),
+            "obs_dim": self.obs_dim,
+            "act_dim": self.act_dim,
+            "obs_mean": None if self.obs_mean is None else self.obs_mean.tolist(),
+            "obs_std": None if self.obs_std is None else self.obs_std.tolist(),
+        }
+        atomic_write_json(out / "agent.json", meta)
+        return out
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str]) -> OfflineAgent:
+        """Restore an agent written by :meth:`save`."""
+        p = Path(path)
+        if not (p / "agent.json").is_file() or not (p / "params.npz").is_file():
+            raise InputError(f"run: {path} holds no agent.json/params.npz (not a saved agent)")
+        meta = read_json(p / "agent.json")
+        agent = cls(meta["algo"], seed=meta["seed"], config=_config_from_json(meta["config"]))
+        with np.load(p / "params.npz") as z:
+            nets: dict[str, list[dict[str, jax.Array]]] = {}
+            for key in z.files:
+                net, i, name = key.split("/")
+                layers = nets.setdefault(net, [])
+                while len(layers) <= int(i):
+                    layers.append({})
+                layers[int(i)][name] = jnp.asarray(z[key])
+        agent.result = FitResult(
+            nets.get("beta"), nets.get("q_beta"), nets.get("policy"), nets.get("q"), []
+        )
+        agent.obs_dim, agent.act_dim = meta["obs_dim"], meta["act_dim"]
+        if meta["obs_mean"] is not None:
+            agent.obs_mean = np.asarray(meta["obs_mean"], np.float32)
+            agent.obs_std = np.asarray(meta["obs_std"], np.float32)
+        return agent
+
+
+def evaluate_policy(
+    agent: OfflineAgent, env_id: str, episodes: int = 10, seed: int = 0
+) -> np.ndarray:
+    """Undiscounted returns of ``agent.predict`` in ``env_id`` (SPEC §5: 100 in the paper).
+
+    Args:
+      agent: a trained agent.
+      env_id: Gymnasium/frugalrl id whose spaces match the training data.
+      episodes: number of episodes.
+      seed: seed of the first reset (episode ``i`` uses ``seed + i``).
+
+    Returns:
+      ``(episodes,)`` returns.
+
+    Raises:
+      InputError: the env's observation or action size differs from the data's.
+    """
+    if episodes < 1:
+        raise InputError(f"episodes: must be >= 1, got {episodes}")
+    from frugalrl.offline.generate import _make
+
+    env = _make(env_id, seed)
+    obs_dim = int(np.prod(env.observation_space.shape))
+    act_dim = int(np.prod(env.action_space.shape or (0,)))
+    if obs_dim != agent.obs_dim or act_dim != agent.act_dim:
+        env.close()
+        raise InputError(
+            f"env: {env_id} has obs_dim {obs_dim}, act_dim {act_dim}; the agent was trained on "
+            f"obs_dim {agent.obs_dim}, act_dim {agent.act_dim}"
+        )
+    returns = []
+    for i in range(episodes):
+        obs, _ = env.reset(seed=seed + i)
+        total, done = 0.0, False
+        while not done:
+            obs, r, term, trunc, _ = env.step(agent.predict(obs))
+            total += float(r)
+            done = bool(term or trunc)
+        returns.append(total)
+    env.close()
+    return np.asarray(returns)

@@ -1,0 +1,509 @@
+"""One-step, multi-step and iterative drivers of the OAMPI template (Alg. 3, App. 7.C).
+
+All three share the same pieces: behaviour cloning ``beta_hat``, fitted Q evaluation
+(eq. 7.2) and one improvement operator (:mod:`frugalrl.offline.operators`), and are
+warm-started from the same ``beta_hat`` and ``Q^beta`` (SARSA with the logged next
+action):
+
+- **one-step** (K = 1): improve once against ``Q^beta``;
+- **multi-step**: ``K`` times (5): ``pi_steps / K`` policy steps against the current Q,
+  then ``multi_q_steps`` off-policy FQE steps for the new policy (next action sampled
+  from it), warm-starting both networks;
+- **iterative** (actor-critic): for each policy step, ``iterative_q_per_pi`` (2)
+  off-policy Q steps.
+
+Every phase is one jitted ``lax.scan`` over ``log_every`` gradient steps; minibatches
+are drawn inside it with explicit keys, so the same key gives the same numbers.
+"""
+
+from __future__ import annotations
+
+import functools
+from collections.abc import Callable
+from dataclasses import dataclass, field, fields, replace
+from typing import Any, NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import optax
+
+from frugalrl.core.errors import InputError
+from frugalrl.offline.bc import (
+    PolicyConfig,
+    TrainState,
+    adam,
+    bc_loss,
+    new_state,
+    policy_init,
+    policy_log_prob,
+    policy_mode,
+    policy_sample,
+)
+from frugalrl.offline.dataset import OfflineDataset
+from frugalrl.offline.fqe import QConfig, fqe_loss, q_apply, q_init, soft_update, td_target
+from frugalrl.offline.operators import (
+    OPERATORS,
+    easy_bcq_select,
+    exp_weighted_loss,
+    exp_weights,
+    reverse_kl_loss,
+)
+
+DRIVERS = ("bc", "onestep", "multistep", "iterative")
+
+ALGOS: dict[str, tuple[str, str]] = {
+    "bc": ("bc", "bc"),
+    "onestep-easybcq": ("onestep", "easybcq"),
+    "onestep-revkl": ("onestep", "revkl"),
+    "onestep-expweight": ("onestep", "expweight"),
+    "multistep-revkl": ("multistep", "revkl"),
+    "multistep-expweight": ("multistep", "expweight"),
+    "iterative-revkl": ("iterative", "revkl"),
+    "iterative-expweight": ("iterative", "expweight"),
+}
+"""Algorithm names (CLI ``--algo``) -> (driver, operator)."""
+
+SWEEPS: dict[str, tuple[str, tuple[float, ...]]] = {
+    "revkl": ("alpha", (0.03, 0.1, 0.3, 1.0, 3.0, 10.0)),
+    "easybcq": ("M", (2, 5, 10, 20, 50, 100)),
+    "expweight": ("temperature", (0.1, 0.3, 1.0, 3.0, 10.0, 30.0)),
+}
+"""Table 7.3: the hyperparameter each operator is tuned over, and its set."""
+
+
+@dataclass(frozen=True)
+class OfflineConfig:
+    """Everything one offline run needs (App. 7.C; defaults = the paper preset)."""
+
+    driver: str = "onestep"
+    """``bc``, ``onestep``, ``multistep`` or ``iterative``."""
+    operator: str = "revkl"
+    """``bc``, ``easybcq`` (one-step only), ``revkl`` or ``expweight``."""
+    alpha: float = 1.0
+    """Reverse-KL strength (eq. 7.4; Table 7.3 sweeps 0.03..10)."""
+    M: int = 10
+    """Easy BCQ candidates (eq. 7.3; Table 7.3 sweeps 2..100)."""
+    temperature: float = 1.0
+    """Exp-weighted imitation tau (eq. 7.5; Table 7.3 sweeps 0.1..30)."""
+    n_samples: int = 10
+    """Samples per state for the KL estimate and for V_hat."""
+    weight_clip: float = 100.0
+    """Upper clip of the exp-weights."""
+    policy: PolicyConfig = field(default_factory=PolicyConfig)
+    """Policy network (2x1024, truncated normal)."""
+    q: QConfig = field(default_factory=QConfig)
+    """Q network and FQE settings (gamma 0.99, tau 0.005 every 2 steps)."""
+    lr: float = 1e-4
+    """Adam learning rate of every network."""
+    batch_size: int = 512
+    """Minibatch size."""
+    bc_steps: int = 500_000
+    """Behaviour-cloning steps for beta_hat."""
+    q_steps: int = 2_000_000
+    """SARSA FQE steps for Q^beta."""
+    pi_steps: int = 100_000
+    """Policy steps (in total, for every driver)."""
+    multi_iterations: int = 5
+    """Multi-step: improvement steps K (each pi_steps / K policy steps)."""
+    multi_q_steps: int = 200_000
+    """Multi-step: off-policy FQE steps after each improvement."""
+    iterative_q_per_pi: int = 2
+    """Iterative: Q steps per policy step."""
+    normalize_obs: bool = False
+    """Standardise observations with the dataset's statistics."""
+    log_every: int = 1000
+    """Gradient steps per jitted chunk (and per history row)."""
+
+    def __post_init__(self) -> None:
+        if self.driver not in DRIVERS:
+            raise InputError(f"driver: expected one of {DRIVERS}, got {self.driver!r}")
+        if self.operator not in OPERATORS:
+            raise InputError(f"operator: expected one of {OPERATORS}, got {self.operator!r}")
+        if self.operator == "easybcq" and self.driver != "onestep":
+            raise InputError("operator: easybcq is defined for the one-step driver only")
+        if (self.driver == "bc") != (self.operator == "bc"):
+            raise InputError("operator: bc goes with driver bc (and only with it)")
+        for name in ("M", "n_samples", "batch_size", "log_every", "multi_iterations"):
+            if getattr(self, name) < 1:
+                raise InputError(f"{name}: must be >= 1, got {getattr(self, name)}")
+        for name in ("bc_steps", "q_steps", "pi_steps", "multi_q_steps", "iterative_q_per_pi"):
+            if getattr(self, name) < 0:
+                raise InputError(f"{name}: must be >= 0, got {getattr(self, name)}")
+        for name in ("alpha", "temperature", "lr", "weight_clip"):
+            if not getattr(self, name) > 0:
+                raise InputError(f"{name}: must be positive, got {getattr(self, name)}")
+
+
+@dataclass(frozen=True)
+class StepConfig:
+    """The part of :class:`OfflineConfig` one gradient step depends on.
+
+    The jitted phases take this (hashable, static) instead of the whole config, so runs
+    that differ only in step counts or driver reuse the compiled programs.
+    """
+
+    operator: str
+    """Improvement operator."""
+    alpha: float
+    """Reverse-KL strength."""
+    temperature: float
+    """Exp-weight temperature."""
+    n_samples: int
+    """Samples per state."""
+    weight_clip: float
+    """Exp-weight clip."""
+    policy: PolicyConfig
+    """Policy network."""
+    q: QConfig
+    """Q network."""
+    lr: float
+    """Adam learning rate."""
+    batch_size: int
+    """Minibatch size."""
+    iterative_q_per_pi: int
+    """Q steps per policy step (iterative driver)."""
+
+
+def step_config(cfg: OfflineConfig, improves: bool = True) -> StepConfig:
+    """The :class:`StepConfig` of ``cfg``.
+
+    Args:
+      cfg: the full config.
+      improves: ``False`` for phases without a policy-improvement step (BC, FQE): the
+        operator's fields are then set to fixed values so those phases compile once for
+        every operator and hyperparameter.
+    """
+    if not improves:
+        return StepConfig("bc", 1.0, 1.0, 1, 1.0, cfg.policy, cfg.q, cfg.lr, cfg.batch_size, 1)
+    return StepConfig(
+        operator=cfg.operator,
+        alpha=cfg.alpha,
+        temperature=cfg.temperature,
+        n_samples=cfg.n_samples,
+        weight_clip=cfg.weight_clip,
+        policy=cfg.policy,
+        q=cfg.q,
+        lr=cfg.lr,
+        batch_size=cfg.batch_size,
+        iterative_q_per_pi=cfg.iterative_q_per_pi,
+    )
+
+
+_QUICK = {
+    "policy": PolicyConfig(hidden=(256, 256)),
+    "q": QConfig(hidden=(256, 256)),
+    "batch_size": 256,
+    "bc_steps": 5_000,
+    "q_steps": 10_000,
+    "pi_steps": 2_000,
+    "multi_q_steps": 2_000,
+    "log_every": 500,
+}
+
+
+def make_config(algo: str, preset: str = "quick", **overrides: Any) -> OfflineConfig:
+    """The config of a named algorithm in a preset, with overrides.
+
+    Args:
+      algo: a key of :data:`ALGOS` (e.g. ``"onestep-revkl"``).
+      preset: ``"paper"`` (App. 7.C: beta 500k, Q 2M, pi 100k steps, 2x1024, batch 512)
+        or ``"quick"`` (2x256, batch 256, 5k/10k/2k steps, multi-step 5 x (400 pi +
+        2k Q)).
+      **overrides: any :class:`OfflineConfig` field (``alpha=0.3``, ``pi_steps=...``);
+        ``hidden=(64, 64)`` sets both networks' widths.
+
+    Returns:
+      The config.
+    """
+    if algo not in ALGOS:
+        raise InputError(f"algo: expected one of {sorted(ALGOS)}, got {algo!r}")
+    if preset not in ("paper", "quick"):
+        raise InputError(f"preset: expected 'paper' or 'quick', got {preset!r}")
+    driver, op = ALGOS[algo]
+    base: dict[str, Any] = dict(_QUICK) if preset == "quick" else {}
+    hidden = overrides.pop("hidden", None)
+    names = {f.name for f in fields(OfflineConfig)}
+    unknown = sorted(set(overrides) - names)
+    if unknown:
+        raise InputError(f"{unknown[0]}: not an OfflineConfig field")
+    cfg = OfflineConfig(driver=driver, operator=op, **{**base, **overrides})
+    if hidden is not None:
+        hidden = tuple(int(h) for h in hidden)
+        cfg = replace(
+            cfg, policy=replace(cfg.policy, hidden=hidden), q=replace(cfg.q, hidden=hidden)
+        )
+    return cfg
+
+
+def device_data(ds: OfflineDataset) -> dict[str, jax.Array]:
+    """The dataset as device arrays plus the index sets each phase samples from.
+
+    ``bc_idx``: every step; ``sarsa_idx``: steps with a logged next action or a terminal;
+    ``pi_idx``: steps with a known next state or a terminal (see
+    :class:`~frugalrl.offline.dataset.OfflineDataset`).
+    """
+    next_act, _ = ds.next_actions()
+    sarsa = np.flatnonzero(ds.td_mask(sarsa=True))
+    pi = np.flatnonzero(ds.td_mask(sarsa=False))
+    if sarsa.size == 0 or pi.size == 0:
+        raise InputError("data: no transition usable for a TD target (every step a time-out?)")
+    return {
+        "obs": jnp.asarray(ds.observations),
+        "act": jnp.asarray(ds.actions),
+        "rew": jnp.asarray(ds.rewards),
+        "next_obs": jnp.asarray(ds.next_observations),
+        "next_act": jnp.asarray(next_act),
+        "terminal": jnp.asarray(ds.terminals, jnp.float32),
+        "bc_idx": jnp.arange(ds.size),
+        "sarsa_idx": jnp.asarray(sarsa),
+        "pi_idx": jnp.asarray(pi),
+    }
+
+
+def sample_batch(key: jax.Array, data: dict[str, jax.Array], index: str, size: int):
+    """A uniform minibatch (with replacement) of the steps in ``data[index]``."""
+    idx = data[index]
+    i = idx[jax.random.randint(key, (size,), 0, idx.shape[0])]
+    return {k: data[k][i] for k in ("obs", "act", "rew", "next_obs", "next_act", "terminal")}
+
+
+def _apply(st: TrainState, grads: Any, opt: optax.GradientTransformation) -> TrainState:
+    upd, opt_state = opt.update(grads, st.opt_state, st.params)
+    return st._replace(
+        params=optax.apply_updates(st.params, upd), opt_state=opt_state, step=st.step + 1
+    )
+
+
+def bc_update(st: TrainState, batch: dict, cfg: StepConfig):
+    """One behaviour-cloning step; returns ``(state, info)``."""
+    g, info = jax.grad(bc_loss, has_aux=True)(st.params, batch["obs"], batch["act"], cfg.policy)
+    return _apply(st, g, adam(cfg.lr)), info
+
+
+def fqe_update(st: TrainState, batch: dict, key: jax.Array, cfg: StepConfig, pi_params: Any):
+    """One FQE step (eq. 7.2): SARSA when ``pi_params`` is ``None``, else a' ~ pi."""
+    if pi_params is None:
+        a_next = batch["next_act"]
+    else:
+        a_next = policy_sample(key, pi_params, batch["next_obs"], cfg.policy)
+    y = td_target(
+        batch["rew"], batch["terminal"], q_apply(st.target, batch["next_obs"], a_next), cfg.q.gamma
+    )
+    g, info = jax.grad(fqe_loss, has_aux=True)(st.params, batch["obs"], batch["act"], y)
+    st = _apply(st, g, adam(cfg.lr))
+    do = st.step % cfg.q.target_every == 0
+    return st._replace(target=soft_update(st.target, st.params, cfg.q.tau, do)), info
+
+
+def policy_loss(params, batch, key, cfg: StepConfig, q_params, beta_params):
+    """The improvement loss of ``cfg.operator`` (revkl eq. 7.4 or expweight eq. 7.5)."""
+    obs = batch["obs"]
+    if cfg.operator == "revkl":
+        a = policy_sample(key, params, obs, cfg.policy, n=cfg.n_samples)
+        q = q_apply(q_params, obs, a)
+        lp = policy_log_prob(params, obs, a, cfg.policy)
+        lb = policy_log_prob(beta_params, obs, a, cfg.policy)
+        return reverse_kl_loss(q, lp, lb, cfg.alpha)
+    a_b = policy_sample(key, beta_params, obs, cfg.policy, n=cfg.n_samples)
+    w = exp_weights(q_apply(q_params, obs, batch["act"]), q_apply(q_params, obs, a_b),
+                    cfg.temperature, cfg.weight_clip)  # fmt: skip
+    return exp_weighted_loss(policy_log_prob(params, obs, batch["act"], cfg.policy), w)
+
+
+def policy_update(st: TrainState, batch, key, cfg: StepConfig, q_params, beta_params):
+    """One policy-improvement step; returns ``(state, info)``."""
+    g, info = jax.grad(policy_loss, has_aux=True)(st.params, batch, key, cfg, q_params, beta_params)
+    return _apply(st, g, adam(cfg.lr)), info
+
+
+def _scan(step: Callable, carry: Any, key: jax.Array, n: int):
+    carry, infos = jax.lax.scan(step, carry, jax.random.split(key, n))
+    return carry, jax.tree.map(jnp.mean, infos)
+
+
+@functools.partial(jax.jit, static_argnames=("cfg", "n"))
+def bc_phase(st, data, key, cfg: StepConfig, n: int):
+    """``n`` behaviour-cloning steps in one ``lax.scan``."""
+
+    def step(s, k):
+        return bc_update(s, sample_batch(k, data, "bc_idx", cfg.batch_size), cfg)
+
+    return _scan(step, st, key, n)
+
+
+@functools.partial(jax.jit, static_argnames=("cfg", "n"))
+def sarsa_phase(st, data, key, cfg: StepConfig, n: int):
+    """``n`` SARSA FQE steps for ``Q^beta`` (logged next actions)."""
+
+    def step(s, k):
+        return fqe_update(s, sample_batch(k, data, "sarsa_idx", cfg.batch_size), k, cfg, None)
+
+    return _scan(step, st, key, n)
+
+
+@functools.partial(jax.jit, static_argnames=("cfg", "n"))
+def fqe_phase(st, data, key, pi_params, cfg: StepConfig, n: int):
+    """``n`` off-policy FQE steps for ``Q^pi`` (next actions sampled from ``pi``)."""
+
+    def step(s, k):
+        kb, ka = jax.random.split(k)
+        return fqe_update(s, sample_batch(kb, data, "pi_idx", cfg.batch_size), ka, cfg, pi_params)
+
+    return _scan(step, st, key, n)
+
+
+@functools.partial(jax.jit, static_argnames=("cfg", "n"))
+def improve_phase(st, data, key, q_params, beta_params, cfg: StepConfig, n: int):
+    """``n`` policy-improvement steps against a fixed Q."""
+
+    def step(s, k):
+        kb, ka = jax.random.split(k)
+        batch = sample_batch(kb, data, "bc_idx", cfg.batch_size)
+        return policy_update(s, batch, ka, cfg, q_params, beta_params)
+
+    return _scan(step, st, key, n)
+
+
+@functools.partial(jax.jit, static_argnames=("cfg", "n"))
+def iterative_phase(carry, data, key, beta_params, cfg: StepConfig, n: int):
+    """``n`` iterations of 1 policy step then ``iterative_q_per_pi`` off-policy Q steps."""
+
+    def step(c, k):
+        pi_st, q_st = c
+        kb, ka, kq = jax.random.split(k, 3)
+        batch = sample_batch(kb, data, "bc_idx", cfg.batch_size)
+        pi_st, info = policy_update(pi_st, batch, ka, cfg, q_st.params, beta_params)
+        for kk in jax.random.split(kq, cfg.iterative_q_per_pi):
+            k1, k2 = jax.random.split(kk)
+            qb = sample_batch(k1, data, "pi_idx", cfg.batch_size)
+            q_st, qinfo = fqe_update(q_st, qb, k2, cfg, pi_st.params)
+            info = {**info, **qinfo}
+        return (pi_st, q_st), info
+
+    return _scan(step, carry, key, n)
+
+
+class FitResult(NamedTuple):
+    """What :func:`fit` returns.
+
+    Attributes:
+      beta: behaviour-cloned policy parameters.
+      q_beta: ``Q^beta`` parameters (``None`` for BC).
+      policy: the final policy parameters (``beta`` for BC and Easy BCQ).
+      q: the final Q parameters (``q_beta`` for one-step).
+      history: one dict per chunk: ``phase``, ``step`` and the mean losses.
+    """
+
+    beta: Any
+    q_beta: Any
+    policy: Any
+    q: Any
+    history: list[dict[str, Any]]
+
+
+Progress = Callable[[str, int, int], None]
+
+
+def _run_phase(name, fn, carry, key, total, cfg, history, progress, *args):
+    done = 0
+    static = step_config(cfg, improves=fn in (improve_phase, iterative_phase))
+    while done < total:
+        n = min(cfg.log_every, total - done)
+        key, k = jax.random.split(key)
+        carry, info = fn(carry, *args[:1], k, *args[1:], cfg=static, n=n)
+        done += n
+        history.append({"phase": name, "step": done, **{k: float(v) for k, v in info.items()}})
+        if progress is not None:
+            progress(name, done, total)
+    return carry
+
+
+def fit(
+    key: jax.Array, dataset: OfflineDataset, cfg: OfflineConfig, progress: Progress | None = None
+) -> FitResult:
+    """Train ``beta_hat``, ``Q^beta`` and the driver's policy on ``dataset`` (Alg. 3).
+
+    Args:
+      key: PRNG key (split once per network and phase).
+      dataset: the logged data (already normalised if wanted).
+      cfg: the config (see :func:`make_config`).
+      progress: optional ``(phase, done, total)`` callback after each chunk.
+
+    Returns:
+      The :class:`FitResult`.
+    """
+    data = device_data(dataset)
+    k_bi, k_qi, k_b, k_q, k_pi = jax.random.split(key, 5)
+    opt = adam(cfg.lr)
+    hist: list[dict[str, Any]] = []
+    beta = new_state(policy_init(k_bi, dataset.obs_dim, dataset.act_dim, cfg.policy), opt)
+    beta = _run_phase("bc", bc_phase, beta, k_b, cfg.bc_steps, cfg, hist, progress, data)
+    if cfg.driver == "bc":
+        return FitResult(beta.params, None, beta.params, None, hist)
+    q = new_state(q_init(k_qi, dataset.obs_dim, dataset.act_dim, cfg.q), opt, target=True)
+    q = _run_phase("q_beta", sarsa_phase, q, k_q, cfg.q_steps, cfg, hist, progress, data)
+    q_beta = q.params
+    if cfg.operator == "easybcq":
+        return FitResult(beta.params, q_beta, beta.params, q_beta, hist)
+    pi = new_state(jax.tree.map(jnp.array, beta.params), opt)
+    if cfg.driver == "onestep":
+        pi = _run_phase("pi", improve_phase, pi, k_pi, cfg.pi_steps, cfg, hist, progress,
+                        data, q_beta, beta.params)  # fmt: skip
+    elif cfg.driver == "multistep":
+        per = cfg.pi_steps // cfg.multi_iterations
+        for i, k in enumerate(jax.random.split(k_pi, cfg.multi_iterations)):
+            k1, k2 = jax.random.split(k)
+            pi = _run_phase(f"pi_{i + 1}", improve_phase, pi, k1, per, cfg, hist, progress,
+                            data, q.params, beta.params)  # fmt: skip
+            q = _run_phase(f"q_{i + 1}", _fqe_for(pi.params), q, k2, cfg.multi_q_steps, cfg,
+                           hist, progress, data)  # fmt: skip
+    else:
+        pi, q = _run_phase("iterative", iterative_phase, (pi, q), k_pi, cfg.pi_steps, cfg, hist,
+                           progress, data, beta.params)  # fmt: skip
+    return FitResult(beta.params, q_beta, pi.params, q.params, hist)
+
+
+def _fqe_for(pi_params: Any) -> Callable:
+    def fn(st, data, key, cfg, n):
+        return fqe_phase(st, data, key, pi_params, cfg=cfg, n=n)
+
+    return fn
+
+
+@functools.partial(jax.jit, static_argnames=("cfg", "deterministic"))
+def _act(result, obs, cfg: OfflineConfig, key, deterministic: bool):
+    if cfg.operator == "easybcq":
+        cand = policy_sample(key, result.beta, obs, cfg.policy, n=cfg.M)
+        return easy_bcq_select(cand, q_apply(result.q, obs, cand))
+    if deterministic:
+        return policy_mode(result.policy, obs, cfg.policy)
+    return jnp.clip(policy_sample(key, result.policy, obs, cfg.policy), -1.0, 1.0)
+
+
+def act(
+    result: FitResult,
+    obs: jax.Array,
+    cfg: OfflineConfig,
+    key: jax.Array | None = None,
+    deterministic: bool = True,
+) -> jax.Array:
+    """Actions of the trained policy.
+
+    Args:
+      result: from :func:`fit`.
+      obs: ``(B, obs_dim)`` (normalised like the training data).
+      cfg: the config used to fit.
+      key: PRNG key; required for sampling and for Easy BCQ (its policy is an argmax
+        over ``M`` samples of ``beta_hat``, eq. 7.3, even when ``deterministic``).
+      deterministic: the policy mean (evaluation, SPEC §5) instead of a sample.
+
+    Returns:
+      ``(B, act_dim)`` actions in ``[-1, 1]``.
+    """
+    if key is None and (cfg.operator == "easybcq" or not deterministic):
+        raise InputError("key: Easy BCQ and sampling draw actions; pass a PRNG key")
+    if key is None:
+        key = jax.random.PRNGKey(0)  # unused by the deterministic mean
+    nets = result._replace(history=[])  # the history is not part of the compiled program
+    return _act(nets, jnp.asarray(obs), cfg, key, deterministic)
