@@ -17,6 +17,7 @@ SUBPACKAGES = [
     "frugalrl.envs",
     "frugalrl.loop",
     "frugalrl.offline",
+    "frugalrl.dyne",
 ]
 
 

@@ -39,6 +39,11 @@ FRUGALRL_ENVS: dict[str, EnvEntry] = {
         summary="40x40 exploration grid-world, start lower-left, goal upper-right (App. 3.A)",
         kwargs={"size": 40, "max_episode_steps": 100},
     ),
+    "frugalrl/PointMass-v0": EnvEntry(
+        "frugalrl.envs.pointmass:PointMassEnv",
+        max_episode_steps=100,
+        summary="2-D point mass, qvel = action, frame skip 4, reward -||qpos|| (DynE, SPEC §5)",
+    ),
 }
 """``"frugalrl/NAME-vN" -> EnvEntry``, one line per environment a chapter adds."""
 

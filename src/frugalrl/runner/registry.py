@@ -23,6 +23,7 @@ _BUILTIN: dict[str, str] = {
     "bandit-error": "frugalrl.experiments.bandit_error",
     "bandit-classification": "frugalrl.experiments.bandit_classification",
     "offline-gridworld": "frugalrl.experiments.offline_gridworld",
+    "dyne-exploration": "frugalrl.experiments.dyne_exploration",
     "_selftest": "frugalrl.runner._selftest",
 }
 

@@ -1,0 +1,44 @@
+"""Dynamics-aware embeddings (DynE, thesis ch. 5): a learned k-step action space.
+
+Pipeline: :func:`collect_random_windows` (uniform random policy) -> :func:`train_dyne`
+(eq. 5.1-5.3) -> :func:`train_decoder` (eq. 5.4) -> :func:`save_embedding` /
+:func:`load_embedding` -> :class:`DynEActionWrapper` around any env.
+"""
+
+from frugalrl.dyne.collect import WindowDataset, collect_random_windows
+from frugalrl.dyne.decoder import ActionEmbedding, DecoderConfig, decoder_loss, train_decoder
+from frugalrl.dyne.model import (
+    DynEConfig,
+    DynEModel,
+    dyne_loss,
+    encode_actions,
+    gaussian_nll_per_dim,
+    init_dyne_params,
+    kl_diag_gaussian_std_normal,
+    predict_delta,
+    train_dyne,
+)
+from frugalrl.dyne.storage import check_compatible, load_embedding, save_embedding
+from frugalrl.dyne.wrapper import DynEActionWrapper
+
+__all__ = [
+    "ActionEmbedding",
+    "DecoderConfig",
+    "DynEActionWrapper",
+    "DynEConfig",
+    "DynEModel",
+    "WindowDataset",
+    "check_compatible",
+    "collect_random_windows",
+    "decoder_loss",
+    "dyne_loss",
+    "encode_actions",
+    "gaussian_nll_per_dim",
+    "init_dyne_params",
+    "kl_diag_gaussian_std_normal",
+    "load_embedding",
+    "predict_delta",
+    "save_embedding",
+    "train_decoder",
+    "train_dyne",
+]
