@@ -96,3 +96,37 @@ def test_bad_inputs_exit_2_with_one_line(tmp_path, monkeypatch, capsys):
     with pytest.raises(SystemExit) as exc:
         run(["offline", "train", "--data", str(junk), "--algo", "nope"], monkeypatch)
     assert exc.value.code == 2
+
+
+def test_generate_random_and_medium(tmp_path, monkeypatch, capsys):
+    out = tmp_path / "gen"
+    argv = ["offline", "generate", "--env", "Pendulum-v1", "--kinds", "random,medium",
+            "--sac-steps", "200", "--steps", "300", "--eval-episodes", "1",
+            "--out", str(out)]  # fmt: skip
+    assert run(argv, monkeypatch) == 0
+    printed = capsys.readouterr().out
+    assert "reference returns: random" in printed and "expert" in printed
+    medium = load_d4rl(out / "medium.hdf5")
+    assert medium.size == 300 and medium.metadata["policy"] == "sac-medium"
+    assert medium.metadata["sac_steps"] == 200
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert set(manifest["files"]) == {"random", "medium"}
+    assert run(argv, monkeypatch) == 0  # the second time, both kinds come from the cache
+    assert printed.count("(cached)") == 0 and capsys.readouterr().out.count("(cached)") == 2
+
+
+@pytest.mark.parametrize(
+    ("args", "word"),
+    [
+        (["--env", "Pendulum-v1", "--kinds", "random,bogus"], "bogus"),
+        (["--env", "Nope-v0", "--kinds", "random"], "Nope-v0"),
+        (["--env", "CartPole-v1", "--kinds", "random"], "discrete"),
+        (["--env", "Pendulum-v1", "--kinds", "random", "--steps", "1"], "--steps"),
+        (["--env", "Pendulum-v1", "--kinds", "random", "--eval-episodes", "0"], "--eval-episodes"),
+    ],
+)
+def test_generate_bad_input(args, word, tmp_path, monkeypatch, capsys):
+    code = run(["offline", "generate", *args, "--out", str(tmp_path / "x")], monkeypatch)
+    err = capsys.readouterr().err
+    assert code == 2 and word in err and len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "x" / "random.hdf5").exists()

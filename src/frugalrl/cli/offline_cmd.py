@@ -1,4 +1,4 @@
-"""``frugalrl offline train | evaluate``: offline RL on a user's HDF5 file (thesis ch. 7)."""
+"""``frugalrl offline train | evaluate | generate``: offline RL on HDF5 data (thesis ch. 7)."""
 
 from __future__ import annotations
 
@@ -34,7 +34,7 @@ _OPTION = {"temperature": "tau", "pi_steps": "steps", "normalize_obs": "normaliz
 
 
 def register(sub: Any) -> None:
-    """Add ``offline train`` and ``offline evaluate`` to the ``frugalrl`` parser."""
+    """Add ``offline train``, ``offline evaluate`` and ``offline generate`` to the parser."""
     from frugalrl.offline.drivers import ALGOS
 
     p = sub.add_parser("offline", help="offline RL on a logged HDF5 dataset (D4RL or Minari)")
@@ -70,6 +70,19 @@ def register(sub: Any) -> None:
     e.add_argument("--ref-min", type=float, help="own random-policy return for the score")
     e.add_argument("--ref-max", type=float, help="own expert return for the score")
     e.set_defaults(func=_evaluate)
+    g = osub.add_parser("generate", help="generate D4RL-style datasets locally with SAC")
+    g.add_argument("--env", required=True, help="continuous-action env id, e.g. Hopper-v5")
+    g.add_argument("--kinds", default="random,medium,medium-replay,expert,medium-expert",
+                   help="comma-separated: random, medium, medium-replay, expert, "
+                   "medium-expert, mixture-P, mixtures, all")  # fmt: skip
+    g.add_argument("--preset", choices=("quick", "paper"), default="quick")
+    g.add_argument("--sac-steps", type=_positive_int, help="SAC environment steps")
+    g.add_argument("--steps", type=_positive_int, help="transitions per dataset")
+    g.add_argument("--eval-every", type=_positive_int, help="SAC evaluation period (steps)")
+    g.add_argument("--eval-episodes", type=_positive_int, help="episodes per evaluation")
+    g.add_argument("--seed", type=_positive_int, default=0)
+    g.add_argument("--out", help="dataset folder (default: under the user data directory)")
+    g.set_defaults(func=_generate)
 
 
 def _train(args: argparse.Namespace) -> int:
@@ -169,4 +182,45 @@ def _evaluate(args: argparse.Namespace) -> int:
     if ref is not None:
         msg += f", normalised score {result['normalized_score']:.1f} ({ref['source']})"
     print(msg)
+    return 0
+
+
+_GEN_OPTION = {"dataset_steps": "steps", "kinds": "kinds"}
+"""GenerateConfig field -> the CLI option that sets it (for error messages)."""
+
+
+def _generate(args: argparse.Namespace) -> int:
+    from dataclasses import replace
+
+    from frugalrl.core.errors import InputError
+    from frugalrl.offline.behaviour import PRESETS, generate
+
+    overrides = {
+        field: getattr(args, field)
+        for field in ("sac_steps", "eval_every", "eval_episodes")
+        if getattr(args, field) is not None
+    }
+    if args.steps is not None:
+        overrides["dataset_steps"] = args.steps
+    try:
+        config = replace(PRESETS[args.preset], **overrides)
+        result = generate(args.env, args.kinds, seed=args.seed, out_dir=args.out,
+                          config=config, log=print)  # fmt: skip
+    except InputError as err:  # name the CLI option rather than the config field
+        field, sep, rest = str(err).partition(":")
+        if sep and (field in _GEN_OPTION or field in overrides):
+            raise InputError(
+                f"--{_GEN_OPTION.get(field, field.replace('_', '-'))}:{rest}"
+            ) from None
+        raise
+    ref = result.references
+    for kind, path in result.paths.items():
+        note = " (cached)" if kind in result.cached else ""
+        mean = result.dataset_returns.get(kind, float("nan"))
+        print(f"{kind}: {path} (mean episode return {mean:.1f}){note}")
+    msg = f"reference returns: random {ref['random_return']:.1f}"
+    if "expert_return" in ref:
+        msg += f", expert {ref['expert_return']:.1f} (medium {ref['medium_return']:.1f} "
+        msg += f"at SAC step {ref['medium_step']})"
+    print(f"{msg}; done in {result.wall_s:.1f} s -> {result.out_dir}")
     return 0
