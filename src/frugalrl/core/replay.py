@@ -12,6 +12,7 @@ buffer contents give the same batch. No numpy randomness.
 
 from __future__ import annotations
 
+from functools import partial
 from typing import Any
 
 import jax
@@ -23,8 +24,15 @@ from frugalrl.core.types import EnvSpec, Transition
 _FIELDS = ("obs", "action", "reward", "next_obs", "terminated", "truncated")
 
 
+@partial(jax.jit, static_argnums=1)
+def _draw(key: jax.Array, shape: tuple[int, ...], size: jax.Array) -> jax.Array:
+    return jax.random.randint(key, shape, 0, size, dtype=np.int32)
+
+
 def _randint(key: jax.Array, shape: tuple[int, ...], size: int) -> np.ndarray:
-    return np.asarray(jax.random.randint(key, shape, 0, size, dtype=np.int32))
+    # Jitted with the buffer size traced: one compile per batch shape, and the same
+    # indices as the eager call (jit does not change what a key draws).
+    return np.asarray(_draw(key, tuple(int(s) for s in shape), np.int32(size)))
 
 
 class ReplayBuffer:
