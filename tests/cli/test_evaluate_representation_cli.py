@@ -206,3 +206,23 @@ def test_version_subprocess():
     )
     assert res.returncode == 0
     assert res.stdout.strip() == f"frugalrl {__version__}"
+
+
+def test_explicit_validation_set(files, tmp_path, capsys):
+    """--val-features/--val-labels replace the random split: all 80 rows train."""
+    rng = np.random.default_rng(1)
+    y_val = rng.integers(0, 3, 30)
+    val_x = tmp_path / "val_good.npy"
+    val_y = tmp_path / "val_y.npy"
+    np.save(val_x, np.eye(3)[y_val] * 3.0 + rng.normal(0, 0.3, (30, 3)))
+    np.save(val_y, y_val)
+    path = tmp_path / "c.json"
+    base = ["evaluate-representation", "--features", files["good"], "--labels", files["y"]]
+    tiny = [*TINY[:4], "--sizes", "10,40,80", *TINY[6:]]
+    argv = [*base, "--val-features", str(val_x), "--val-labels", str(val_y), "--eps", "0.5"]
+    assert main([*argv, "--json", str(path), *tiny]) == 0
+    curve = json.loads(path.read_text())["representations"][0]["curve"]
+    assert [c["n"] for c in curve] == [10, 40, 80]  # n=80 needs every row in training
+    capsys.readouterr()
+    assert _exit_code([*base, "--val-features", str(val_x), *tiny]) == 2
+    assert "--val-features/--val-labels" in capsys.readouterr().err

@@ -107,6 +107,25 @@ def _handler(args: argparse.Namespace) -> int:
     }
     labels = _load_npy("--labels", args.labels)
     raw = _load_npy("--raw", args.raw) if args.raw is not None else None
+    val_features = args.val_features or []
+    if bool(val_features) != (args.val_labels is not None):
+        raise InputError("--val-features/--val-labels: give both or neither")
+    if val_features and len(val_features) != len(args.features):
+        raise InputError(
+            f"--val-features: {len(val_features)} files for {len(args.features)} --features files"
+        )
+    val_reps = (
+        {
+            name: _load_npy("--val-features", path)
+            for name, path in zip(names, val_features, strict=True)
+        }
+        if val_features
+        else None
+    )
+    val_labels = _load_npy("--val-labels", args.val_labels) if val_features else None
+    if args.val_raw is not None and args.raw is None:
+        raise InputError("--val-raw: needs --raw")
+    val_raw = _load_npy("--val-raw", args.val_raw) if args.val_raw is not None else None
 
     comparison = evaluate_representations(
         features,
@@ -121,6 +140,9 @@ def _handler(args: argparse.Namespace) -> int:
         metric=args.metric,
         seed=args.seed,
         val_fraction=args.val_fraction,
+        val_labels=val_labels,
+        val_representations=val_reps,
+        val_raw=val_raw,
         n_boot=args.n_boot,
         progress=not args.quiet,
     )
@@ -166,6 +188,25 @@ def register(sub: argparse._SubParsersAction[Any]) -> None:
         required=True,
         metavar="FILE.npy",
         help="(N,) class labels or (N,)/(N, T) regression targets",
+    )
+    p.add_argument(
+        "--val-features",
+        action="append",
+        default=None,
+        metavar="FILE.npy",
+        help="explicit validation features, one per --features in the same order",
+    )
+    p.add_argument(
+        "--val-labels",
+        default=None,
+        metavar="FILE.npy",
+        help="labels of the explicit validation set (with --val-features)",
+    )
+    p.add_argument(
+        "--val-raw",
+        default=None,
+        metavar="FILE.npy",
+        help="validation features of --raw when an explicit validation set is given",
     )
     p.add_argument("--task", choices=("classification", "regression"), default="classification")
     p.add_argument(
