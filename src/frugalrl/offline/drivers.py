@@ -29,6 +29,7 @@ import numpy as np
 import optax
 
 from frugalrl.core.errors import InputError
+from frugalrl.core.targets import periodic_update
 from frugalrl.offline.bc import (
     PolicyConfig,
     TrainState,
@@ -41,7 +42,7 @@ from frugalrl.offline.bc import (
     policy_sample,
 )
 from frugalrl.offline.dataset import OfflineDataset
-from frugalrl.offline.fqe import QConfig, fqe_loss, q_apply, q_init, soft_update, td_target
+from frugalrl.offline.fqe import QConfig, fqe_loss, q_apply, q_init, td_target
 from frugalrl.offline.operators import (
     OPERATORS,
     easy_bcq_select,
@@ -292,8 +293,8 @@ def fqe_update(st: TrainState, batch: dict, key: jax.Array, cfg: StepConfig, pi_
     )
     g, info = jax.grad(fqe_loss, has_aux=True)(st.params, batch["obs"], batch["act"], y)
     st = _apply(st, g, adam(cfg.lr))
-    do = st.step % cfg.q.target_every == 0
-    return st._replace(target=soft_update(st.target, st.params, cfg.q.tau, do)), info
+    target = periodic_update(st.target, st.params, st.step, cfg.q.target_every, cfg.q.tau)
+    return st._replace(target=target), info
 
 
 def policy_loss(params, batch, key, cfg: StepConfig, q_params, beta_params):

@@ -15,6 +15,7 @@ import jax
 import jax.numpy as jnp
 
 from frugalrl.core.networks import MLPParams, mlp_apply, mlp_init
+from frugalrl.core.targets import soft_update as polyak
 
 
 @dataclass(frozen=True)
@@ -65,5 +66,9 @@ def fqe_loss(params: MLPParams, obs, act, target):
 
 
 def soft_update(target: MLPParams, params: MLPParams, tau: float, do: jax.Array) -> MLPParams:
-    """``(1 - tau) target + tau params`` where ``do`` is true, else ``target`` unchanged."""
-    return jax.tree.map(lambda t, p: jnp.where(do, (1.0 - tau) * t + tau * p, t), target, params)
+    """``(1 - tau) target + tau params`` where ``do`` is true, else ``target`` unchanged.
+
+    The Polyak step itself is :func:`frugalrl.core.targets.soft_update`.
+    """
+    moved = polyak(target, params, tau)
+    return jax.tree.map(lambda m, t: jnp.where(do, m, t), moved, target)
