@@ -42,6 +42,7 @@ from frugalrl.offline.drivers import (
     bc_phase,
     device_data,
     improve_phase,
+    improve_strength,
     make_config,
     sarsa_phase,
     step_config,
@@ -79,7 +80,9 @@ def jax_runners(n_data: int, steps: int) -> dict[str, Callable[[], None]]:
     runs = {
         "bc": lambda k, st: bc_phase(st, data, k, plain, steps),
         "fqe": lambda k, st: sarsa_phase(st, data, k, plain, steps),
-        "revkl": lambda k, st: improve_phase(st, data, k, q.params, beta.params, improve, steps),
+        "revkl": lambda k, st: improve_phase(
+            st, data, k, q.params, beta.params, improve_strength(cfg), improve, steps
+        ),
     }
     starts: dict[str, Any] = {"bc": beta, "fqe": q, "revkl": pi}
     counter = {"r": 0}

@@ -141,15 +141,13 @@ class StepConfig:
     """The part of :class:`OfflineConfig` one gradient step depends on.
 
     The jitted phases take this (hashable, static) instead of the whole config, so runs
-    that differ only in step counts or driver reuse the compiled programs.
+    that differ only in step counts or driver reuse the compiled programs. The operator's
+    strength (``alpha`` or ``temperature``) is a traced argument of the improvement
+    phases instead (:func:`improve_strength`), so a Table 7.3 sweep compiles once.
     """
 
     operator: str
     """Improvement operator."""
-    alpha: float
-    """Reverse-KL strength."""
-    temperature: float
-    """Exp-weight temperature."""
     n_samples: int
     """Samples per state."""
     weight_clip: float
@@ -176,11 +174,9 @@ def step_config(cfg: OfflineConfig, improves: bool = True) -> StepConfig:
         every operator and hyperparameter.
     """
     if not improves:
-        return StepConfig("bc", 1.0, 1.0, 1, 1.0, cfg.policy, cfg.q, cfg.lr, cfg.batch_size, 1)
+        return StepConfig("bc", 1, 1.0, cfg.policy, cfg.q, cfg.lr, cfg.batch_size, 1)
     return StepConfig(
         operator=cfg.operator,
-        alpha=cfg.alpha,
-        temperature=cfg.temperature,
         n_samples=cfg.n_samples,
         weight_clip=cfg.weight_clip,
         policy=cfg.policy,
@@ -297,24 +293,32 @@ def fqe_update(st: TrainState, batch: dict, key: jax.Array, cfg: StepConfig, pi_
     return st._replace(target=target), info
 
 
-def policy_loss(params, batch, key, cfg: StepConfig, q_params, beta_params):
-    """The improvement loss of ``cfg.operator`` (revkl eq. 7.4 or expweight eq. 7.5)."""
+def improve_strength(cfg: OfflineConfig) -> jax.Array:
+    """The operator's strength as a traced scalar: ``alpha`` (revkl) or ``temperature``."""
+    return jnp.float32(cfg.alpha if cfg.operator == "revkl" else cfg.temperature)
+
+
+def policy_loss(params, batch, key, cfg: StepConfig, q_params, beta_params, strength):
+    """The improvement loss of ``cfg.operator`` (revkl eq. 7.4 with ``alpha = strength``,
+    or expweight eq. 7.5 with ``temperature = strength``)."""
     obs = batch["obs"]
     if cfg.operator == "revkl":
         a = policy_sample(key, params, obs, cfg.policy, n=cfg.n_samples)
         q = q_apply(q_params, obs, a)
         lp = policy_log_prob(params, obs, a, cfg.policy)
         lb = policy_log_prob(beta_params, obs, a, cfg.policy)
-        return reverse_kl_loss(q, lp, lb, cfg.alpha)
+        return reverse_kl_loss(q, lp, lb, strength)
     a_b = policy_sample(key, beta_params, obs, cfg.policy, n=cfg.n_samples)
     w = exp_weights(q_apply(q_params, obs, batch["act"]), q_apply(q_params, obs, a_b),
-                    cfg.temperature, cfg.weight_clip)  # fmt: skip
+                    strength, cfg.weight_clip)  # fmt: skip
     return exp_weighted_loss(policy_log_prob(params, obs, batch["act"], cfg.policy), w)
 
 
-def policy_update(st: TrainState, batch, key, cfg: StepConfig, q_params, beta_params):
+def policy_update(st: TrainState, batch, key, cfg: StepConfig, q_params, beta_params, strength):
     """One policy-improvement step; returns ``(state, info)``."""
-    g, info = jax.grad(policy_loss, has_aux=True)(st.params, batch, key, cfg, q_params, beta_params)
+    g, info = jax.grad(policy_loss, has_aux=True)(
+        st.params, batch, key, cfg, q_params, beta_params, strength
+    )
     return _apply(st, g, adam(cfg.lr)), info
 
 
@@ -355,26 +359,26 @@ def fqe_phase(st, data, key, pi_params, cfg: StepConfig, n: int):
 
 
 @functools.partial(jax.jit, static_argnames=("cfg", "n"))
-def improve_phase(st, data, key, q_params, beta_params, cfg: StepConfig, n: int):
+def improve_phase(st, data, key, q_params, beta_params, strength, cfg: StepConfig, n: int):
     """``n`` policy-improvement steps against a fixed Q."""
 
     def step(s, k):
         kb, ka = jax.random.split(k)
         batch = sample_batch(kb, data, "bc_idx", cfg.batch_size)
-        return policy_update(s, batch, ka, cfg, q_params, beta_params)
+        return policy_update(s, batch, ka, cfg, q_params, beta_params, strength)
 
     return _scan(step, st, key, n)
 
 
 @functools.partial(jax.jit, static_argnames=("cfg", "n"))
-def iterative_phase(carry, data, key, beta_params, cfg: StepConfig, n: int):
+def iterative_phase(carry, data, key, beta_params, strength, cfg: StepConfig, n: int):
     """``n`` iterations of 1 policy step then ``iterative_q_per_pi`` off-policy Q steps."""
 
     def step(c, k):
         pi_st, q_st = c
         kb, ka, kq = jax.random.split(k, 3)
         batch = sample_batch(kb, data, "bc_idx", cfg.batch_size)
-        pi_st, info = policy_update(pi_st, batch, ka, cfg, q_st.params, beta_params)
+        pi_st, info = policy_update(pi_st, batch, ka, cfg, q_st.params, beta_params, strength)
         for kk in jax.random.split(kq, cfg.iterative_q_per_pi):
             k1, k2 = jax.random.split(kk)
             qb = sample_batch(k1, data, "pi_idx", cfg.batch_size)
@@ -394,6 +398,8 @@ class FitResult(NamedTuple):
       policy: the final policy parameters (``beta`` for BC and Easy BCQ).
       q: the final Q parameters (``q_beta`` for one-step).
       history: one dict per chunk: ``phase``, ``step`` and the mean losses.
+      q_beta_state: the Q training state at the end of the SARSA phase (target network
+        and optimiser included; kept so that ``warm_start`` reproduces a fresh fit).
     """
 
     beta: Any
@@ -401,6 +407,7 @@ class FitResult(NamedTuple):
     policy: Any
     q: Any
     history: list[dict[str, Any]]
+    q_beta_state: Any = None
 
 
 Progress = Callable[[str, int, int], None]
@@ -421,7 +428,11 @@ def _run_phase(name, fn, carry, key, total, cfg, history, progress, *args):
 
 
 def fit(
-    key: jax.Array, dataset: OfflineDataset, cfg: OfflineConfig, progress: Progress | None = None
+    key: jax.Array,
+    dataset: OfflineDataset,
+    cfg: OfflineConfig,
+    progress: Progress | None = None,
+    warm_start: FitResult | None = None,
 ) -> FitResult:
     """Train ``beta_hat``, ``Q^beta`` and the driver's policy on ``dataset`` (Alg. 3).
 
@@ -430,39 +441,73 @@ def fit(
       dataset: the logged data (already normalised if wanted).
       cfg: the config (see :func:`make_config`).
       progress: optional ``(phase, done, total)`` callback after each chunk.
+      warm_start: an earlier :class:`FitResult` on the same dataset whose ``beta`` and
+        ``q_beta`` are reused instead of retrained (Alg. 3 shares them between
+        operators and hyperparameters). With the same ``key`` and the same BC/SARSA
+        settings the result equals a fit from scratch; the history then omits the
+        ``bc`` and ``q_beta`` phases.
 
     Returns:
       The :class:`FitResult`.
+
+    Raises:
+      InputError: ``warm_start`` lacks ``Q^beta`` (a BC result) where the driver needs
+        it, or its networks do not have this config's shapes.
     """
     data = device_data(dataset)
     k_bi, k_qi, k_b, k_q, k_pi = jax.random.split(key, 5)
     opt = adam(cfg.lr)
     hist: list[dict[str, Any]] = []
     beta = new_state(policy_init(k_bi, dataset.obs_dim, dataset.act_dim, cfg.policy), opt)
-    beta = _run_phase("bc", bc_phase, beta, k_b, cfg.bc_steps, cfg, hist, progress, data)
+    if warm_start is None:
+        beta = _run_phase("bc", bc_phase, beta, k_b, cfg.bc_steps, cfg, hist, progress, data)
+    else:
+        _check_like("warm_start.beta", warm_start.beta, beta.params)
+        beta = beta._replace(params=warm_start.beta)
     if cfg.driver == "bc":
         return FitResult(beta.params, None, beta.params, None, hist)
     q = new_state(q_init(k_qi, dataset.obs_dim, dataset.act_dim, cfg.q), opt, target=True)
-    q = _run_phase("q_beta", sarsa_phase, q, k_q, cfg.q_steps, cfg, hist, progress, data)
+    if warm_start is None:
+        q = _run_phase("q_beta", sarsa_phase, q, k_q, cfg.q_steps, cfg, hist, progress, data)
+    else:
+        if warm_start.q_beta is None:
+            raise InputError("warm_start: has no Q^beta (a BC fit); fit a Q-based algo first")
+        _check_like("warm_start.q_beta", warm_start.q_beta, q.params)
+        # The SARSA phase's whole state (target network, Adam moments, step count) is what
+        # the later phases continue from; a loaded agent only has Q^beta's parameters.
+        saved = warm_start.q_beta_state
+        q = saved if saved is not None else new_state(warm_start.q_beta, opt, target=True)
     q_beta = q.params
     if cfg.operator == "easybcq":
-        return FitResult(beta.params, q_beta, beta.params, q_beta, hist)
+        return FitResult(beta.params, q_beta, beta.params, q_beta, hist, q)
+    q_beta_state = q
+    strength = improve_strength(cfg)
     pi = new_state(jax.tree.map(jnp.array, beta.params), opt)
     if cfg.driver == "onestep":
         pi = _run_phase("pi", improve_phase, pi, k_pi, cfg.pi_steps, cfg, hist, progress,
-                        data, q_beta, beta.params)  # fmt: skip
+                        data, q_beta, beta.params, strength)  # fmt: skip
     elif cfg.driver == "multistep":
         per = cfg.pi_steps // cfg.multi_iterations
         for i, k in enumerate(jax.random.split(k_pi, cfg.multi_iterations)):
             k1, k2 = jax.random.split(k)
             pi = _run_phase(f"pi_{i + 1}", improve_phase, pi, k1, per, cfg, hist, progress,
-                            data, q.params, beta.params)  # fmt: skip
+                            data, q.params, beta.params, strength)  # fmt: skip
             q = _run_phase(f"q_{i + 1}", _fqe_for(pi.params), q, k2, cfg.multi_q_steps, cfg,
                            hist, progress, data)  # fmt: skip
     else:
         pi, q = _run_phase("iterative", iterative_phase, (pi, q), k_pi, cfg.pi_steps, cfg, hist,
-                           progress, data, beta.params)  # fmt: skip
-    return FitResult(beta.params, q_beta, pi.params, q.params, hist)
+                           progress, data, beta.params, strength)  # fmt: skip
+    return FitResult(beta.params, q_beta, pi.params, q.params, hist, q_beta_state)
+
+
+def _check_like(name: str, given: Any, expected: Any) -> None:
+    shapes = lambda t: jax.tree.map(lambda x: tuple(jnp.shape(x)), t)
+    try:
+        same = shapes(given) == shapes(expected)
+    except Exception:  # a different tree structure
+        same = False
+    if not same:
+        raise InputError(f"{name}: its networks do not match this config's shapes")
 
 
 def _fqe_for(pi_params: Any) -> Callable:
@@ -506,5 +551,5 @@ def act(
         raise InputError("key: Easy BCQ and sampling draw actions; pass a PRNG key")
     if key is None:
         key = jax.random.PRNGKey(0)  # unused by the deterministic mean
-    nets = result._replace(history=[])  # the history is not part of the compiled program
+    nets = result._replace(history=[], q_beta_state=None)  # not part of the program
     return _act(nets, jnp.asarray(obs), cfg, key, deterministic)
