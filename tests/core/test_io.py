@@ -53,3 +53,24 @@ def test_dataclasses_become_dicts():
         sizes: tuple[int, ...] = (1, 2)
 
     assert to_jsonable({"cfg": Inner()}) == {"cfg": {"lr": 0.1, "sizes": [1, 2]}}
+
+
+def test_exclusive_lock_excludes_other_holders_until_released(tmp_path):
+    import fcntl
+
+    from frugalrl.core.io import exclusive_lock
+
+    path = tmp_path / "cache.lock"
+
+    def try_lock() -> bool:
+        with open(path, "a+b") as other:  # a second open file description, like another process
+            try:
+                fcntl.flock(other.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                return False
+            fcntl.flock(other.fileno(), fcntl.LOCK_UN)
+            return True
+
+    with exclusive_lock(path):
+        assert not try_lock()
+    assert try_lock()

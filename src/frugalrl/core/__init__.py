@@ -20,6 +20,7 @@ from frugalrl.core.io import (
     atomic_write_bytes,
     atomic_write_json,
     atomic_write_text,
+    exclusive_lock,
     read_json,
     to_jsonable,
 )
@@ -48,6 +49,7 @@ __all__ = [
     "boltzmann_probs",
     "boltzmann_sample",
     "bootstrap_mask",
+    "exclusive_lock",
     "gaussian_log_prob",
     "hard_update",
     "mlp_apply",

@@ -44,7 +44,7 @@ import jax
 import numpy as np
 
 from frugalrl.core.errors import InputError
-from frugalrl.core.io import atomic_write_json, read_json, to_jsonable
+from frugalrl.core.io import atomic_write_json, exclusive_lock, read_json, to_jsonable
 from frugalrl.offline.dataset import OfflineDataset, concatenate, make_dataset, mix_episodes
 from frugalrl.offline.generate import collect, default_data_dir, generate_random
 from frugalrl.offline.writer import write_d4rl
@@ -376,120 +376,124 @@ def generate(
         probe.close()
     root = Path(out_dir) if out_dir is not None else default_out_dir(env_id, seed, config)
     root.mkdir(parents=True, exist_ok=True)
-    ghash = _generator_hash(env_id, seed, config)
-    manifest_path = root / MANIFEST
-    manifest: dict[str, Any] = read_json(manifest_path) if manifest_path.is_file() else {}
-    if manifest.get("generator_hash") != ghash:
-        manifest = {}
-    refs: dict[str, Any] = dict(manifest.get("references", {}))
-    returns: dict[str, float] = dict(manifest.get("dataset_returns", {}))
-    files: dict[str, str] = dict(manifest.get("files", {}))
+    # Two processes asking for the same folder (runner cells of one experiment) take
+    # turns: the second finds the first one's files cached.
+    with exclusive_lock(root / ".lock"):
+        ghash = _generator_hash(env_id, seed, config)
+        manifest_path = root / MANIFEST
+        manifest: dict[str, Any] = read_json(manifest_path) if manifest_path.is_file() else {}
+        if manifest.get("generator_hash") != ghash:
+            manifest = {}
+        refs: dict[str, Any] = dict(manifest.get("references", {}))
+        returns: dict[str, float] = dict(manifest.get("dataset_returns", {}))
+        files: dict[str, str] = dict(manifest.get("files", {}))
 
-    needed = set(wanted)
-    if "medium-expert" in needed:
-        needed |= {"medium", "expert"}
-    if any(k.startswith("mixture-") for k in needed):
-        needed |= {"random", "medium"}
-    order = [*BASE_KINDS, *sorted((k for k in needed if k.startswith("mixture-")), key=_mix_p)]
-    todo = [k for k in order if k in needed and not _cached(root / f"{k}.hdf5", ghash)]
-    cached = tuple(k for k in wanted if k not in todo)
-    sac_kinds = {"medium", "medium-replay", "expert"}
-    train_sac = bool(sac_kinds & set(todo))
-    if "random_return" not in refs or train_sac:
-        say(f"{env_id}: measuring the random return over {config.eval_episodes} episodes")
-        refs["random_return"] = _random_return(env_id, seed, config.eval_episodes)
-    sac: _SAC | None = None
-    medium: tuple[int, float, Any] | None = None
-    if train_sac:
-        say(f"{env_id}: training SAC for {config.sac_steps} steps")
-        sac = _SAC(env_id, seed, config, root / "sac")
-        medium = sac.medium(refs["random_return"], config.medium_fraction)
-        refs.update(
-            expert_return=sac.expert_return,
-            expert_step=sac.evals[-1][0],
-            medium_return=medium[1],
-            medium_step=medium[0],
-            medium_fraction=config.medium_fraction,
-            sac_eval_steps=[s for s, _ in sac.evals],
-            sac_eval_returns=[r for _, r in sac.evals],
-        )
-        say(
-            f"{env_id}: SAC expert return {sac.expert_return:.1f}; medium = step {medium[0]} "
-            f"(return {medium[1]:.1f}); random return {refs['random_return']:.1f}"
-        )
-    refs["source"] = "measured"
-    base_meta = {
-        "env_id": env_id,
-        "seed": seed,
-        "sac_steps": config.sac_steps,
-        "dataset_steps": config.dataset_steps,
-        "generator_hash": ghash,
-        "ref_random_return": refs["random_return"],
-        **({"ref_expert_return": refs["expert_return"]} if "expert_return" in refs else {}),
-    }
-    built: dict[str, OfflineDataset] = {}
+        needed = set(wanted)
+        if "medium-expert" in needed:
+            needed |= {"medium", "expert"}
+        if any(k.startswith("mixture-") for k in needed):
+            needed |= {"random", "medium"}
+        order = [*BASE_KINDS, *sorted((k for k in needed if k.startswith("mixture-")), key=_mix_p)]
+        todo = [k for k in order if k in needed and not _cached(root / f"{k}.hdf5", ghash)]
+        cached = tuple(k for k in wanted if k not in todo)
+        sac_kinds = {"medium", "medium-replay", "expert"}
+        train_sac = bool(sac_kinds & set(todo))
+        if "random_return" not in refs or train_sac:
+            say(f"{env_id}: measuring the random return over {config.eval_episodes} episodes")
+            refs["random_return"] = _random_return(env_id, seed, config.eval_episodes)
+        sac: _SAC | None = None
+        medium: tuple[int, float, Any] | None = None
+        if train_sac:
+            say(f"{env_id}: training SAC for {config.sac_steps} steps")
+            sac = _SAC(env_id, seed, config, root / "sac")
+            medium = sac.medium(refs["random_return"], config.medium_fraction)
+            refs.update(
+                expert_return=sac.expert_return,
+                expert_step=sac.evals[-1][0],
+                medium_return=medium[1],
+                medium_step=medium[0],
+                medium_fraction=config.medium_fraction,
+                sac_eval_steps=[s for s, _ in sac.evals],
+                sac_eval_returns=[r for _, r in sac.evals],
+            )
+            say(
+                f"{env_id}: SAC expert return {sac.expert_return:.1f}; medium = step {medium[0]} "
+                f"(return {medium[1]:.1f}); random return {refs['random_return']:.1f}"
+            )
+        refs["source"] = "measured"
+        base_meta = {
+            "env_id": env_id,
+            "seed": seed,
+            "sac_steps": config.sac_steps,
+            "dataset_steps": config.dataset_steps,
+            "generator_hash": ghash,
+            "ref_random_return": refs["random_return"],
+            **({"ref_expert_return": refs["expert_return"]} if "expert_return" in refs else {}),
+        }
+        built: dict[str, OfflineDataset] = {}
 
-    def get(kind: str) -> OfflineDataset:
-        if kind not in built:
-            built[kind] = _load(root / f"{kind}.hdf5")
-        return built[kind]
+        def get(kind: str) -> OfflineDataset:
+            if kind not in built:
+                built[kind] = _load(root / f"{kind}.hdf5")
+            return built[kind]
 
-    for kind in todo:
-        say(f"{env_id}: writing {kind}")
-        steps = config.dataset_steps
-        if kind == "random":
-            ds = generate_random(env_id, steps, seed)
-            meta: dict[str, Any] = {"policy": "random", "policy_step": 0}
-        elif kind in ("medium", "expert"):
-            assert sac is not None and medium is not None
-            if kind == "medium":
-                state, step, ret = medium[2], medium[0], medium[1]
+        for kind in todo:
+            say(f"{env_id}: writing {kind}")
+            steps = config.dataset_steps
+            if kind == "random":
+                ds = generate_random(env_id, steps, seed)
+                meta: dict[str, Any] = {"policy": "random", "policy_step": 0}
+            elif kind in ("medium", "expert"):
+                assert sac is not None and medium is not None
+                if kind == "medium":
+                    state, step, ret = medium[2], medium[0], medium[1]
+                else:
+                    state, step, ret = sac.loop.state, sac.evals[-1][0], sac.expert_return
+                rollout_seed = seed + (1 if kind == "medium" else 2)
+                ds = _rollouts(env_id, sac.agent, state, steps, rollout_seed)
+                meta = {"policy": f"sac-{kind}", "policy_step": step, "policy_eval_return": ret}
+            elif kind == "medium-replay":
+                assert sac is not None and medium is not None
+                ds = sac.replay(medium[0], env_id)
+                meta = {"policy": "sac-replay", "policy_step": medium[0]}
+            elif kind == "medium-expert":
+                ds = concatenate([get("medium"), get("expert")])
+                meta = {"policy": "sac-medium+sac-expert", "parts": ["medium", "expert"]}
             else:
-                state, step, ret = sac.loop.state, sac.evals[-1][0], sac.expert_return
-            ds = _rollouts(env_id, sac.agent, state, steps, seed + (1 if kind == "medium" else 2))
-            meta = {"policy": f"sac-{kind}", "policy_step": step, "policy_eval_return": ret}
-        elif kind == "medium-replay":
-            assert sac is not None and medium is not None
-            ds = sac.replay(medium[0], env_id)
-            meta = {"policy": "sac-replay", "policy_step": medium[0]}
-        elif kind == "medium-expert":
-            ds = concatenate([get("medium"), get("expert")])
-            meta = {"policy": "sac-medium+sac-expert", "parts": ["medium", "expert"]}
-        else:
-            p = _mix_p(kind)
-            ds, frac = _mixture(get("random"), get("medium"), p, seed)
-            meta = {"policy": "random|sac-medium", "p_m": p, "medium_episode_fraction": frac}
-        meta["kind"] = kind
-        meta["dataset_mean_return"] = _mean_complete_return(ds)
-        ds = replace(ds, metadata={**ds.metadata, **base_meta, **meta})
-        write_d4rl(root / f"{kind}.hdf5", ds, overwrite=True)
-        built[kind] = ds
-        returns[kind] = meta["dataset_mean_return"]
-        files[kind] = f"{kind}.hdf5"
-    manifest = {
-        "env_id": env_id,
-        "seed": seed,
-        "generator_hash": ghash,
-        "config": {
-            **{k: v for k, v in dataclasses.asdict(config).items() if k != "sac_config"},
-            "sac_config": None
-            if config.sac_config is None
-            else dataclasses.asdict(config.sac_config),
-        },
-        "references": refs,
-        "dataset_returns": returns,
-        "files": files,
-    }
-    atomic_write_json(manifest_path, to_jsonable(manifest))
-    return GenerateResult(
-        out_dir=root,
-        paths={k: root / f"{k}.hdf5" for k in wanted},
-        references=refs,
-        cached=cached,
-        wall_s=time.perf_counter() - t0,
-        sac_run=sac.root if sac is not None else None,
-        dataset_returns={k: returns[k] for k in wanted if k in returns},
-    )
+                p = _mix_p(kind)
+                ds, frac = _mixture(get("random"), get("medium"), p, seed)
+                meta = {"policy": "random|sac-medium", "p_m": p, "medium_episode_fraction": frac}
+            meta["kind"] = kind
+            meta["dataset_mean_return"] = _mean_complete_return(ds)
+            ds = replace(ds, metadata={**ds.metadata, **base_meta, **meta})
+            write_d4rl(root / f"{kind}.hdf5", ds, overwrite=True)
+            built[kind] = ds
+            returns[kind] = meta["dataset_mean_return"]
+            files[kind] = f"{kind}.hdf5"
+        manifest = {
+            "env_id": env_id,
+            "seed": seed,
+            "generator_hash": ghash,
+            "config": {
+                **{k: v for k, v in dataclasses.asdict(config).items() if k != "sac_config"},
+                "sac_config": None
+                if config.sac_config is None
+                else dataclasses.asdict(config.sac_config),
+            },
+            "references": refs,
+            "dataset_returns": returns,
+            "files": files,
+        }
+        atomic_write_json(manifest_path, to_jsonable(manifest))
+        return GenerateResult(
+            out_dir=root,
+            paths={k: root / f"{k}.hdf5" for k in wanted},
+            references=refs,
+            cached=cached,
+            wall_s=time.perf_counter() - t0,
+            sac_run=sac.root if sac is not None else None,
+            dataset_returns={k: returns[k] for k in wanted if k in returns},
+        )
 
 
 def _rollouts(env_id: str, agent: Any, state: Any, steps: int, seed: int) -> OfflineDataset:

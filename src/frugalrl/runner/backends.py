@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from frugalrl.core.compile_cache import enable_compilation_cache
 from frugalrl.core.errors import InputError
 from frugalrl.runner.experiment import Cell
 from frugalrl.runner.registry import load_module_experiment
@@ -55,6 +56,7 @@ def execute_cell(module: str, config: Any, cell: Cell, workdir: str) -> CellOutc
       The cell's outcome; an exception inside the cell becomes ``error``.
     """
     try:
+        enable_compilation_cache()  # workers share compiled programs (not results)
         folder = Path(workdir)
         folder.mkdir(parents=True, exist_ok=True)
         experiment = load_module_experiment(module)

@@ -24,6 +24,7 @@ _BUILTIN: dict[str, str] = {
     "bandit-classification": "frugalrl.experiments.bandit_classification",
     "offline-gridworld": "frugalrl.experiments.offline_gridworld",
     "dyne-exploration": "frugalrl.experiments.dyne_exploration",
+    "offline-mujoco": "frugalrl.experiments.offline_mujoco",
     "_selftest": "frugalrl.runner._selftest",
 }
 
