@@ -79,6 +79,19 @@ def test_train_on_minari_file(d4rl_file, tmp_path, monkeypatch):
     assert train["dataset_metadata"]["format"] == "minari" and train["steps"] == 240
 
 
+def test_train_refuses_an_env_that_does_not_fit_before_training(d4rl_file, tmp_path, monkeypatch,
+                                                                 capsys):  # fmt: skip
+    out = tmp_path / "never"
+    argv = ["offline", "train", "--data", str(d4rl_file), "--algo", "bc", "--out", str(out)]
+    assert run([*argv, "--env", "Hopper-v5", *TINY], monkeypatch) == 2
+    err = capsys.readouterr().err
+    assert "--env: Hopper-v5 has obs_dim 11" in err and "obs_dim 3, act_dim 1" in err
+    assert not (out / "agent.json").exists()
+    assert run([*argv, "--env", "NoSuchEnv-v9", *TINY], monkeypatch) == 2
+    assert "--env:" in capsys.readouterr().err
+    assert run([*argv, "--env", "Pendulum-v1", *TINY], monkeypatch) == 0
+
+
 def test_bad_inputs_exit_2_with_one_line(tmp_path, monkeypatch, capsys):
     junk = tmp_path / "junk.hdf5"
     junk.write_text("hello")

@@ -58,6 +58,7 @@ def register(sub: Any) -> None:
     t.add_argument("--rescale-actions", action="store_true",
                    help="map the data's action range linearly onto [-1, 1]")  # fmt: skip
     t.add_argument("--seed", type=int, default=0)
+    t.add_argument("--env", help="check before training that this env's spaces fit the data")
     t.add_argument("--out", help="run folder (default runs/offline-ALGO)")
     t.add_argument("--force", action="store_true", help="replace an agent already in --out")
     t.add_argument("--no-progress", action="store_true")
@@ -114,6 +115,8 @@ def _train(args: argparse.Namespace) -> int:
         f"{args.algo}: {ds.size} steps, {ds.num_episodes} episodes, obs {ds.obs_dim}, "
         f"act {ds.act_dim} from {args.data}"
     )
+    if args.env is not None:
+        _check_env_fits(args.env, ds.obs_dim, ds.act_dim)
     t0 = time.perf_counter()
     if args.no_progress:
         agent.fit(ds)
@@ -149,6 +152,27 @@ def _train(args: argparse.Namespace) -> int:
     )
     print(f"trained in {wall:.1f} s -> {out}")
     return 0
+
+
+def _check_env_fits(env_id: str, obs_dim: int, act_dim: int) -> None:
+    """Refuse (before any training) an env whose spaces differ from the data's."""
+    from frugalrl.core.errors import InputError
+    from frugalrl.envs import env_spec, make_env
+
+    try:
+        env = make_env(env_id)
+    except InputError as err:
+        raise InputError(f"--env: {str(err).partition(': ')[2] or err}") from None
+    try:
+        spec = env_spec(env)
+    finally:
+        env.close()
+    if spec.discrete or spec.obs_dim != obs_dim or spec.action_dim != act_dim:
+        raise InputError(
+            f"--env: {env_id} has obs_dim {spec.obs_dim}, "
+            f"{'discrete actions' if spec.discrete else f'act_dim {spec.action_dim}'}; "
+            f"the data has obs_dim {obs_dim}, act_dim {act_dim}"
+        )
 
 
 def _evaluate(args: argparse.Namespace) -> int:
