@@ -1,14 +1,17 @@
-"""dyne-exploration experiment: a tiny real cell, and claims computed from the numbers."""
+"""dyne-exploration: tiny real cells (PointMass, ReacherVertical), claims from the numbers."""
 
 from __future__ import annotations
 
 from dataclasses import replace
 
 import numpy as np
+import pytest
 
+from frugalrl.core.errors import InputError
 from frugalrl.experiments.dyne_exploration import (
     EXPERIMENT,
     DynEExplorationConfig,
+    _make_env,
     cells,
     claims,
     make_config,
@@ -21,26 +24,52 @@ TINY = DynEExplorationConfig(
 )
 
 
-def test_tiny_cell_and_plot(tmp_path):
-    (cell,) = cells(TINY)
-    m = run_cell(TINY, cell, tmp_path)
-    assert 0.0 <= m["raw_far_fraction"] <= 0.1  # 95th percentile of its own distances
-    assert 0.0 <= m["dyne_far_fraction"] <= 1.0
-    assert np.sum(m["raw_hist"]) == np.sum(m["dyne_hist"]) == TINY.episodes * TINY.horizon
-    (path,) = plots(TINY, {cell.id: m}, tmp_path)
+def test_tiny_cells_and_plot(tmp_path):
+    cs = cells(TINY)
+    assert [c.params["env"] for c in cs] == ["pointmass", "reacher_vertical"]
+    metrics = {}
+    for cell in cs:
+        m = run_cell(TINY, cell, tmp_path)
+        assert m["env"] == cell.params["env"]
+        assert 0.0 <= m["raw_far_fraction"] <= 0.1  # 95th percentile of its own distances
+        assert 0.0 <= m["dyne_far_fraction"] <= 1.0
+        assert np.sum(m["raw_hist"]) == np.sum(m["dyne_hist"]) == TINY.episodes * TINY.horizon
+        metrics[cell.id] = m
+    assert metrics["reacher_vertical-seed0"]["raw_tip_far_fraction"] <= 0.1
+    (path,) = plots(TINY, metrics, tmp_path)
     assert path.exists()
 
 
-def test_claim_follows_the_numbers():
+def test_reacher_dyne_state_is_joint_angles_and_velocities():
+    env = _make_env("reacher_vertical", 100, rollout=False)
+    obs, info = env.reset(seed=0)
+    assert obs.shape == env.observation_space.shape == (4,)
+    np.testing.assert_allclose(obs, np.concatenate([info["qpos"], info["qvel"]]), rtol=1e-6)
+
+
+def test_claims_follow_the_numbers():
     cfg = replace(TINY, min_ratio=3.0)
     far = {"raw_far_fraction": 0.05, "dyne_far_fraction": 0.3}
     near = {"raw_far_fraction": 0.05, "dyne_far_fraction": 0.1}
-    assert claims(cfg, {"a": far})[0].reproduced
-    (c,) = claims(cfg, {"a": near})
-    assert not c.reproduced and c.evidence["visit_ratio"] == 2.0
-    assert not claims(cfg, {})[0].reproduced
+    tip = {"raw_tip_far_fraction": 0.05, "dyne_tip_far_fraction": 0.05}
+    dist = {"raw_mean_distance": 1.0, "dyne_mean_distance": 2.0}
+    metrics = {
+        "pointmass-seed0": {"env": "pointmass", **far},
+        "reacher_vertical-seed0": {"env": "reacher_vertical", **near, **tip, **dist},
+    }
+    pm, rv = claims(cfg, metrics)
+    assert pm.id == "dyne-reaches-far-states" and pm.reproduced
+    assert rv.id == "dyne-reaches-far-states-reacher" and not rv.reproduced
+    assert rv.evidence["visit_ratio"] == pytest.approx(2.0)
+    assert rv.evidence["tip_visit_ratio"] == pytest.approx(1.0)
+    metrics["reacher_vertical-seed0"].update(far)
+    assert claims(cfg, metrics)[1].reproduced
+    assert not any(c.reproduced for c in claims(cfg, {}))
 
 
-def test_registered_shape():
+def test_registered_shape_and_bad_env():
     assert EXPERIMENT.name == "dyne-exploration"
     assert make_config("paper").hidden == (400, 400) and make_config("quick").seeds >= 1
+    assert len(cells(make_config("quick"))) == 2 * make_config("quick").seeds
+    with pytest.raises(InputError, match="config.envs"):
+        cells(replace(TINY, envs=("cartpole",)))

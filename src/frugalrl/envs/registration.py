@@ -44,6 +44,31 @@ FRUGALRL_ENVS: dict[str, EnvEntry] = {
         max_episode_steps=100,
         summary="2-D point mass, qvel = action, frame skip 4, reward -||qpos|| (DynE, SPEC §5)",
     ),
+    "frugalrl/ReacherVertical-v0": EnvEntry(
+        "frugalrl.envs.reacher:ReacherVerticalEnv",
+        max_episode_steps=100,
+        summary="vertical 2-link arm with gravity, reach a random target (DynE, App. 5.A)",
+    ),
+    "frugalrl/ReacherTurn-v0": EnvEntry(
+        "frugalrl.envs.reacher:ReacherTurnEnv",
+        max_episode_steps=100,
+        summary="vertical 2-link arm turns a spinner to a random angle (DynE, App. 5.A)",
+    ),
+    "frugalrl/ReacherPush-v0": EnvEntry(
+        "frugalrl.envs.reacher:ReacherPushEnv",
+        max_episode_steps=100,
+        summary="vertical 2-link arm pushes a box to a random goal (DynE, App. 5.A)",
+    ),
+    "frugalrl/Striker-v0": EnvEntry(
+        "frugalrl.envs.seven_dof:StrikerEnv",
+        max_episode_steps=100,
+        summary="Pusher's 7-DoF arm with a flat paddle strikes a ball to a goal (App. 5.A)",
+    ),
+    "frugalrl/Thrower-v0": EnvEntry(
+        "frugalrl.envs.seven_dof:ThrowerEnv",
+        max_episode_steps=100,
+        summary="Pusher's 7-DoF arm with a scoop throws a ball onto a goal (App. 5.A)",
+    ),
 }
 """``"frugalrl/NAME-vN" -> EnvEntry``, one line per environment a chapter adds."""
 

@@ -1,11 +1,22 @@
 """``dyne-exploration`` (thesis §5.5.1, Fig 5.3 and 5.12): random DynE actions explore farther.
 
-Per seed: train DynE (eq. 5.1-5.3) and its decoder (eq. 5.4) on uniform-random-policy
-data from PointMass, then run ``episodes`` 100-step episodes from the origin with (a) a
-uniform random raw action every step and (b) a uniform random DynE action every k steps
-(decoded and run open-loop), recording the distance from the start after every step.
-The claim compares how often each reaches "far" states: beyond the 95th percentile of
-the raw-action distances of the same seed.
+Per environment and seed: train DynE (eq. 5.1-5.3) and its decoder (eq. 5.4) on
+uniform-random-policy data, then run ``episodes`` 100-step episodes with (a) a uniform
+random raw action every step and (b) a uniform random DynE action every k steps
+(decoded and run open-loop), recording the distance from the episode's start after
+every step. Each claim compares how often each policy reaches "far" states: beyond the
+``far_quantile`` of the raw-action distances of the same seed.
+
+Environments:
+
+- ``pointmass`` (Fig 5.12): DynE state ``[qpos, qvel]``; episodes start at the origin;
+  distance = position distance ``||qpos_t - qpos_0||``.
+- ``reacher_vertical`` (Fig 5.3): the vertical 2-link arm of
+  :mod:`frugalrl.envs.reacher`; DynE state = all joint angles and velocities (App. 5.B);
+  episodes start from the env's random reset; distance = joint-space distance
+  ``||q_t - q_0||`` (radians, shoulder angle unwrapped). The fingertip's Cartesian
+  distance is reported too, but it is bounded by the arm's reach (0.82 m), so "far"
+  saturates there; it is evidence only.
 """
 
 from __future__ import annotations
@@ -14,10 +25,13 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import gymnasium
 import jax
 import numpy as np
+from gymnasium import spaces
 from gymnasium.wrappers import TimeLimit
 
+from frugalrl.core.errors import InputError
 from frugalrl.dyne import (
     DecoderConfig,
     DynEActionWrapper,
@@ -27,7 +41,18 @@ from frugalrl.dyne import (
     train_dyne,
 )
 from frugalrl.envs.pointmass import PointMassEnv
+from frugalrl.envs.reacher import ReacherVerticalEnv
 from frugalrl.runner.experiment import Cell, Claim, Experiment, Metrics
+
+ENVS = ("pointmass", "reacher_vertical")
+"""The environments this experiment knows."""
+
+_CLAIM_IDS = {
+    "pointmass": "dyne-reaches-far-states",
+    "reacher_vertical": "dyne-reaches-far-states-reacher",
+}
+_TITLES = {"pointmass": "PointMass", "reacher_vertical": "ReacherVertical"}
+_FIGURES = {"pointmass": "Fig 5.3, 5.12", "reacher_vertical": "Fig 5.3"}
 
 
 @dataclass(frozen=True)
@@ -35,7 +60,9 @@ class DynEExplorationConfig:
     """Config of the exploration experiment."""
 
     seeds: int = 2
-    """Independent DynE trainings (and rollouts)."""
+    """Independent DynE trainings (and rollouts) per environment."""
+    envs: tuple[str, ...] = ENVS
+    """Environments to run (a subset of :data:`ENVS`)."""
     k: int = 4
     """Raw actions per DynE action (App. 5.B)."""
     data_steps: int = 5000
@@ -48,8 +75,8 @@ class DynEExplorationConfig:
     """Adam updates of the decoder."""
     learning_rate: float = 1e-3
     """Adam step size of both."""
-    episodes: int = 10
-    """Rollout episodes per policy (Fig 5.12: ten)."""
+    episodes: int = 20
+    """Rollout episodes per policy (Fig 5.12 draws ten; more make the far tail less noisy)."""
     horizon: int = 100
     """Episode length."""
     far_quantile: float = 0.95
@@ -74,38 +101,72 @@ def make_config(scale: str) -> DynEExplorationConfig:
 
 
 def cells(config: DynEExplorationConfig) -> list[Cell]:
-    """One cell per seed (each trains its own embedding and runs both policies)."""
-    return [Cell(id=f"seed{s}", params={}, seed=s) for s in range(config.seeds)]
+    """One cell per environment and seed (each trains its own embedding, runs both policies)."""
+    for env in config.envs:
+        if env not in ENVS:
+            raise InputError(f"config.envs: unknown environment {env!r}; known: {ENVS}")
+    return [
+        Cell(
+            id=f"{env}-seed{s}",
+            params={"env": env},
+            seed=s,
+        )
+        for env in config.envs
+        for s in range(config.seeds)
+    ]
 
 
-def _distances(env: Any, policy: str, config: DynEExplorationConfig, seed: int) -> np.ndarray:
+class _JointState(gymnasium.ObservationWrapper):  # type: ignore[type-arg]
+    """Observation = every joint angle and velocity of the Reacher (App. 5.B)."""
+
+    def __init__(self, env: gymnasium.Env) -> None:  # type: ignore[type-arg]
+        super().__init__(env)
+        n = env.unwrapped.model.nq + env.unwrapped.model.nv  # type: ignore[attr-defined]
+        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(n,), dtype=np.float32)
+
+    def observation(self, observation: Any) -> np.ndarray:
+        return self.env.unwrapped.joint_state()  # type: ignore[attr-defined,no-any-return]
+
+
+def _make_env(name: str, horizon: int, *, rollout: bool) -> gymnasium.Env:  # type: ignore[type-arg]
+    """The environment DynE trains on (``rollout=False``) or that is explored."""
+    if name == "pointmass":
+        # training data from random starts; exploration from the origin (Fig 5.12)
+        return TimeLimit(PointMassEnv(init_range=0.0 if rollout else 0.5), horizon)
+    return _JointState(TimeLimit(ReacherVerticalEnv(), horizon))
+
+
+def _distances(
+    env: Any, policy: str, config: DynEExplorationConfig, seed: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """State distances ``||q_t - q_0||`` and (where there is one) tip distances, per step."""
     rng = np.random.default_rng(seed + 1000)
-    out = []
+    dist, tip_dist = [], []
     for ep in range(config.episodes):
-        obs, _ = env.reset(seed=seed * 1000 + ep)
-        start = np.asarray(obs[:2])
+        _, info = env.reset(seed=seed * 1000 + ep)
+        q0 = np.asarray(info["qpos"][:2])
+        tip0 = np.asarray(info.get("tip", q0))
         done = False
         while not done:
             if policy == "raw":
-                obs, _, term, trunc, _ = env.step(rng.uniform(-1, 1, 2))
-                out.append(np.linalg.norm(obs[:2] - start))
+                plan, inner = [rng.uniform(-1, 1, 2)], env
             else:
-                u = rng.uniform(-1, 1, 2).astype(np.float32)
-                inner = env.env
-                for a in env.plan(u):
-                    obs, _, term, trunc, _ = inner.step(a)
-                    out.append(np.linalg.norm(obs[:2] - start))
-                    if term or trunc:
-                        break
+                plan, inner = env.plan(rng.uniform(-1, 1, 2).astype(np.float32)), env.env
+            for a in plan:
+                _, _, term, trunc, info = inner.step(a)
+                dist.append(np.linalg.norm(info["qpos"][:2] - q0))
+                tip_dist.append(np.linalg.norm(np.asarray(info.get("tip", q0)) - tip0))
+                if term or trunc:
+                    break
             done = bool(term or trunc)
-    return np.asarray(out)
+    return np.asarray(dist), np.asarray(tip_dist)
 
 
 def run_cell(config: DynEExplorationConfig, cell: Cell, workdir: Path) -> Metrics:
-    """Train DynE on PointMass random data; distances of raw vs DynE random exploration."""
-    make = lambda: TimeLimit(PointMassEnv(init_range=0.0), config.horizon)
+    """Train DynE on random data of the cell's env; distances of raw vs DynE exploration."""
+    name = str(cell.params.get("env", "pointmass"))
     data = collect_random_windows(
-        TimeLimit(PointMassEnv(), config.horizon),
+        _make_env(name, config.horizon, rollout=False),
         num_steps=config.data_steps,
         k=config.k,
         seed=cell.seed,
@@ -119,16 +180,23 @@ def run_cell(config: DynEExplorationConfig, cell: Cell, workdir: Path) -> Metric
         hidden=config.hidden, steps=config.decoder_steps, learning_rate=config.learning_rate
     )
     emb, dec_losses = train_decoder(model, data, key_dec, dec_cfg)
-    raw = _distances(make(), "raw", config, cell.seed)
-    dyne = _distances(DynEActionWrapper(make(), emb), "dyne", config, cell.seed)
+    raw, raw_tip = _distances(
+        _make_env(name, config.horizon, rollout=True), "raw", config, cell.seed
+    )
+    wrapped = DynEActionWrapper(_make_env(name, config.horizon, rollout=True), emb)
+    dyne, dyne_tip = _distances(wrapped, "dyne", config, cell.seed)
     far = float(np.quantile(raw, config.far_quantile))
+    far_tip = float(np.quantile(raw_tip, config.far_quantile))
     bins = np.linspace(0.0, max(raw.max(), dyne.max()) + 1e-9, 21)
     return {
+        "env": name,
         "far_radius": far,
         "raw_far_fraction": float(np.mean(raw > far)),
         "dyne_far_fraction": float(np.mean(dyne > far)),
         "raw_mean_distance": float(raw.mean()),
         "dyne_mean_distance": float(dyne.mean()),
+        "raw_tip_far_fraction": float(np.mean(raw_tip > far_tip)),
+        "dyne_tip_far_fraction": float(np.mean(dyne_tip > far_tip)),
         "model_loss_final": float(losses[-100:].mean()),
         "decoder_loss_final": float(dec_losses[-100:].mean()),
         "bins": bins,
@@ -137,50 +205,79 @@ def run_cell(config: DynEExplorationConfig, cell: Cell, workdir: Path) -> Metric
     }
 
 
+def _ratio(dyne: float, raw: float) -> float:
+    return dyne / raw if raw > 0 else float("inf") if dyne > 0 else 0.0
+
+
 def claims(config: DynEExplorationConfig, metrics: dict[str, Metrics]) -> list[Claim]:
-    """Fig 5.3 (right) / 5.12: DynE random exploration reaches far states much more often."""
-    raw = float(np.mean([m["raw_far_fraction"] for m in metrics.values()])) if metrics else 0.0
-    dyne = float(np.mean([m["dyne_far_fraction"] for m in metrics.values()])) if metrics else 0.0
-    ratio = dyne / raw if raw > 0 else float("inf") if dyne > 0 else 0.0
-    return [
-        Claim(
-            id="dyne-reaches-far-states",
-            statement=(
-                "Uniform random DynE actions reach far states (beyond the raw-action "
-                f"{config.far_quantile:.0%} distance quantile) at least {config.min_ratio:g}x "
-                "as often as uniform random raw actions on PointMass (§5.5.1, Fig 5.3, 5.12)."
-            ),
-            reproduced=bool(metrics) and ratio >= config.min_ratio,
-            evidence={
-                "raw_far_fraction": raw,
-                "dyne_far_fraction": dyne,
-                "visit_ratio": ratio,
-                "cells": float(len(metrics)),
-            },
+    """Fig 5.3 (right) / 5.12: DynE random exploration reaches far states much more often.
+
+    One claim per configured environment, on the mean far-fractions over its seeds.
+    """
+    out = []
+    for env in config.envs:
+        ms = [m for m in metrics.values() if m.get("env", "pointmass") == env]
+        raw = float(np.mean([m["raw_far_fraction"] for m in ms])) if ms else 0.0
+        dyne = float(np.mean([m["dyne_far_fraction"] for m in ms])) if ms else 0.0
+        ratio = _ratio(dyne, raw)
+        evidence = {
+            "raw_far_fraction": raw,
+            "dyne_far_fraction": dyne,
+            "visit_ratio": ratio,
+            "cells": float(len(ms)),
+        }
+        what = "distance"
+        if env == "reacher_vertical":
+            what = "joint-space distance"
+            if ms:
+                raw_tip = float(np.mean([m["raw_tip_far_fraction"] for m in ms]))
+                dyne_tip = float(np.mean([m["dyne_tip_far_fraction"] for m in ms]))
+                evidence["tip_visit_ratio"] = _ratio(dyne_tip, raw_tip)
+                evidence["raw_mean_distance"] = float(np.mean([m["raw_mean_distance"] for m in ms]))
+                evidence["dyne_mean_distance"] = float(
+                    np.mean([m["dyne_mean_distance"] for m in ms])
+                )
+        out.append(
+            Claim(
+                id=_CLAIM_IDS[env],
+                statement=(
+                    f"Uniform random DynE actions reach far states (beyond the raw-action "
+                    f"{config.far_quantile:.0%} {what} quantile) at least {config.min_ratio:g}x "
+                    f"as often as uniform random raw actions on {_TITLES[env]} "
+                    f"(§5.5.1, {_FIGURES[env]})."
+                ),
+                reproduced=bool(ms) and ratio >= config.min_ratio,
+                evidence=evidence,
+            )
         )
-    ]
+    return out
 
 
 def plots(config: DynEExplorationConfig, metrics: dict[str, Metrics], outdir: Path) -> list[Path]:
-    """Distance histograms of raw vs DynE random exploration (first seed)."""
+    """Distance histograms of raw vs DynE random exploration (first seed of each env)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    if not metrics:
+    firsts: dict[str, Metrics] = {}
+    for cid in sorted(metrics):
+        firsts.setdefault(str(metrics[cid].get("env", "pointmass")), metrics[cid])
+    if not firsts:
         return []
-    m = metrics[sorted(metrics)[0]]
-    bins = np.asarray(m["bins"])
-    centres = 0.5 * (bins[1:] + bins[:-1])
-    fig, ax = plt.subplots(figsize=(4.5, 3.2))
-    for name in ("raw", "dyne"):
-        h = np.asarray(m[f"{name}_hist"])
-        ax.plot(centres, h / max(h.sum(), 1.0), label=name)
-    ax.axvline(float(m["far_radius"]), ls="--", c="gray")
-    ax.set_xlabel("distance from start")
-    ax.set_ylabel("fraction of visits")
-    ax.legend()
+    fig, axes = plt.subplots(1, len(firsts), figsize=(4.5 * len(firsts), 3.2), squeeze=False)
+    for ax, (env, m) in zip(axes[0], sorted(firsts.items()), strict=True):
+        bins = np.asarray(m["bins"])
+        centres = 0.5 * (bins[1:] + bins[:-1])
+        for name in ("raw", "dyne"):
+            h = np.asarray(m[f"{name}_hist"])
+            ax.plot(centres, h / max(h.sum(), 1.0), label=name)
+        ax.axvline(float(m["far_radius"]), ls="--", c="gray")
+        ax.set_title(_TITLES.get(env, env))
+        ax.set_xlabel("distance from start" + (" (rad)" if env != "pointmass" else ""))
+        ax.set_ylabel("fraction of visits")
+        ax.set_yscale("log")
+        ax.legend()
     path = outdir / "dyne_exploration.png"
     fig.savefig(path, dpi=80, bbox_inches="tight")
     plt.close(fig)
