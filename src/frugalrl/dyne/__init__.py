@@ -18,10 +18,30 @@ from frugalrl.dyne.model import (
     predict_delta,
     train_dyne,
 )
+from frugalrl.dyne.state_wrapper import DynEStateWrapper, encode_states
 from frugalrl.dyne.storage import check_compatible, load_embedding, save_embedding
+from frugalrl.dyne.td3 import (
+    DYNE_TD3_PRESETS,
+    DynETD3History,
+    DynETD3State,
+    evaluate_dyne_td3,
+    init_dyne_td3,
+    train_dyne_td3,
+)
+from frugalrl.dyne.td3_losses import PlanBatch, plan_targets
 from frugalrl.dyne.wrapper import DynEActionWrapper
 
 __all__ = [
+    "DYNE_TD3_PRESETS",
+    "DynETD3History",
+    "DynETD3State",
+    "DynEStateWrapper",
+    "PlanBatch",
+    "encode_states",
+    "evaluate_dyne_td3",
+    "init_dyne_td3",
+    "plan_targets",
+    "train_dyne_td3",
     "ActionEmbedding",
     "DecoderConfig",
     "DynEActionWrapper",

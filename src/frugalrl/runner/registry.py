@@ -25,6 +25,7 @@ _BUILTIN: dict[str, str] = {
     "offline-gridworld": "frugalrl.experiments.offline_gridworld",
     "dyne-exploration": "frugalrl.experiments.dyne_exploration",
     "offline-mujoco": "frugalrl.experiments.offline_mujoco",
+    "dyne-action-space": "frugalrl.experiments.dyne_action_space",
     "_selftest": "frugalrl.runner._selftest",
 }
 

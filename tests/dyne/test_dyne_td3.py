@@ -1,0 +1,154 @@
+"""DynE-TD3 (eq. 5.5-5.6): hand-computed targets, terminal vs time-out, a short run."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from gymnasium.wrappers import TimeLimit
+
+from frugalrl.core.errors import InputError
+from frugalrl.dyne import (
+    DYNE_TD3_PRESETS,
+    DecoderConfig,
+    DynEConfig,
+    PlanBatch,
+    collect_random_windows,
+    evaluate_dyne_td3,
+    init_dyne_td3,
+    plan_targets,
+    train_decoder,
+    train_dyne,
+    train_dyne_td3,
+)
+from frugalrl.dyne.td3_losses import actor_loss, critic_target
+from frugalrl.envs.pointmass import PointMassEnv
+
+GAMMA, K = 0.9, 3
+CFG = replace(DYNE_TD3_PRESETS["quick"], gamma=GAMMA, critic_hidden=(5,), target_noise=0.0)
+
+
+def _hand_state():
+    """obs_dim 1, z_a 1, k 3. Q'_1(s, z, i) = v[i] + z with v = (10, 20, 30); Q'_2 = Q'_1 -
+    0.5 (so the min is Q'_2); π'(s) = tanh(atanh(0.5)) = 0.5 for every s."""
+    state = init_dyne_td3(jax.random.key(0), 1, 1, K, CFG)
+    # Critic input [s, z, one_hot(i)] (5 values) -> 5 relu units:
+    # units 0..2 copy one_hot(i), unit 3 = relu(z), unit 4 = relu(-z).
+    w1 = np.zeros((5, 5), np.float32)
+    w1[2, 0] = w1[3, 1] = w1[4, 2] = 1.0
+    w1[1, 3], w1[1, 4] = 1.0, -1.0
+    w2 = np.array([[10.0], [20.0], [30.0], [1.0], [-1.0]], np.float32)
+    critic = [
+        {"w": jnp.stack([w1, w1]), "b": jnp.zeros((2, 5))},
+        {"w": jnp.stack([w2, w2]), "b": jnp.array([[0.0], [-0.5]])},
+    ]
+    actor = jax.tree.map(jnp.zeros_like, state.target_actor)
+    actor[-1]["b"] = jnp.full((1,), np.arctanh(0.5), jnp.float32)
+    return state.replace(target_critic=critic, target_actor=actor, critic=critic, actor=actor)
+
+
+def _batch(rewards, terminated, z=-0.25):
+    ret, disc, nidx = plan_targets(rewards, GAMMA, K, terminated)
+    n = len(rewards)
+    return PlanBatch(
+        obs=jnp.zeros((n, 1)),
+        z=jnp.full((n, 1), z),
+        index=jnp.arange(n, dtype=jnp.int32),
+        ret=jnp.asarray(ret),
+        next_obs=jnp.ones((n, 1)),
+        discount=jnp.asarray(disc),
+        next_index=jnp.asarray(nidx),
+    )
+
+
+def _target(state, batch):
+    noise = jnp.zeros((batch.ret.shape[0], 1))
+    return np.asarray(critic_target(state.target_critic, state.target_actor, batch, noise, CFG, K))
+
+
+def test_plan_targets_hand_computed():
+    # rewards 1, 2, 3 over a full plan: ret_0 = 1 + .9*2 + .81*3 = 5.23, ret_1 = 2 + .9*3.
+    ret, disc, nidx = plan_targets([1.0, 2.0, 3.0], GAMMA, K, terminated=False)
+    np.testing.assert_allclose(ret, [5.23, 4.7, 3.0], rtol=1e-6)
+    np.testing.assert_allclose(disc, [0.729, 0.81, 0.9], rtol=1e-6)
+    np.testing.assert_array_equal(nidx, [0, 0, 0])
+
+
+def test_critic_target_full_plan_hand_computed():
+    # Plan completed: bootstrap min Q'(s_3, π'(s_3) = 0.5, i = 0) = 10 + 0.5 - 0.5 = 10.
+    y = _target(_hand_state(), _batch([1.0, 2.0, 3.0], terminated=False))
+    np.testing.assert_allclose(y, [5.23 + 7.29, 4.7 + 8.1, 3.0 + 9.0], rtol=1e-5)
+
+
+def test_terminal_mid_plan_cuts_the_bootstrap():
+    y = _target(_hand_state(), _batch([1.0, 2.0], terminated=True))
+    np.testing.assert_allclose(y, [2.8, 2.0], rtol=1e-6)
+
+
+def test_time_out_mid_plan_bootstraps_from_the_same_plan():
+    # Cut after 2 of 3 steps: finish the plan, min Q'(s_2, z = -0.25, i = 2) = 30 - .25 - .5.
+    batch = _batch([1.0, 2.0], terminated=False)
+    np.testing.assert_array_equal(np.asarray(batch.next_index), [2, 2])
+    y = _target(_hand_state(), batch)
+    np.testing.assert_allclose(y, [2.8 + 0.81 * 29.25, 2.0 + 0.9 * 29.25], rtol=1e-5)
+
+
+def test_actor_loss_is_the_critic_at_step_zero():
+    state = _hand_state()
+    loss, _ = actor_loss(state.actor, state.critic, jnp.zeros((4, 1)), CFG, K)
+    np.testing.assert_allclose(float(loss), -(10.0 + 0.5), rtol=1e-5)
+
+
+def test_bad_input():
+    with pytest.raises(InputError, match="^rewards"):
+        plan_targets([1.0] * 4, GAMMA, K, terminated=False)
+    with pytest.raises(InputError, match="^k"):
+        init_dyne_td3(jax.random.key(0), 1, 1, 0, CFG)
+
+
+@pytest.fixture(scope="module")
+def embedding():
+    env = TimeLimit(PointMassEnv(), 100)
+    data = collect_random_windows(env, num_steps=1000, k=4, seed=0)
+    cfg = DynEConfig(hidden=(32,), steps=400, learning_rate=3e-3, batch_size=64)
+    model, _ = train_dyne(data, jax.random.key(0), cfg)
+    dcfg = DecoderConfig(hidden=(32,), steps=400, learning_rate=3e-3, batch_size=64)
+    emb, _ = train_decoder(model, data, jax.random.key(1), dcfg)
+    return emb
+
+
+RUN_CFG = replace(
+    DYNE_TD3_PRESETS["quick"], warmup_steps=400, actor_hidden=(32, 32), critic_hidden=(32, 32)
+)
+
+
+def test_smoke_run_with_time_outs_inside_plans(embedding):
+    # 6-step episodes with k = 4: every second plan is cut by the time limit.
+    state, hist = train_dyne_td3(
+        TimeLimit(PointMassEnv(), 6),
+        embedding,
+        0,
+        RUN_CFG,
+        432,
+        eval_env=TimeLimit(PointMassEnv(), 6),
+        eval_every=216,
+        eval_episodes=2,
+    )
+    np.testing.assert_array_equal(hist.episode_end_steps, np.arange(6, 433, 6))
+    np.testing.assert_array_equal(hist.eval_steps, [216, 432])
+    # One gradient step per env step once warm: the plan ending at t = 400 is the first.
+    assert int(state.step) == 432 - 396
+    assert np.all(np.isfinite(hist.eval_returns))
+    again, _ = train_dyne_td3(TimeLimit(PointMassEnv(), 6), embedding, 0, RUN_CFG, 432)
+    np.testing.assert_array_equal(np.asarray(again.actor[0]["w"]), np.asarray(state.actor[0]["w"]))
+
+
+def test_learns_to_reach_the_origin_on_pointmass(embedding):
+    state, hist = train_dyne_td3(TimeLimit(PointMassEnv(), 100), embedding, 0, RUN_CFG, 2000)
+    random_plans = hist.episode_returns[:4].mean()  # the warm-up episodes: random DynE plans
+    learned = evaluate_dyne_td3(state, TimeLimit(PointMassEnv(), 100), embedding, episodes=5)
+    # Returns are -sum ||qpos||: the learned policy must at least halve the random cost.
+    assert learned.mean() > 0.5 * random_plans, (learned, random_plans)
