@@ -1,0 +1,168 @@
+"""Env-steps/s of SAC+DEEP vs SAC on one task, with the ``paper`` and ``fast`` presets,
+and where the time of one env step goes.
+
+Protocol (one process, same invocation for every method): a replay buffer and the
+pseudo-count table are pre-filled with ``--prefill`` uniform-random steps (so every
+learner is past its warm-up and the table holds real keys), then ``--steps`` env steps
+of the full online loop are timed ``--repeats`` times: act (DEEP: the SNIS behaviour
+over the task policy's candidates), env step, observe (count insert), replay add, and
+the updates of that step (SAC: 1 update; DEEP: the task SAC's update and 2 exploration
+updates). Each phase is timed with ``block_until_ready``, so the breakdown adds up to
+the step. Figures are medians over repeats; compare ratios, not absolute speeds.
+
+The default task SAC is 2x256 (SB3/jaxrl); ``--task-sac deep-paper`` uses the thesis's
+2x1024, batch-1024 SAC, which dominates the step on a CPU. Last line: one JSON object.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from typing import Any
+
+import jax
+import numpy as np
+
+from frugalrl.agents import get_agent
+from frugalrl.core.replay import ReplayBuffer
+from frugalrl.envs import make_env
+from frugalrl.explore import DEEP_PRESETS, KernelCounter, deep, plain, spec_of
+
+PHASES = ("act", "env", "observe", "add", "train")
+
+
+def _ready(x: Any) -> Any:
+    return jax.block_until_ready(x)
+
+
+def _bounds(env_id: str, steps: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """Observation bounds for the count keys from a random rollout (with a 10% margin)."""
+    env = make_env(env_id)
+    rng = np.random.default_rng(seed)
+    obs, _ = env.reset(seed=seed)
+    seen = [obs]
+    for _ in range(steps):
+        obs, _, term, trunc, _ = env.step(rng.uniform(-1, 1, env.action_space.shape))
+        seen.append(obs)
+        if term or trunc:
+            obs, _ = env.reset()
+    env.close()
+    arr = np.asarray(seen)
+    lo, hi = arr.min(0), arr.max(0)
+    pad = 0.1 * np.maximum(hi - lo, 1e-3)
+    return lo - pad, hi + pad
+
+
+def make_methods(env_id: str, task_sac: str, seed: int) -> dict[str, Any]:
+    env = make_env(env_id)
+    dim = int(np.prod(env.action_space.shape))
+    env.close()
+    low, high = _bounds(env_id, 2000, seed)
+    counter = KernelCounter(tuple(low), tuple(high), (-1.0,) * dim, (1.0,) * dim,
+                            merge_threshold=0.9)  # fmt: skip
+    sac_cfg = get_agent("sac").preset(task_sac)
+    return {
+        "sac": plain("sac", config=sac_cfg),
+        "deep_paper": deep("sac", counter, task_config=sac_cfg, config=DEEP_PRESETS["paper"]),
+        "deep_fast": deep("sac", counter, task_config=sac_cfg, config=DEEP_PRESETS["fast"]),
+    }
+
+
+def time_method(method: Any, env_id: str, prefill: int, steps: int, repeats: int,
+                seed: int) -> dict[str, Any]:  # fmt: skip
+    """Median seconds per env step, per phase, over ``repeats`` blocks of ``steps``."""
+    env = make_env(env_id)
+    spec = spec_of(env)
+    key = jax.random.PRNGKey(seed)
+    key, k0 = jax.random.split(key)
+    state = method.init(k0, spec)
+    replay = ReplayBuffer.for_spec(spec, prefill + steps * (repeats + 1) + 10)
+    rng = np.random.default_rng(seed)
+    obs, _ = env.reset(seed=seed)
+    for _ in range(prefill):
+        a = rng.uniform(-1, 1, spec.action_dim).astype(np.float32)
+        nxt, r, term, trunc, _ = env.step(a)
+        key, k = jax.random.split(key)
+        state, logged = method.observe_transition(state, obs, a, float(r), k)
+        replay.add(obs, a, logged, nxt, float(term), float(trunc))
+        obs = nxt if not (term or trunc) else env.reset()[0]
+    _ready(state)
+
+    def block(n: int) -> dict[str, float]:
+        nonlocal state, obs, key
+        spent = dict.fromkeys(PHASES, 0.0)
+        clock = time.perf_counter
+        for _ in range(n):
+            key, k_act, k_obs, k_train = jax.random.split(key, 4)
+            t0 = clock()
+            a = np.asarray(_ready(method.act(state, np.asarray(obs, np.float32), k_act)))
+            t1 = clock()
+            nxt, r, term, trunc, _ = env.step(a)
+            t2 = clock()
+            state, logged = _ready(method.observe_transition(state, obs, a, float(r), k_obs))
+            t3 = clock()
+            replay.add(obs, a, logged, nxt, float(term), float(trunc))
+            t4 = clock()
+            state, _ = _ready(method.train(state, replay, k_train))
+            t5 = clock()
+            for phase, dt in zip(PHASES, (t1 - t0, t2 - t1, t3 - t2, t4 - t3, t5 - t4),
+                                 strict=True):  # fmt: skip
+                spent[phase] += dt
+            obs = nxt if not (term or trunc) else env.reset()[0]
+        return {p: v / n for p, v in spent.items()}
+
+    block(max(5, steps // 10))  # compile everything first
+    blocks = [block(steps) for _ in range(repeats)]
+    env.close()
+    med = {p: float(np.median([b[p] for b in blocks])) for p in PHASES}
+    total = float(np.median([sum(b.values()) for b in blocks]))
+    return {"seconds_per_step": total, "steps_per_s": 1.0 / total, "phases": med}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--env", default="dmc:ball_in_cup-catch")
+    parser.add_argument("--task-sac", default="default", help="SAC preset of the task agent")
+    parser.add_argument("--prefill", type=int, default=1500)
+    parser.add_argument("--steps", type=int, default=200)
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--quick", action="store_true", help="fewer steps (a few minutes)")
+    args = parser.parse_args()
+    if args.quick:
+        args.prefill, args.steps, args.repeats = 1100, 40, 3
+    warmup = get_agent("sac").preset(args.task_sac).warmup_steps
+    if args.prefill < warmup:
+        parser.error(f"--prefill: must reach the task SAC's warm-up ({warmup} steps)")
+    methods = make_methods(args.env, args.task_sac, args.seed)
+    results = {}
+    for name, method in methods.items():
+        results[name] = time_method(method, args.env, args.prefill, args.steps, args.repeats,
+                                    args.seed)  # fmt: skip
+        r = results[name]
+        parts = ", ".join(f"{p} {1e3 * r['phases'][p]:.2f} ms" for p in PHASES)
+        print(f"{name:>11}: {r['steps_per_s']:7.1f} env-steps/s  ({parts})")
+    sac = results["sac"]["steps_per_s"]
+    headline = {
+        "env": args.env,
+        "task_sac": args.task_sac,
+        "table_entries_at_start": args.prefill,
+        "sac_steps_per_s": round(sac, 2),
+        "deep_paper_steps_per_s": round(results["deep_paper"]["steps_per_s"], 2),
+        "deep_fast_steps_per_s": round(results["deep_fast"]["steps_per_s"], 2),
+        "deep_paper_slowdown_vs_sac": round(sac / results["deep_paper"]["steps_per_s"], 3),
+        "deep_fast_slowdown_vs_sac": round(sac / results["deep_fast"]["steps_per_s"], 3),
+        "fast_speedup_vs_paper": round(
+            results["deep_fast"]["steps_per_s"] / results["deep_paper"]["steps_per_s"], 3
+        ),
+        "phase_fraction": {
+            name: {p: round(r["phases"][p] / r["seconds_per_step"], 3) for p in PHASES}
+            for name, r in results.items()
+        },
+    }
+    print(json.dumps(headline))
+
+
+if __name__ == "__main__":
+    main()
