@@ -28,6 +28,7 @@ from frugalrl.explore.deep import (
     exploration_target,
 )
 from frugalrl.explore.loop import RunResult, evaluate, run_online, spec_of
+from frugalrl.explore.sac2q import SAC2Q, SAC2QState, sac2q
 
 __all__ = [
     "BBE",
@@ -43,6 +44,8 @@ __all__ = [
     "KernelCounter",
     "Plain",
     "RunResult",
+    "SAC2Q",
+    "SAC2QState",
     "TabularCountState",
     "TabularCounter",
     "bbe",
@@ -56,5 +59,6 @@ __all__ = [
     "plain",
     "rule_of_thumb_bandwidth",
     "run_online",
+    "sac2q",
     "spec_of",
 ]

@@ -26,6 +26,7 @@ _BUILTIN: dict[str, str] = {
     "dyne-exploration": "frugalrl.experiments.dyne_exploration",
     "offline-mujoco": "frugalrl.experiments.offline_mujoco",
     "dyne-action-space": "frugalrl.experiments.dyne_action_space",
+    "hallway": "frugalrl.experiments.hallway",
     "_selftest": "frugalrl.runner._selftest",
 }
 

@@ -1,0 +1,374 @@
+"""``hallway``: SAC vs SAC+DEEP on the two Hallway reward structures (thesis §3.5.1, Fig 3.4).
+
+Per (task, method, seed): train online with :func:`frugalrl.explore.run_online` and
+evaluate the task policy (deterministic; DEEP: the task policy alone) every
+``eval_every`` episodes and after the last one. Every episode records its return, the
+largest single-step reward and the farthest ``x`` reached. A step reward of at least
+``hit_reward`` (0.5) is only possible next to the 1.0-scale goal (the other goal gives at
+most 0.1), so it marks "reached the goal". Claims, as issue #5 states them:
+
+- (a) ``far-goal-with-distractor``: SAC settles for the 0.1 distractor while SAC+DEEP
+  reaches the far goal — at least half of SAC's seeds end (final evaluation) at the
+  distractor and not at the goal, at least half of DEEP's seeds end at the goal, and DEEP's
+  fraction at the goal exceeds SAC's;
+- (b) ``small-near-goal``: SAC finds the small goal first and SAC+DEEP finds it eventually
+  — SAC's mean first training episode with a goal hit is earlier than DEEP's (a seed that
+  never hits counts as ``episodes + 1``) and at least half of DEEP's seeds hit it.
+
+Observations are rescaled from the hallway's bounds to ``[-1, 1]^2`` for every learner
+(the authors normalised the exploration Q's inputs by the task's bounds); the kernel
+counter uses those bounds, the authors' hallway bandwidth (0.02 of the range) and merge
+threshold 0.9 (SPEC §5).
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import gymnasium
+import jax
+import numpy as np
+from gymnasium.wrappers import RescaleObservation, TimeLimit
+
+from frugalrl.agents import SACConfig, get_agent
+from frugalrl.envs.hallway import TASKS, HallwayEnv
+from frugalrl.explore import DEEPConfig, KernelCounter, deep, evaluate, plain, run_online
+from frugalrl.runner.experiment import Cell, Claim, Experiment, Metrics
+
+METHODS = ("sac", "deep")
+
+
+@dataclass(frozen=True)
+class HallwayConfig:
+    """Config of the Hallway study (Fig 3.4)."""
+
+    seeds: int = 4
+    """Seeds per (task, method) (the authors ran 4)."""
+    episodes: int = 500
+    """Training episodes (authors: 500)."""
+    length: float = 4.0
+    """Hallway length ``L`` (authors: 4)."""
+    episode_steps: int = 1000
+    """Steps per episode (authors: 20 s at a 0.02 s control step)."""
+    frame_skip: int = 1
+    """Physics steps per env step (authors: 1)."""
+    goal_radius: float | None = None
+    """Radius of the 1.0 goal; ``None`` = the task's (0.05 far goal, SPEC §5; 0.01 small
+    goal). The authors' final Fig 3.4a runs used 0.2."""
+    eval_every: int = 10
+    """Evaluate the task policy every this many episodes (and after the last)."""
+    tasks: tuple[str, ...] = TASKS
+    """Reward structures to run."""
+    sac: SACConfig = field(default_factory=lambda: get_agent("sac").preset("deep-paper"))
+    """The task SAC (SPEC §5: the thesis's pytorch_sac settings)."""
+    deep: DEEPConfig = field(default_factory=DEEPConfig)
+    """DEEP's exploration side (App. 3.C, 3.E)."""
+    counter_capacity: int = 2**15
+    """Kernel count table size (App. 3.B.1)."""
+    state_bandwidth: float = 0.02
+    """Kernel std per normalised state dim (authors' hallway ``density_state_scale``)."""
+    merge_threshold: float = 0.9
+    """Duplicate tolerance of the counter (SPEC §5: 0.9 on hallway)."""
+    hit_reward: float = 0.5
+    """A step reward at least this large means the 1.0-scale goal was reached."""
+    buffer_size: int = 1_000_000
+    """Replay capacity."""
+
+
+def make_config(scale: str) -> HallwayConfig:
+    """Paper: the thesis/authors' settings. Quick (about a minute on 2 cores) changes:
+
+    a 1.2-long hallway (goals keep their radii, so they are relatively larger) with
+    100-step episodes of frame skip 2 (a 0.04 s control step), 12 episodes, 2 seeds; 2x64 SAC
+    (lr 1e-3, batch 64, 200 warm-up steps, initial alpha 0.1) and a 2x64 exploration Q
+    (1 update per step, batch 64, 16 update / 32 behaviour candidates, c = 1); a 4096-entry
+    count table; evaluation every 4 episodes.
+    """
+    if scale == "paper":
+        return HallwayConfig()
+    return HallwayConfig(
+        seeds=2,
+        episodes=12,
+        length=1.2,
+        episode_steps=100,
+        frame_skip=2,
+        eval_every=4,
+        sac=SACConfig(
+            actor_hidden=(64, 64),
+            critic_hidden=(64, 64),
+            batch_size=64,
+            warmup_steps=200,
+            actor_lr=1e-3,
+            critic_lr=1e-3,
+            temperature_lr=1e-3,
+            init_temperature=0.1,
+        ),
+        deep=DEEPConfig(
+            hidden=(64, 64),
+            batch_size=64,
+            updates_per_step=1,
+            update_candidates=16,
+            behaviour_candidates=32,
+            prior_count=1.0,
+        ),
+        counter_capacity=4096,
+        buffer_size=100_000,
+    )
+
+
+class EpisodeRecorder(gymnasium.Wrapper):  # type: ignore[type-arg]
+    """Records each episode's largest step reward and farthest ``x`` (hallway position)."""
+
+    def __init__(self, env: Any) -> None:
+        super().__init__(env)
+        self.max_reward: list[float] = []
+        self.max_x: list[float] = []
+        self._hallway: Any = env.unwrapped
+
+    def reset(self, **kwargs: Any) -> Any:
+        """Start a new record."""
+        out = self.env.reset(**kwargs)
+        self.max_reward.append(0.0)
+        self.max_x.append(float(self._hallway.data.qpos[0]))
+        return out
+
+    def step(self, action: Any) -> Any:
+        """Step and update the current record."""
+        out = self.env.step(action)
+        self.max_reward[-1] = max(self.max_reward[-1], float(out[1]))
+        self.max_x[-1] = max(self.max_x[-1], float(self._hallway.data.qpos[0]))
+        return out
+
+
+def make_env(config: HallwayConfig, task: str) -> EpisodeRecorder:
+    """The hallway of ``task`` with observations rescaled to ``[-1, 1]^2``, time-limited."""
+    base = HallwayEnv(
+        task=task,
+        length=config.length,
+        frame_skip=config.frame_skip,
+        goal_radius=config.goal_radius,
+    )
+    one = np.ones(2, np.float32)
+    return EpisodeRecorder(TimeLimit(RescaleObservation(base, -one, one), config.episode_steps))
+
+
+def make_method(config: HallwayConfig, name: str) -> Any:
+    """``"sac"`` (plain) or ``"deep"`` (SAC + DEEP with kernel counts over ``[s, a]``).
+
+    Cached on the settings it reads: the methods are immutable, and reusing one keeps its
+    jitted functions compiled across the cells a worker runs.
+    """
+    if name == "sac":
+        return _method(name, config.sac, None, 0, 0.0, 0.0)
+    return _method(
+        name,
+        config.sac,
+        config.deep,
+        config.counter_capacity,
+        config.state_bandwidth,
+        config.merge_threshold,
+    )
+
+
+@functools.lru_cache(maxsize=8)
+def _method(
+    name: str,
+    sac: SACConfig,
+    deep_config: DEEPConfig | None,
+    capacity: int,
+    bandwidth: float,
+    merge: float,
+) -> Any:
+    if name == "sac":
+        return plain("sac", config=sac)
+    counter = KernelCounter(
+        (-1.0, -1.0),
+        (1.0, 1.0),
+        (-1.0, -1.0),
+        (1.0, 1.0),
+        capacity=capacity,
+        state_bandwidth=bandwidth,
+        merge_threshold=merge,
+    )
+    assert deep_config is not None
+    return deep("sac", counter, task_config=sac, config=deep_config)
+
+
+def cells(config: HallwayConfig) -> list[Cell]:
+    """One cell per (task, method, seed)."""
+    return [
+        Cell(f"{t}-{m}-seed{s}", {"task": t, "method": m}, s)
+        for t in config.tasks
+        for m in METHODS
+        for s in range(config.seeds)
+    ]
+
+
+def _first_hit(max_reward: np.ndarray, threshold: float) -> int:
+    hits = np.flatnonzero(max_reward >= threshold)
+    return int(hits[0]) + 1 if hits.size else len(max_reward) + 1
+
+
+def run_cell(config: HallwayConfig, cell: Cell, workdir: Path) -> Metrics:
+    """Train one method on one task; per-episode records and the final evaluation."""
+    task, name = str(cell.params["task"]), str(cell.params["method"])
+    env, eval_env = make_env(config, task), make_env(config, task)
+    method = make_method(config, name)
+    res = run_online(
+        method,
+        env,
+        episodes=config.episodes,
+        seed=cell.seed,
+        eval_every=config.eval_every,
+        eval_env=eval_env,
+        buffer_size=config.buffer_size,
+    )
+    episodes = [int(e) + 1 for e in np.flatnonzero(~np.isnan(res.eval_return))]
+    returns = [float(r) for r in res.eval_return[~np.isnan(res.eval_return)]]
+    if not episodes or episodes[-1] != config.episodes:  # always evaluate the final policy
+        key = jax.random.PRNGKey(cell.seed + 1)
+        returns.append(evaluate(method, res.state, eval_env, key, seed=cell.seed + 7919))
+        episodes.append(config.episodes)
+    eval_max = np.asarray(eval_env.max_reward, float)
+    train_max = np.asarray(env.max_reward, float)
+    final = float(eval_max[-1])
+    return {
+        "task": task,
+        "method": name,
+        "train_return": res.train_return,
+        "train_max_reward": train_max,
+        "train_max_x": np.asarray(env.max_x, float),
+        "eval_episode": np.asarray(episodes, float),
+        "eval_return": np.asarray(returns, float),
+        "eval_max_reward": eval_max,
+        "final_eval_return": float(returns[-1]),
+        "final_max_reward": final,
+        "final_reaches_goal": float(final >= config.hit_reward),
+        "final_at_distractor": float(0.05 <= final < config.hit_reward),
+        "first_goal_episode": float(_first_hit(train_max, config.hit_reward)),
+        "max_x_reached": float(np.max(env.max_x)),
+    }
+
+
+def _runs(metrics: dict[str, Metrics], task: str, method: str) -> list[Metrics]:
+    return [m for _, m in sorted(metrics.items()) if m["task"] == task and m["method"] == method]
+
+
+def _mean(runs: list[Metrics], key: str) -> float:
+    return float(np.mean([r[key] for r in runs])) if runs else float("nan")
+
+
+def _found(runs: list[Metrics], episodes: int) -> float:
+    """Fraction of runs whose training hit the 1.0 goal at least once."""
+    if not runs:
+        return float("nan")
+    return float(np.mean([r["first_goal_episode"] <= episodes for r in runs]))
+
+
+def claims(config: HallwayConfig, metrics: dict[str, Metrics]) -> list[Claim]:
+    """Fig 3.4 (a) and (b) from fractions / means over seeds."""
+    out = []
+    if "far-goal-with-distractor" in config.tasks:
+        sac = _runs(metrics, "far-goal-with-distractor", "sac")
+        dp = _runs(metrics, "far-goal-with-distractor", "deep")
+        ev = {
+            "sac_frac_at_distractor": _mean(sac, "final_at_distractor"),
+            "sac_frac_at_goal": _mean(sac, "final_reaches_goal"),
+            "deep_frac_at_goal": _mean(dp, "final_reaches_goal"),
+            "deep_frac_at_distractor": _mean(dp, "final_at_distractor"),
+            "sac_frac_goal_hit_in_training": _found(sac, config.episodes),
+            "deep_frac_goal_hit_in_training": _found(dp, config.episodes),
+            "sac_max_x": _mean(sac, "max_x_reached"),
+            "deep_max_x": _mean(dp, "max_x_reached"),
+            "goal_x": config.length / 2 - 0.2,
+        }
+        ok = (
+            ev["sac_frac_at_distractor"] >= 0.5
+            and ev["deep_frac_at_goal"] >= 0.5
+            and ev["deep_frac_at_goal"] > ev["sac_frac_at_goal"]
+        )
+        out.append(
+            Claim(
+                "distractor-sac-stuck-deep-reaches-goal",
+                "Fig 3.4a: with a 0.1 distractor near the start SAC settles for it while "
+                "SAC+DEEP reaches the far 1.0 goal (final evaluations: >= half of SAC's seeds "
+                "at the distractor, >= half of DEEP's at the goal, DEEP's fraction above SAC's).",
+                bool(ok),
+                ev,
+            )
+        )
+    if "small-near-goal" in config.tasks:
+        sac = _runs(metrics, "small-near-goal", "sac")
+        dp = _runs(metrics, "small-near-goal", "deep")
+        ev = {
+            "sac_mean_first_hit_episode": _mean(sac, "first_goal_episode"),
+            "deep_mean_first_hit_episode": _mean(dp, "first_goal_episode"),
+            "sac_frac_found": _found(sac, config.episodes),
+            "deep_frac_found": _found(dp, config.episodes),
+            "never_found_counts_as": float(config.episodes + 1),
+        }
+        ok = (
+            ev["sac_mean_first_hit_episode"] < ev["deep_mean_first_hit_episode"]
+            and ev["deep_frac_found"] >= 0.5
+        )
+        out.append(
+            Claim(
+                "small-goal-sac-first-deep-eventually",
+                "Fig 3.4b: with a very small goal near the start SAC finds it before SAC+DEEP "
+                "(earlier mean first training episode with a goal hit) and SAC+DEEP finds it "
+                "eventually (in >= half of its seeds).",
+                bool(ok),
+                ev,
+            )
+        )
+    return out
+
+
+def plots(config: HallwayConfig, metrics: dict[str, Metrics], outdir: Path) -> list[Path]:
+    """Learning curves per task: evaluation return, and the farthest x of each training
+    episode (mean over seeds)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    tasks = list(config.tasks)
+    fig, axes = plt.subplots(2, len(tasks), figsize=(4.5 * len(tasks), 6), squeeze=False)
+    for j, task in enumerate(tasks):
+        top, bottom = axes[0, j], axes[1, j]
+        for m in METHODS:
+            runs = _runs(metrics, task, m)
+            if not runs:
+                continue
+            label = "SAC" if m == "sac" else "SAC+DEEP"
+            x = np.asarray(runs[0]["eval_episode"], float)
+            ev = np.mean([np.asarray(r["eval_return"], float) for r in runs], 0)
+            top.plot(x, ev, marker="o", label=label)
+            mx = np.mean([np.asarray(r["train_max_x"], float) for r in runs], 0)
+            bottom.plot(np.arange(1, len(mx) + 1), mx, label=label)
+        top.set_title(task)
+        top.set_xlabel("episode")
+        top.set_ylabel("evaluation return")
+        bottom.axhline(config.length / 2 - 0.2, color="gray", ls="--", lw=0.8)
+        bottom.set_xlabel("episode")
+        bottom.set_ylabel("farthest x (training episode)")
+        top.legend()
+    fig.tight_layout()
+    path = outdir / "hallway.png"
+    fig.savefig(path, dpi=80)
+    plt.close(fig)
+    return [path]
+
+
+EXPERIMENT = Experiment(
+    name="hallway",
+    summary="Fig 3.4: Hallway, SAC vs SAC+DEEP with a distractor and with a small near goal.",
+    make_config=make_config,
+    cells=cells,
+    run_cell=run_cell,
+    claims=claims,
+    plots=plots,
+)
