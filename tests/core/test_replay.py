@@ -116,3 +116,14 @@ def test_bad_input_names_the_argument():
     with pytest.raises(InputError, match="capacity"):
         ReplayBuffer(5, obs_dim=2, action_shape=(1,)).load_state_dict(buf.state_dict())
     assert len(buf) == 1  # the failed add calls stored nothing
+
+
+def test_gather_returns_the_stored_slots_and_checks_them():
+    buf = ReplayBuffer(capacity=8, obs_dim=1, action_shape=(1,))
+    for i in range(5):
+        buf.add([i], [0.0], float(i), [i + 1], 0.0, 0.0)
+    got = buf.gather(np.array([[4, 0], [2, 2]]))
+    assert got.reward.shape == (2, 2) and got.reward.tolist() == [[4.0, 0.0], [2.0, 2.0]]
+    for bad in ([5], [-1], [0.5]):
+        with pytest.raises(InputError, match="idx"):
+            buf.gather(np.array(bad))

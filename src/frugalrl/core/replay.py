@@ -164,6 +164,21 @@ class ReplayBuffer:
     def _gather(self, idx: np.ndarray) -> Transition:
         return Transition(*(self._data[name][idx] for name in _FIELDS))
 
+    def gather(self, idx: Any) -> Transition:
+        """The transitions stored at slots ``idx`` (any integer array shape).
+
+        For learners that keep per-slot side data aligned with the buffer (e.g. bonuses
+        logged at collection time) and draw the slots themselves.
+
+        Raises:
+          InputError: a slot outside the filled part of the buffer.
+        """
+        idx = np.asarray(idx)
+        if idx.size and (not np.issubdtype(idx.dtype, np.integer) or idx.min() < 0
+                         or idx.max() >= self._size):  # fmt: skip
+            raise InputError(f"idx: slots must be integers in [0, {self._size}), got {idx!r}")
+        return self._gather(idx)
+
     def sample(self, key: jax.Array, batch_size: int) -> Transition:
         """A batch of transitions drawn uniformly with replacement.
 

@@ -296,7 +296,7 @@ class SAC2Q:
         k1, k2 = jax.random.split(key)
         u, b = c.updates_per_step, c.batch_size
         idx = replay.sample_indices(k1, u * b).reshape(u, b)
-        batch = replay._gather(idx)  # the slots are needed to look up the logged bonuses
+        batch = replay.gather(idx)  # the slots are needed to look up the logged bonuses
         return self.update_many(state, batch, jnp.asarray(idx), k2)
 
 
