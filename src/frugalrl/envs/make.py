@@ -3,8 +3,9 @@
 ``make_env(id)`` accepts every registered Gymnasium id (classic control, MuJoCo v5, ...)
 and DeepMind Control Suite tasks written ``"dmc:DOMAIN-TASK"`` (e.g.
 ``"dmc:cartpole-swingup"``), which go through Farama's maintained adapter ``shimmy``
-(``DmControlCompatibilityV0``, registered as ``dm_control/DOMAIN-TASK-v0``). Every
-environment comes out with
+(``DmControlCompatibilityV0``, registered as ``dm_control/DOMAIN-TASK-v0``); the
+chapter-3 explore variants (``"dmc:ball_in_cup-catch_explore"``, ...) come from
+:mod:`frugalrl.envs.dmc_explore`. Every environment comes out with
 
 - observations flattened to a float32 vector (``gymnasium.wrappers.FlattenObservation``;
   dm_control's dict of arrays becomes one vector, a discrete observation a one-hot);
@@ -59,11 +60,13 @@ def _headless_gl(kwargs: dict[str, Any]) -> None:
 
 
 def dmc_ids() -> list[str]:
-    """Every DeepMind Control Suite task as a ``"dmc:DOMAIN-TASK"`` id (sorted)."""
+    """Every DeepMind Control Suite task and explore variant as a ``"dmc:DOMAIN-TASK"`` id."""
     _headless_gl({})
     from dm_control import suite
 
-    return sorted(f"{DMC_PREFIX}{d}-{t}" for d, t in suite.ALL_TASKS)
+    from frugalrl.envs.dmc_explore import explore_ids
+
+    return sorted([f"{DMC_PREFIX}{d}-{t}" for d, t in suite.ALL_TASKS] + explore_ids())
 
 
 def gymnasium_ids() -> list[str]:
@@ -91,6 +94,11 @@ def _make_dmc(env_id: str, kwargs: dict[str, Any]) -> gymnasium.Env:  # type: ig
         ) from err
     name = env_id[len(DMC_PREFIX) :]
     domain, _, task = name.partition("-")
+    from frugalrl.envs.dmc_explore import GYM_IDS
+
+    if (domain, task) in GYM_IDS:  # the chapter-3 explore variants (App. 3.D)
+        register_envs()
+        return gymnasium.make(GYM_IDS[domain, task], **kwargs)
     if (domain, task) not in set(suite.ALL_TASKS):
         raise _unknown(env_id, dmc_ids(), "unknown DeepMind Control task")
     gymnasium.register_envs(shimmy)

@@ -87,6 +87,26 @@ FRUGALRL_ENVS: dict[str, EnvEntry] = {
         summary="Hallway: a tiny 1.0 goal near the start, adversarial to DEEP (Fig 3.4b)",
         kwargs={"task": "small-near-goal"},
     ),
+    "frugalrl/BallInCupCatchExplore-v0": EnvEntry(
+        "frugalrl.envs.dmc_explore:ExploreControlEnv",
+        summary="DMC ball_in_cup-catch, ball starts below the cup (App. 3.D, Fig 3.5)",
+        kwargs={"domain": "ball_in_cup", "task": "catch_explore"},
+    ),
+    "frugalrl/ReacherHardExplore-v0": EnvEntry(
+        "frugalrl.envs.dmc_explore:ExploreControlEnv",
+        summary="DMC reacher-hard, arm right, target left in a pi/2 cone (App. 3.D, Fig 3.5)",
+        kwargs={"domain": "reacher", "task": "hard_explore"},
+    ),
+    "frugalrl/FingerTurnHardExplore-v0": EnvEntry(
+        "frugalrl.envs.dmc_explore:ExploreControlEnv",
+        summary="DMC finger-turn_hard, spinner down, target up (App. 3.D, Fig 3.5)",
+        kwargs={"domain": "finger", "task": "turn_hard_explore"},
+    ),
+    "frugalrl/WalkerWalkExplore-v0": EnvEntry(
+        "frugalrl.envs.dmc_explore:ExploreControlEnv",
+        summary="DMC walker-walk, starts lying down, sparse speed reward (App. 3.D, Fig 3.5)",
+        kwargs={"domain": "walker", "task": "walk_explore"},
+    ),
 }
 """``"frugalrl/NAME-vN" -> EnvEntry``, one line per environment a chapter adds."""
 

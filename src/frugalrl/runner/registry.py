@@ -27,6 +27,7 @@ _BUILTIN: dict[str, str] = {
     "offline-mujoco": "frugalrl.experiments.offline_mujoco",
     "dyne-action-space": "frugalrl.experiments.dyne_action_space",
     "hallway": "frugalrl.experiments.hallway",
+    "control-explore": "frugalrl.experiments.control_explore",
     "_selftest": "frugalrl.runner._selftest",
 }
 

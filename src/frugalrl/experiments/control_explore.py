@@ -1,0 +1,500 @@
+"""``control-explore``: SAC, SAC + BBE and SAC + DEEP on DeepMind Control tasks and their
+explore variants (thesis §3.5.2, Fig 3.5, 3.6, 3.8; App. 3.D-3.F).
+
+Each cell trains one method on one task for ``episodes`` episodes with
+:func:`frugalrl.explore.run_online`, evaluating the task policy (deterministic; DEEP: the
+task policy alone) every ``eval_every`` episodes, and finally for ``final_eval_episodes``
+episodes: their mean is the cell's **return after N episodes** (Fig 3.6). Curves and
+final returns are averaged over seeds with 95% percentile-bootstrap intervals (Fig 3.5).
+
+Methods: ``sac`` (no exploration bonus), ``sac_bbe`` (bonus scale 1, §3.5.2.3),
+``sac_deep`` (DEEP around the same SAC); ``sac_2q`` (App. 3.F) joins when the module
+``frugalrl.explore.sac2q`` is importable when the config is made. All use kernel
+pseudo-counts on ``[s, a]`` with the per-task observation bounds of
+:data:`frugalrl.envs.dmc_explore.OBS_BOUNDS` and the authors' duplicate tolerances
+(0.9 ball_in_cup / reacher, 0.5 finger / walker; SPEC §5).
+
+Claims (on the tasks this run covers; the report names them):
+
+- Fig 3.5/3.6, originals: SAC + DEEP performs as well as or better than SAC: on every
+  original task run, DEEP's mean return after N episodes is at least the lower end of
+  SAC's 95% bootstrap interval (with one seed: at least SAC's return);
+- Fig 3.5/3.6, explore variants: SAC + DEEP beats SAC: on every explore task run, DEEP's
+  mean return after N episodes is higher than SAC's;
+- Fig 3.8 (only with ``sac_2q``): SAC 2Q is worse than SAC + BBE on every task run.
+
+A task where both methods' returns are all exactly 0 carries no signal (evidence
+``TASK/no_signal``) and is not counted; a claim with no counted task is NOT REPRODUCED
+with ``tasks_tested = 0`` and says why.
+
+Scales. ``paper``: the 4 originals and 4 explore variants, 8 seeds (Fig 3.5), 100
+episodes of 1000 steps, SAC's ``deep-paper`` preset (SPEC §5 "DEEP task SAC") and
+DEEP's ``paper`` preset, table of 2^15 entries. ``quick`` (about 100 s on two cores):
+``ball_in_cup-catch`` and its explore variant only, SAC / SAC + BBE / SAC + DEEP (no SAC
+2Q), one seed, 6 episodes of 200 steps, 2x64 networks; it can only test the first two
+claims, on that one pair of tasks, and one seed decides nothing statistically.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import jax
+import numpy as np
+
+from frugalrl.core.errors import InputError
+from frugalrl.runner.experiment import Cell, Claim, Experiment, Metrics
+
+ORIGINAL_TASKS = (
+    "ball_in_cup-catch",
+    "reacher-hard",
+    "finger-turn_hard",
+    "walker-walk",
+)
+"""The four original Control Suite tasks of §3.5.2."""
+EXPLORE_TASKS = tuple(f"{t}_explore" for t in ORIGINAL_TASKS)
+"""Their explore variants (App. 3.D)."""
+BASE_METHODS = ("sac", "sac_bbe", "sac_deep")
+"""The three methods of Fig 3.5/3.6."""
+SAC2Q_MODULE = "frugalrl.explore.sac2q"
+"""Where the App. 3.F ablation lives; ``sac_2q`` is added only if it imports."""
+
+MERGE_THRESHOLDS = {"ball_in_cup": 0.9, "reacher": 0.9, "finger": 0.5, "walker": 0.5}
+"""Duplicate tolerance of the kernel counts per domain (authors' code, SPEC §5)."""
+
+
+def sac2q_available() -> bool:
+    """Whether the SAC 2Q ablation module can be imported."""
+    try:
+        return importlib.util.find_spec(SAC2Q_MODULE) is not None
+    except (ImportError, ValueError):
+        return False
+
+
+def _default_methods() -> tuple[str, ...]:
+    return BASE_METHODS + (("sac_2q",) if sac2q_available() else ())
+
+
+@dataclass(frozen=True)
+class ControlExploreConfig:
+    """Config of the Control Suite exploration benchmark (§3.5.2)."""
+
+    seeds: int = 8
+    """Seeds per (task, method) (Fig 3.5: 8)."""
+    tasks: tuple[str, ...] = ORIGINAL_TASKS + EXPLORE_TASKS
+    """``DOMAIN-TASK`` names (originals and ``..._explore`` variants)."""
+    methods: tuple[str, ...] = field(default_factory=_default_methods)
+    """Methods run (``sac_2q`` only if importable at config time)."""
+    episodes: int = 100
+    """Training episodes (Fig 3.6: return after 100 episodes)."""
+    episode_steps: int = 1000
+    """Control steps per episode (SPEC §5: 1000)."""
+    eval_every: int = 5
+    """Evaluate the task policy (one episode) every this many episodes (the curves)."""
+    final_eval_episodes: int = 5
+    """Evaluation episodes after training; their mean is the return after N episodes."""
+    sac_preset: str = "deep-paper"
+    """SAC preset of the task policy (SPEC §5 "DEEP task SAC")."""
+    sac_overrides: dict[str, Any] = field(default_factory=dict)
+    """Fields replacing the preset's (the quick scale's small networks)."""
+    deep_preset: str = "paper"
+    """DEEP preset of the exploration side (App. 3.C, 3.E)."""
+    deep_overrides: dict[str, Any] = field(default_factory=dict)
+    """Fields replacing the DEEP preset's."""
+    bbe_scale: float = 1.0
+    """BBE bonus scale (§3.5.2.3: 1 was best overall)."""
+    count_capacity: int = 2**15
+    """Kernel-count table size (App. 3.B.1)."""
+    count_bandwidth_samples: int = 2**15
+    """``n`` of the kernel bandwidth's rule of thumb (eq. 3.10): the paper table's size at
+    every scale, so a smaller quick table keeps the paper's kernel width."""
+    buffer_size: int = 1_000_000
+    """Replay capacity."""
+    n_boot: int = 1000
+    """Bootstrap resamples for the 95% intervals."""
+
+    def __post_init__(self) -> None:
+        known = set(ORIGINAL_TASKS + EXPLORE_TASKS)
+        for t in self.tasks:
+            if t not in known:
+                raise InputError(f"tasks: unknown task {t!r}; choose from {sorted(known)}")
+        for m in self.methods:
+            if m not in (*BASE_METHODS, "sac_2q"):
+                raise InputError(f"methods: unknown method {m!r}")
+        for name in ("seeds", "episodes", "episode_steps", "eval_every", "final_eval_episodes"):
+            v = getattr(self, name)
+            if not isinstance(v, int) or isinstance(v, bool) or v < 1:
+                raise InputError(f"{name}: must be an integer >= 1, got {v!r}")
+        if self.episode_steps > 1000:
+            raise InputError(
+                f"episode_steps: the tasks end after 1000 steps, got {self.episode_steps!r}"
+            )
+
+
+QUICK_SAC = {
+    "actor_hidden": (64, 64),
+    "critic_hidden": (64, 64),
+    "batch_size": 64,
+    "warmup_steps": 128,
+    "actor_lr": 1e-3,
+    "critic_lr": 1e-3,
+    "temperature_lr": 1e-3,
+}
+"""Quick-scale SAC: small networks, short warm-up, faster learning rates."""
+QUICK_DEEP = {
+    "hidden": (64, 64),
+    "batch_size": 64,
+    "update_candidates": 16,
+    "behaviour_candidates": 32,
+}
+"""Quick-scale exploration Q: small network, fewer candidates (warm-up 128 as the paper)."""
+
+
+def make_config(scale: str) -> ControlExploreConfig:
+    """Paper: 8 tasks x 8 seeds, 100 x 1000 steps, the authors' SAC; quick: one task pair."""
+    if scale == "paper":
+        return ControlExploreConfig()
+    return ControlExploreConfig(
+        seeds=1,
+        tasks=("ball_in_cup-catch", "ball_in_cup-catch_explore"),
+        methods=BASE_METHODS,  # SAC 2Q does not fit the quick budget; paper runs it
+        episodes=6,
+        episode_steps=200,
+        eval_every=2,
+        final_eval_episodes=5,
+        sac_overrides=dict(QUICK_SAC),
+        deep_overrides=dict(QUICK_DEEP),
+        count_capacity=2048,  # more than the 1200 quick steps: never evicts
+        buffer_size=100_000,
+    )
+
+
+_COST_ORDER = ("sac_deep", "sac_2q", "sac_bbe", "sac")
+"""Methods from the most to the least expensive (compile and per-step cost)."""
+_EXPENSIVE = ("sac_deep", "sac_2q")
+
+
+def cells(config: ControlExploreConfig) -> list[Cell]:
+    """One cell per (task, method, seed).
+
+    Order (scheduling only; cells are independent): one cell of each expensive method
+    first, so its programs are compiled (and land in the runner's compiled-program cache)
+    while the other workers run the cheap methods, then the cheap cells, then the rest.
+    """
+    methods = sorted(config.methods, key=_COST_ORDER.index)
+    every = [
+        Cell(f"{t}-{m}-seed{s}", {"task": t, "method": m}, s)
+        for m in methods
+        for t in config.tasks
+        for s in range(config.seeds)
+    ]
+    firsts = {m: next(c for c in every if c.params["method"] == m) for m in methods}
+    lead = [firsts[m] for m in methods if m in _EXPENSIVE]
+    cheap = [c for c in every if c.params["method"] not in _EXPENSIVE]
+    rest = [c for c in every if c.params["method"] in _EXPENSIVE and c not in lead]
+    return lead + cheap + rest
+
+
+def sac_config(config: ControlExploreConfig) -> Any:
+    """The task SAC's config: the preset with the overrides."""
+    from dataclasses import replace
+
+    from frugalrl.agents.sac.config import SAC_PRESETS
+
+    return replace(SAC_PRESETS[config.sac_preset], **config.sac_overrides)
+
+
+def deep_config(config: ControlExploreConfig) -> Any:
+    """DEEP's exploration-side config: the preset with the overrides."""
+    from dataclasses import replace
+
+    from frugalrl.explore import DEEP_PRESETS
+
+    return replace(DEEP_PRESETS[config.deep_preset], **config.deep_overrides)
+
+
+def counter_for(config: ControlExploreConfig, task: str, action_dim: int) -> Any:
+    """Kernel counts on ``[s, a]`` with the task's observation bounds and tolerance."""
+    from frugalrl.envs.dmc_explore import obs_bounds
+    from frugalrl.explore import KernelCounter
+
+    low, high = obs_bounds(f"dmc:{task}")
+    return KernelCounter(
+        tuple(float(x) for x in low),
+        tuple(float(x) for x in high),
+        (-1.0,) * action_dim,
+        (1.0,) * action_dim,
+        capacity=config.count_capacity,
+        bandwidth_samples=config.count_bandwidth_samples,
+        merge_threshold=MERGE_THRESHOLDS[task.split("-")[0]],
+    )
+
+
+_METHODS: dict[tuple[str, str, str, int], Any] = {}
+
+
+def make_method(config: ControlExploreConfig, name: str, task: str, action_dim: int) -> Any:
+    """``sac``, ``sac_bbe``, ``sac_deep`` or ``sac_2q`` for one task.
+
+    The method objects hold no learned state (that lives in the state pytree), so one
+    object is reused by every cell of this process with the same config, method and
+    domain (a task and its explore variant share bounds and tolerance): their jitted
+    programs compile once.
+    """
+    key = (repr(config), name, task.split("-")[0], action_dim)
+    if key not in _METHODS:
+        _METHODS[key] = _new_method(config, name, task, action_dim)
+    return _METHODS[key]
+
+
+def _new_method(config: ControlExploreConfig, name: str, task: str, action_dim: int) -> Any:
+    from frugalrl.explore import bbe, deep, plain
+
+    sc = sac_config(config)
+    if name == "sac":
+        return plain("sac", config=sc)
+    counter = counter_for(config, task, action_dim)
+    if name == "sac_bbe":
+        return bbe("sac", counter, config=sc, scale=config.bbe_scale)
+    if name == "sac_deep":
+        return deep("sac", counter, task_config=sc, config=deep_config(config))
+    if name == "sac_2q":
+        mod = importlib.import_module(SAC2Q_MODULE)
+        return mod.sac2q(counter, config=sc, scale=config.bbe_scale, buffer_size=config.buffer_size)
+    raise InputError(f"method: unknown method {name!r}")
+
+
+def make_task_env(task: str, episode_steps: int) -> Any:
+    """The task as ``make_env`` builds it, with ``episode_steps``-step episodes."""
+    from gymnasium.wrappers import TimeLimit
+
+    from frugalrl.envs import make_env
+
+    env = make_env(f"dmc:{task}")
+    return TimeLimit(env, max_episode_steps=episode_steps) if episode_steps < 1000 else env
+
+
+def run_cell(config: ControlExploreConfig, cell: Cell, workdir: Path) -> Metrics:
+    """Train one method on one task; evaluate along the way and at the end."""
+    from frugalrl.explore import evaluate, run_online
+
+    task, name = str(cell.params["task"]), str(cell.params["method"])
+    env = make_task_env(task, config.episode_steps)
+    eval_env = make_task_env(task, config.episode_steps)
+    method = make_method(config, name, task, int(np.prod(env.action_space.shape)))
+    res = run_online(
+        method,
+        env,
+        episodes=config.episodes,
+        seed=cell.seed,
+        eval_every=config.eval_every,
+        eval_env=eval_env,
+        buffer_size=config.buffer_size,
+        state_id=lambda obs: 0,  # distinct states are not a metric on continuous tasks
+    )
+    key = jax.random.PRNGKey(10_007 + cell.seed)
+    finals = []
+    for i in range(config.final_eval_episodes):
+        key, k = jax.random.split(key)
+        finals.append(
+            evaluate(method, res.state, eval_env, k, seed=1_000_003 * (cell.seed + 1) + i)
+        )
+    env.close()
+    eval_env.close()
+    curve = res.eval_return[~np.isnan(res.eval_return)]
+    return {
+        "task": task,
+        "method": name,
+        "eval_episodes": [int(e) for e in np.flatnonzero(~np.isnan(res.eval_return)) + 1],
+        "eval_return": curve,
+        "train_return": res.train_return,
+        "final_return": float(np.mean(finals)),
+        "final_returns": finals,
+        "mean_train_return": float(np.mean(res.train_return)),
+    }
+
+
+# ------------------------------------------------------------------ aggregation
+
+
+def _runs(metrics: dict[str, Metrics], task: str, method: str) -> list[Metrics]:
+    return [m for m in metrics.values() if m.get("task") == task and m.get("method") == method]
+
+
+def final_stats(
+    metrics: dict[str, Metrics], task: str, method: str, n_boot: int = 1000
+) -> tuple[float, float, float, int]:
+    """``(mean, ci_low, ci_high, seeds)`` of the return after N episodes over seeds."""
+    from frugalrl.represent.measures import mean_curve_ci
+
+    vals = np.asarray([r["final_return"] for r in _runs(metrics, task, method)], float)
+    if vals.size == 0:
+        return float("nan"), float("nan"), float("nan"), 0
+    lo, hi = mean_curve_ci(vals[None, :], n_boot=n_boot, seed=0)[0]
+    return float(vals.mean()), float(lo), float(hi), int(vals.size)
+
+
+def curve_stats(
+    metrics: dict[str, Metrics], task: str, method: str, n_boot: int = 1000
+) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """``(episodes, mean, ci (K, 2))`` of the evaluation curve over seeds, or ``None``."""
+    from frugalrl.represent.measures import mean_curve_ci
+
+    runs = _runs(metrics, task, method)
+    if not runs:
+        return None
+    k = min(len(r["eval_return"]) for r in runs)
+    if k == 0:
+        return None
+    arr = np.asarray([np.asarray(r["eval_return"], float)[:k] for r in runs]).T  # (K, S)
+    eps = np.asarray(runs[0]["eval_episodes"][:k], float)
+    return eps, arr.mean(1), mean_curve_ci(arr, n_boot=n_boot, seed=0)
+
+
+def _compare(
+    config: ControlExploreConfig,
+    metrics: dict[str, Metrics],
+    tasks: tuple[str, ...],
+    better: str,
+    worse: str,
+    rule: str,
+) -> tuple[bool, dict[str, float], list[str]]:
+    ok, evidence, tested = True, {}, []
+    for t in tasks:
+        b = final_stats(metrics, t, better, config.n_boot)
+        w = final_stats(metrics, t, worse, config.n_boot)
+        if b[3] == 0 or w[3] == 0:
+            continue
+        for name, s in ((better, b), (worse, w)):
+            evidence[f"{t}/{name}/mean"] = s[0]
+            evidence[f"{t}/{name}/ci_low"] = s[1]
+            evidence[f"{t}/{name}/ci_high"] = s[2]
+        if b[0] == 0.0 and w[0] == 0.0 and b[2] == 0.0 and w[2] == 0.0:
+            evidence[f"{t}/no_signal"] = 1.0  # both exactly 0: this task cannot decide
+            continue
+        tested.append(t)
+        if rule == "geq_ci_low":
+            ok = ok and b[0] >= w[1]
+        else:  # strictly greater mean
+            ok = ok and b[0] > w[0]
+    evidence["tasks_tested"] = float(len(tested))
+    return bool(ok and tested), evidence, tested
+
+
+def _where(tested: list[str], of: int, evidence: dict[str, float]) -> str:
+    silent = sorted(k.split("/")[0] for k in evidence if k.endswith("/no_signal"))
+    note = f" No signal (every return exactly 0) on: {', '.join(silent)}." if silent else ""
+    if not tested:
+        return f" Not decided: none of the {of} tasks gave a signal in this run.{note}"
+    return f" Tested on {len(tested)} of {of}: {', '.join(tested)}.{note}"
+
+
+def claims(config: ControlExploreConfig, metrics: dict[str, Metrics]) -> list[Claim]:
+    """Fig 3.5/3.6 (originals, explore variants) and, with SAC 2Q, Fig 3.8."""
+    out = []
+    ok, ev, tested = _compare(config, metrics, ORIGINAL_TASKS, "sac_deep", "sac", "geq_ci_low")
+    ev["seeds"] = float(config.seeds)
+    out.append(
+        Claim(
+            "deep-matches-sac-originals",
+            "Fig 3.5/3.6: on the original Control Suite tasks SAC + DEEP performs as well as "
+            "or better than SAC (DEEP's mean return after "
+            f"{config.episodes} episodes >= the low end of SAC's 95% CI)."
+            + _where(tested, len(ORIGINAL_TASKS), ev),
+            ok,
+            ev,
+        )
+    )
+    ok, ev, tested = _compare(config, metrics, EXPLORE_TASKS, "sac_deep", "sac", "gt_mean")
+    ev["seeds"] = float(config.seeds)
+    out.append(
+        Claim(
+            "deep-beats-sac-explore",
+            "Fig 3.5/3.6: on the explore variants SAC + DEEP does better than SAC (higher "
+            f"mean return after {config.episodes} episodes)."
+            + _where(tested, len(EXPLORE_TASKS), ev),
+            ok,
+            ev,
+        )
+    )
+    if "sac_2q" in config.methods:
+        all_tasks = ORIGINAL_TASKS + EXPLORE_TASKS
+        ok, ev, tested = _compare(config, metrics, all_tasks, "sac_bbe", "sac_2q", "gt_mean")
+        ev["seeds"] = float(config.seeds)
+        out.append(
+            Claim(
+                "sac2q-worse-than-bbe",
+                "Fig 3.8: SAC 2Q performs worse than SAC + BBE (lower mean return after "
+                f"{config.episodes} episodes on every task)." + _where(tested, len(all_tasks), ev),
+                ok,
+                ev,
+            )
+        )
+    return out
+
+
+def plots(config: ControlExploreConfig, metrics: dict[str, Metrics], outdir: Path) -> list[Path]:
+    """Fig 3.5 (curves with 95% CI bands per task) and Fig 3.6 (return after N episodes)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    tasks = [t for t in config.tasks if any(m.get("task") == t for m in metrics.values())]
+    if not tasks:
+        return []
+    paths = []
+    cols = min(4, len(tasks))
+    rows = (len(tasks) + cols - 1) // cols
+    fig, axes = plt.subplots(rows, cols, figsize=(3.6 * cols, 2.8 * rows), squeeze=False)
+    for ax, t in zip(axes.ravel(), tasks, strict=False):
+        for m in config.methods:
+            st = curve_stats(metrics, t, m, config.n_boot)
+            if st is None:
+                continue
+            eps, mean, ci = st
+            ax.plot(eps, mean, label=m)
+            ax.fill_between(eps, ci[:, 0], ci[:, 1], alpha=0.25)
+        ax.set_title(t, fontsize=9)
+        ax.set_xlabel("episode")
+    for ax in axes.ravel()[len(tasks) :]:
+        ax.axis("off")
+    axes[0, 0].set_ylabel("evaluation return")
+    axes[0, 0].legend(fontsize=7)
+    fig.tight_layout()
+    p = outdir / "control_explore_curves.png"
+    fig.savefig(p, dpi=80)
+    plt.close(fig)
+    paths.append(p)
+
+    fig, ax = plt.subplots(figsize=(max(4.0, 1.4 * len(tasks)), 3.2))
+    width = 0.8 / max(1, len(config.methods))
+    for j, m in enumerate(config.methods):
+        stats = [final_stats(metrics, t, m, config.n_boot) for t in tasks]
+        mean = np.asarray([s[0] for s in stats])
+        err = np.abs(np.asarray([[s[0] - s[1], s[2] - s[0]] for s in stats]).T)
+        ax.bar(np.arange(len(tasks)) + j * width, mean, width, yerr=err, label=m, capsize=2)
+    ax.set_xticks(np.arange(len(tasks)) + 0.4 - width / 2)
+    ax.set_xticklabels(tasks, rotation=30, ha="right", fontsize=7)
+    ax.set_ylabel(f"return after {config.episodes} episodes")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    p = outdir / "control_explore_final.png"
+    fig.savefig(p, dpi=80)
+    plt.close(fig)
+    paths.append(p)
+    return paths
+
+
+EXPERIMENT = Experiment(
+    name="control-explore",
+    summary="Fig 3.5/3.6/3.8: SAC vs SAC+BBE vs SAC+DEEP on DMC tasks and explore variants.",
+    make_config=make_config,
+    cells=cells,
+    run_cell=run_cell,
+    claims=claims,
+    plots=plots,
+)

@@ -1,0 +1,114 @@
+"""control-explore runs end to end with a tiny config; claims read the cells' numbers."""
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from frugalrl.core.errors import InputError
+from frugalrl.experiments import control_explore as ce
+from frugalrl.runner.registry import get_experiment
+
+TINY_SAC = dict(
+    ce.QUICK_SAC, actor_hidden=(16,), critic_hidden=(16,), batch_size=16, warmup_steps=16
+)
+TINY_DEEP = dict(ce.QUICK_DEEP, hidden=(16,), batch_size=16, warmup_steps=16)
+
+
+def _tiny(**kw):
+    base = replace(
+        ce.make_config("quick"),
+        tasks=("walker-walk", "walker-walk_explore"),
+        methods=("sac", "sac_deep"),
+        episodes=2,
+        episode_steps=12,
+        eval_every=1,
+        final_eval_episodes=1,
+        sac_overrides=TINY_SAC,
+        deep_overrides=TINY_DEEP,
+        count_capacity=64,
+        buffer_size=1000,
+        n_boot=50,
+    )
+    return replace(base, **kw)
+
+
+def test_configs_and_registration():
+    assert get_experiment("control-explore") is ce.EXPERIMENT
+    paper = ce.make_config("paper")
+    assert set(paper.tasks) == set(ce.ORIGINAL_TASKS + ce.EXPLORE_TASKS)
+    assert paper.episodes == 100 and paper.episode_steps == 1000 and paper.seeds == 8
+    sc = ce.sac_config(paper)
+    assert sc.actor_hidden == (1024, 1024) and sc.batch_size == 1024 and sc.init_temperature == 0.1
+    assert ("sac_2q" in paper.methods) == ce.sac2q_available()
+    quick = ce.make_config("quick")
+    assert set(quick.tasks) == {"ball_in_cup-catch", "ball_in_cup-catch_explore"}
+    with pytest.raises(InputError, match="^tasks:"):
+        replace(quick, tasks=("cheetah-run",))
+    with pytest.raises(InputError, match="^episode_steps:"):
+        replace(quick, episode_steps=2000)
+
+
+def test_tiny_run_claims_and_plots(tmp_path):
+    cfg = _tiny()
+    cells = ce.cells(cfg)
+    assert len(cells) == 4 and cells[0].params["method"] == "sac_deep"
+    assert [c.params["method"] for c in cells] == ["sac_deep", "sac", "sac", "sac_deep"]
+    metrics = {c.id: ce.run_cell(cfg, c, tmp_path) for c in cells}
+    for m in metrics.values():
+        assert len(m["eval_return"]) == 2 and len(m["train_return"]) == 2
+        assert np.isfinite(m["final_return"])
+    claims = {c.id: c for c in ce.claims(cfg, metrics)}
+    orig, expl = claims["deep-matches-sac-originals"], claims["deep-beats-sac-explore"]
+    # the walker's stand reward is never exactly 0, so both tasks decide their claim
+    assert orig.evidence["tasks_tested"] == 1 and expl.evidence["tasks_tested"] == 1
+    assert "walker-walk" in orig.statement and "walker-walk_explore" in expl.statement
+    e, o = expl.evidence, orig.evidence
+    assert expl.reproduced == (
+        e["walker-walk_explore/sac_deep/mean"] > e["walker-walk_explore/sac/mean"]
+    )
+    assert orig.reproduced == (o["walker-walk/sac_deep/mean"] >= o["walker-walk/sac/ci_low"])
+    paths = ce.plots(cfg, metrics, tmp_path)
+    assert len(paths) == 2 and all(p.stat().st_size > 0 for p in paths)
+
+
+def test_claims_without_data_are_not_reproduced():
+    cfg = _tiny(tasks=("reacher-hard",), methods=("sac", "sac_bbe"))
+    fake = {
+        "a": {"task": "reacher-hard", "method": "sac", "final_return": 1.0},
+        "b": {"task": "reacher-hard", "method": "sac_bbe", "final_return": 2.0},
+    }
+    for claim in ce.claims(cfg, fake):
+        assert not claim.reproduced
+        assert claim.evidence["tasks_tested"] == 0
+        assert "Not decided" in claim.statement
+
+
+def test_claim_rules_on_fixed_numbers():
+    cfg = _tiny(methods=("sac", "sac_deep"), seeds=2)
+
+    def cell(task, method, r):
+        return {"task": task, "method": method, "final_return": r}
+
+    data = [
+        cell("reacher-hard", "sac", 10.0),
+        cell("reacher-hard", "sac", 20.0),
+        cell("reacher-hard", "sac_deep", 12.0),  # mean 13 < 15 but >= SAC's CI low end
+        cell("reacher-hard", "sac_deep", 14.0),
+        cell("reacher-hard_explore", "sac", 5.0),
+        cell("reacher-hard_explore", "sac", 5.0),
+        cell("reacher-hard_explore", "sac_deep", 5.0),  # tie: not better
+        cell("reacher-hard_explore", "sac_deep", 5.0),
+    ]
+    claims = {c.id: c for c in ce.claims(cfg, {str(i): m for i, m in enumerate(data)})}
+    assert claims["deep-matches-sac-originals"].reproduced
+    assert not claims["deep-beats-sac-explore"].reproduced
+    data[1] = cell("reacher-hard", "sac", 40.0)  # SAC's interval moves above DEEP
+    data[0] = cell("reacher-hard", "sac", 40.0)
+    claims = {c.id: c for c in ce.claims(cfg, {str(i): m for i, m in enumerate(data)})}
+    assert not claims["deep-matches-sac-originals"].reproduced
+    # all-zero returns decide nothing: flagged, not counted, not reproduced
+    zeros = {str(i): dict(m, final_return=0.0) for i, m in enumerate(data)}
+    for claim in ce.claims(cfg, zeros):
+        assert not claim.reproduced and claim.evidence["tasks_tested"] == 0
+        assert any(k.endswith("/no_signal") for k in claim.evidence)
