@@ -44,6 +44,24 @@ FRUGALRL_ENVS: dict[str, EnvEntry] = {
         max_episode_steps=100,
         summary="2-D point mass, qvel = action, frame skip 4, reward -||qpos|| (DynE, SPEC §5)",
     ),
+    "frugalrl/Hallway-v0": EnvEntry(
+        "frugalrl.envs.hallway:HallwayEnv",
+        max_episode_steps=1000,
+        summary="4-long hallway, velocity-controlled sphere; kwargs task=... (§3.5.1, Fig 3.4)",
+        kwargs={"task": "far-goal-with-distractor"},
+    ),
+    "frugalrl/HallwayDistractor-v0": EnvEntry(
+        "frugalrl.envs.hallway:HallwayEnv",
+        max_episode_steps=1000,
+        summary="Hallway: 0.1 distractor near the start, 1.0 goal at the far end (Fig 3.4a)",
+        kwargs={"task": "far-goal-with-distractor"},
+    ),
+    "frugalrl/HallwaySmallNearGoal-v0": EnvEntry(
+        "frugalrl.envs.hallway:HallwayEnv",
+        max_episode_steps=1000,
+        summary="Hallway: a tiny 1.0 goal near the start, adversarial to DEEP (Fig 3.4b)",
+        kwargs={"task": "small-near-goal"},
+    ),
     "frugalrl/ReacherVertical-v0": EnvEntry(
         "frugalrl.envs.reacher:ReacherVerticalEnv",
         max_episode_steps=100,
@@ -68,24 +86,6 @@ FRUGALRL_ENVS: dict[str, EnvEntry] = {
         "frugalrl.envs.seven_dof:ThrowerEnv",
         max_episode_steps=100,
         summary="Pusher's 7-DoF arm with a scoop throws a ball onto a goal (App. 5.A)",
-    ),
-    "frugalrl/Hallway-v0": EnvEntry(
-        "frugalrl.envs.hallway:HallwayEnv",
-        max_episode_steps=1000,
-        summary="4-long hallway, velocity-controlled sphere; kwargs task=... (§3.5.1, Fig 3.4)",
-        kwargs={"task": "far-goal-with-distractor"},
-    ),
-    "frugalrl/HallwayDistractor-v0": EnvEntry(
-        "frugalrl.envs.hallway:HallwayEnv",
-        max_episode_steps=1000,
-        summary="Hallway: 0.1 distractor near the start, 1.0 goal at the far end (Fig 3.4a)",
-        kwargs={"task": "far-goal-with-distractor"},
-    ),
-    "frugalrl/HallwaySmallNearGoal-v0": EnvEntry(
-        "frugalrl.envs.hallway:HallwayEnv",
-        max_episode_steps=1000,
-        summary="Hallway: a tiny 1.0 goal near the start, adversarial to DEEP (Fig 3.4b)",
-        kwargs={"task": "small-near-goal"},
     ),
     "frugalrl/BallInCupCatchExplore-v0": EnvEntry(
         "frugalrl.envs.dmc_explore:ExploreControlEnv",
