@@ -132,3 +132,18 @@ def test_deep_explores_more_than_greedy_ddqn():
         runs[name] = int(res.distinct_states[-1])
         assert np.isfinite(res.eval_return[-1])
     assert runs["deep"] > runs["ddqn"], runs
+
+
+def test_exploration_q_sees_states_rescaled_by_the_counter_bounds():
+    from frugalrl.core.networks import mlp_apply
+    from frugalrl.explore import KernelCounter
+
+    counter = KernelCounter((0.0, -10.0), (4.0, 10.0), (-1.0,), (1.0,), capacity=8)
+    spec = EnvSpec(obs_dim=2, action_dim=1)
+    obs, act = jnp.array([[1.0, 5.0], [4.0, -10.0]]), jnp.array([[0.5], [-1.0]])
+    expected_in = jnp.array([[-0.5, 0.5, 0.5], [1.0, -1.0, -1.0]])  # 2 (s - lo)/(hi - lo) - 1
+    for normalize, x in ((True, expected_in), (False, jnp.concatenate([obs, act], -1))):
+        m = deep("sac", counter, config=DEEPConfig(hidden=(4,), normalize_inputs=normalize))
+        st = m.init(jax.random.PRNGKey(0), spec)
+        got = m.explore_values(st.explore.q, spec, obs, act)
+        np.testing.assert_allclose(got, mlp_apply(st.explore.q, x, "relu")[:, 0], rtol=1e-6)

@@ -84,6 +84,10 @@ class DEEPConfig:
     """Apply optimism to the target's next-state values (App. 3.C)."""
     optimistic_actions: bool = True
     """Apply optimism to the behaviour's ``pi_explore`` (§3.4.3)."""
+    normalize_inputs: bool = True
+    """Feed the exploration Q states rescaled to ``[-1, 1]`` with the counter's per-task
+    bounds (eq. 3.7), as the authors' code does (the thesis is silent); a counter
+    without bounds (tabular) sees the raw observation either way."""
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.gamma < 1.0:
@@ -239,9 +243,17 @@ class DEEP:
             return jax.nn.one_hot(action, spec.num_actions, dtype=jnp.float32)
         return jnp.asarray(action, jnp.float32)
 
+    def _obs_features(self, obs: Array) -> Array:
+        obs = jnp.asarray(obs, jnp.float32)
+        low, high = getattr(self.counter, "obs_low", None), getattr(self.counter, "obs_high", None)
+        if not self.config.normalize_inputs or low is None or high is None:
+            return obs
+        lo, hi = jnp.asarray(low, jnp.float32), jnp.asarray(high, jnp.float32)
+        return 2.0 * (obs - lo) / (hi - lo) - 1.0
+
     def explore_values(self, params: MLPParams, spec: EnvSpec, obs: Array, action: Array) -> Array:
         """``Q_explore(s, a)``; ``obs (..., d)`` and ``action (...)``/``(..., d_a)``."""
-        x = jnp.concatenate([jnp.asarray(obs, jnp.float32), self._features(spec, action)], -1)
+        x = jnp.concatenate([self._obs_features(obs), self._features(spec, action)], -1)
         return mlp_apply(params, x, self.config.activation)[..., 0]
 
     def _grid_values(self, params: MLPParams, spec: EnvSpec, obs: Array, cand: Array) -> Array:
