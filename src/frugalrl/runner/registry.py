@@ -28,6 +28,8 @@ _BUILTIN: dict[str, str] = {
     "dyne-action-space": "frugalrl.experiments.dyne_action_space",
     "hallway": "frugalrl.experiments.hallway",
     "control-explore": "frugalrl.experiments.control_explore",
+    "dyne-td3": "frugalrl.experiments.dyne_td3",
+    "dyne-k": "frugalrl.experiments.dyne_k",
     "_selftest": "frugalrl.runner._selftest",
 }
 

@@ -1,0 +1,144 @@
+"""dyne-td3 experiment (Fig 5.5): grid, claims on hand-set curves, a tiny real run."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from frugalrl.core.errors import InputError
+from frugalrl.experiments import dyne_td3 as exp
+from frugalrl.runner.registry import module_path
+
+TINY = exp.DynETD3ExpConfig(
+    seeds=1,
+    tasks=("ReacherVertical", "ReacherTurn"),
+    steps=120,
+    eval_every=60,
+    eval_episodes=1,
+    embedding=exp.EmbeddingConfig(
+        data_steps=200, hidden=(8,), model_steps=20, decoder_steps=20, learning_rate=1e-3
+    ),
+    td3=exp.TD3Settings(hidden=(8,), warmup_steps=40, batch_size=16),
+)
+
+
+def test_scales_and_grid():
+    assert module_path("dyne-td3") == "frugalrl.experiments.dyne_td3"
+    paper, quick = exp.make_config("paper"), exp.make_config("quick")
+    assert paper.seeds == 8 and paper.steps == 1_000_000 and len(paper.tasks) == 6
+    assert exp.td3_config(paper.td3).actor_hidden == (400, 300)
+    assert exp.task_k(paper, "Thrower") == 8 and exp.task_k(paper, "Pusher") == 4
+    assert paper.embedding.data_steps == 100_000
+    grid = exp.cells(paper)
+    assert len(grid) == 6 * 2 * 8 and len({c.id for c in grid}) == len(grid)
+    assert set(quick.tasks) <= set(exp.FAMILIES["reacher"])
+    assert quick.tasks[0] == "ReacherVertical"  # the source task is always run
+    first = exp.cells(quick)[0]
+    assert first.params == {"task": "ReacherVertical", "method": "dyne-td3", "family": "reacher"}
+    with pytest.raises(InputError, match="task"):
+        exp.cells(replace(quick, tasks=("Hopper",)))
+    with pytest.raises(InputError, match="scale"):
+        exp.make_config("huge")
+    with pytest.raises(InputError, match="td3.preset"):
+        exp.td3_config(exp.TD3Settings(preset="fast"))
+
+
+def _cells(aucs: dict[str, tuple[float, float]], seeds: int = 1) -> dict:
+    rows = {}
+    for task, (dyne, td3) in aucs.items():
+        for s in range(seeds):
+            for method, auc in (("dyne-td3", dyne), ("td3", td3)):
+                rows[f"{task}-{method}-seed{s}"] = {
+                    "task": task,
+                    "method": method,
+                    "auc": auc + s,  # seeds differ; means are auc + (seeds-1)/2
+                    "final_return": auc / 2,
+                }
+    return rows
+
+
+def test_claims_from_hand_set_aucs():
+    cfg = replace(TINY, seeds=2)
+    got = {
+        c.id: c
+        for c in exp.claims(
+            cfg, _cells({"ReacherVertical": (-40, -50), "ReacherTurn": (-100, -200)}, 2)
+        )
+    }
+    faster = got["dyne-td3-faster-reacher"]
+    assert faster.reproduced
+    assert faster.evidence["ReacherVertical:auc_dyne_td3"] == -39.5
+    assert faster.evidence["ReacherTurn:auc_gain"] == 100.0
+    grows = got["dyne-gain-grows-reacher"]
+    assert grows.reproduced
+    assert grows.evidence["ReacherVertical:relative_auc_gain"] == pytest.approx(10.0 / 49.5)
+    assert grows.evidence["ReacherTurn:relative_auc_gain"] == pytest.approx(100.0 / 199.5)
+    assert not any(c.id.endswith("7dof") for c in got.values())
+
+    # faster on the source only: neither claim holds
+    got = {
+        c.id: c
+        for c in exp.claims(
+            TINY, _cells({"ReacherVertical": (-40, -50), "ReacherTurn": (-210, -200)})
+        )
+    }
+    assert not got["dyne-td3-faster-reacher"].reproduced
+    assert not got["dyne-gain-grows-reacher"].reproduced
+    # a smaller loss on the harder task is not a growing gain
+    got = {
+        c.id: c
+        for c in exp.claims(
+            TINY, _cells({"ReacherVertical": (-90, -30), "ReacherTurn": (-210, -200)})
+        )
+    }
+    assert not got["dyne-gain-grows-reacher"].reproduced
+    # a missing cell: not reproduced, whatever the others say
+    rows = _cells({"ReacherVertical": (-40, -50), "ReacherTurn": (-100, -200)})
+    del rows["ReacherTurn-td3-seed0"]
+    assert not any(c.reproduced for c in exp.claims(TINY, rows))
+    assert not any(c.reproduced for c in exp.claims(TINY, {}))
+    # one task only: no "grows" claim
+    one = exp.claims(replace(TINY, tasks=("ReacherTurn",)), _cells({"ReacherTurn": (-1, -2)}))
+    assert [c.id for c in one] == ["dyne-td3-faster-reacher"] and one[0].reproduced
+
+
+def test_decoder_norm_weight_follows_the_authors_scaling():
+    assert exp.decoder_norm_weight(exp.EmbeddingConfig(), 2) == pytest.approx(1e-4 * 128 * 2)
+    assert exp.decoder_norm_weight(exp.EmbeddingConfig(), 7) == pytest.approx(1e-4 * 128 * 7)
+    assert exp.decoder_norm_weight(exp.EmbeddingConfig(norm_weight=1e-4), 2) == 1e-4
+
+
+def test_relative_gain_and_curve_metrics():
+    assert exp.relative_gain(-50.0, -100.0) == 0.5
+    assert math.isnan(exp.relative_gain(1.0, 0.0)) and math.isnan(exp.relative_gain(math.nan, 1.0))
+    m = exp.curve_metrics(np.array([100, 200, 300]), np.array([-3.0, -2.0, -1.0]))
+    assert m["auc"] == -2.0 and m["final_return"] == -1.0 and m["eval_step"] == [100, 200, 300]
+    with pytest.raises(InputError, match="returns"):
+        exp.curve_metrics([], [])
+
+
+@pytest.mark.slow
+def test_tiny_run_shares_the_embedding(tmp_path):
+    grid = exp.cells(TINY)
+    by_id = {c.id: c for c in grid}
+    cells_dir = tmp_path / "cells"
+    metrics = {}
+    # the TD3 cells are frugalrl.loop.train (tested there); the DynE cells share a space
+    for cid in ("ReacherVertical-dyne-td3-seed0", "ReacherTurn-dyne-td3-seed0"):
+        (cells_dir / cid).mkdir(parents=True)
+        metrics[cid] = exp.run_cell(TINY, by_id[cid], cells_dir / cid)
+    first, second = metrics["ReacherVertical-dyne-td3-seed0"], metrics["ReacherTurn-dyne-td3-seed0"]
+    assert first["embedding_cached"] == 0.0 and second["embedding_cached"] == 1.0
+    assert first["max_embedding"] == second["max_embedding"]
+    (folder,) = (cells_dir / "_dyne_embeddings").iterdir()
+    assert folder.name.startswith("reacher-k4-seed0-") and (folder / "embedding.npz").is_file()
+    for m in metrics.values():
+        assert m["eval_step"][-1] >= TINY.steps - 4 and len(m["eval_return"]) >= 2
+        assert np.isfinite(m["auc"]) and m["final_return"] == m["eval_return"][-1]
+    paths = exp.plots(TINY, metrics, tmp_path)
+    assert [p.name for p in paths] == ["dyne_td3_curves.png"] and paths[0].is_file()
+    got = exp.claims(TINY, metrics)
+    assert len(got) == 2 and not any(c.reproduced for c in got)  # the TD3 cells are missing
