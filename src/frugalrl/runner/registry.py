@@ -14,22 +14,28 @@ from frugalrl.core.errors import InputError
 from frugalrl.runner.experiment import Experiment
 
 _BUILTIN: dict[str, str] = {
+    # ch. 4: representation evaluation
     "parity": "frugalrl.experiments.parity",
     "mnist": "frugalrl.experiments.mnist",
+    # the agents every later chapter builds on
     "agents-sanity": "frugalrl.experiments.agents_sanity",
+    # ch. 3: decoupled exploration
     "gridworld-warmstart": "frugalrl.experiments.gridworld_warmstart",
     "gridworld-exploration": "frugalrl.experiments.gridworld_exploration",
+    "hallway": "frugalrl.experiments.hallway",
+    "control-explore": "frugalrl.experiments.control_explore",
+    # ch. 5: dynamics-aware embeddings
+    "dyne-exploration": "frugalrl.experiments.dyne_exploration",
+    "dyne-action-space": "frugalrl.experiments.dyne_action_space",
+    "dyne-td3": "frugalrl.experiments.dyne_td3",
+    "dyne-k": "frugalrl.experiments.dyne_k",
+    # ch. 6: offline contextual bandits
     "bandit-stability": "frugalrl.experiments.bandit_stability",
     "bandit-error": "frugalrl.experiments.bandit_error",
     "bandit-classification": "frugalrl.experiments.bandit_classification",
+    # ch. 7: offline RL
     "offline-gridworld": "frugalrl.experiments.offline_gridworld",
-    "dyne-exploration": "frugalrl.experiments.dyne_exploration",
     "offline-mujoco": "frugalrl.experiments.offline_mujoco",
-    "dyne-action-space": "frugalrl.experiments.dyne_action_space",
-    "hallway": "frugalrl.experiments.hallway",
-    "control-explore": "frugalrl.experiments.control_explore",
-    "dyne-td3": "frugalrl.experiments.dyne_td3",
-    "dyne-k": "frugalrl.experiments.dyne_k",
     "_selftest": "frugalrl.runner._selftest",
 }
 
