@@ -18,6 +18,18 @@ from frugalrl.dyne.model import (
     predict_delta,
     train_dyne,
 )
+from frugalrl.dyne.pixel_model import (
+    PIXEL_PRESETS,
+    PixelDynEConfig,
+    PixelModel,
+    load_pixel_model,
+    pixel_loss,
+    predict_future_frames,
+    save_pixel_model,
+    train_pixel_model,
+)
+from frugalrl.dyne.pixel_model import encode as encode_pixels
+from frugalrl.dyne.pixels import PixelStack, PixelWindowDataset, collect_pixel_windows
 from frugalrl.dyne.state_wrapper import DynEStateWrapper, encode_states
 from frugalrl.dyne.storage import check_compatible, load_embedding, save_embedding
 from frugalrl.dyne.td3 import (
@@ -32,6 +44,18 @@ from frugalrl.dyne.td3_losses import PlanBatch, plan_targets
 from frugalrl.dyne.wrapper import DynEActionWrapper
 
 __all__ = [
+    "PIXEL_PRESETS",
+    "PixelDynEConfig",
+    "PixelModel",
+    "PixelStack",
+    "PixelWindowDataset",
+    "collect_pixel_windows",
+    "encode_pixels",
+    "load_pixel_model",
+    "pixel_loss",
+    "predict_future_frames",
+    "save_pixel_model",
+    "train_pixel_model",
     "DYNE_TD3_PRESETS",
     "DynETD3History",
     "DynETD3State",

@@ -30,6 +30,7 @@ from pathlib import Path
 from typing import Any
 
 import jax
+import jax.numpy as jnp
 import numpy as np
 
 from frugalrl.agents.sac.config import SACConfig
@@ -230,7 +231,7 @@ def run_cell(config: OfflineMujocoConfig, cell: Cell, workdir: Path) -> Metrics:
         def policy(
             obs: np.ndarray, cfg: Any = cfg, result: Any = result, k: jax.Array = k_eval
         ) -> np.ndarray:
-            return np.asarray(act(result, obs, cfg, key=k, deterministic=True))
+            return np.asarray(act(result, jnp.asarray(obs), cfg, key=k, deterministic=True))
 
         roll = rollout_returns(policy, env_id, config.eval_episodes, seed=10_000 * (cell.seed + 1))
         score = normalized_score(
@@ -242,11 +243,13 @@ def run_cell(config: OfflineMujocoConfig, cell: Cell, workdir: Path) -> Metrics:
         out[f"{prefix}:score"] = float(score.mean())
         out[f"{prefix}:d4rl_score"] = float(d4rl.mean())
         if result.q is not None:
-            q0 = np.asarray(q_apply(result.q, roll.first_obs, roll.first_actions))
+            q0 = np.asarray(
+                q_apply(result.q, jnp.asarray(roll.first_obs), jnp.asarray(roll.first_actions))
+            )
             out[f"{prefix}:q_minus_mc"] = (q0 - roll.discounted).tolist()
         if cfg.operator not in ("bc", "easybcq"):
             kl = kl_to_behaviour(jax.random.fold_in(key, 2000 + i), result.policy, result.beta,
-                                 kl_obs, cfg.policy)  # fmt: skip
+                                 jnp.asarray(kl_obs), cfg.policy)  # fmt: skip
             out[f"{prefix}:kl"] = float(kl)
     return out
 
@@ -262,13 +265,13 @@ def _values(metrics: dict[str, Metrics], env: str, kind: str, name: str) -> list
     ]
 
 
-def table(config: OfflineMujocoConfig, metrics: dict[str, Metrics]) -> dict[str, Any]:
+def table(config: OfflineMujocoConfig, metrics: dict[str, Metrics]) -> dict[tuple[str, str], Any]:
     """``{(env, kind): {algo: {"best": value, "mean": score, "std": ..., "by_value": {...}}}}``.
 
     Scores are means over seeds; each algorithm reports its best hyperparameter value
     (tuned as in Tables 7.1/7.2).
     """
-    rows: dict[Any, Any] = {}
+    rows: dict[tuple[str, str], Any] = {}
     for env in config.envs:
         for kind in _all_kinds(config):
             entry: dict[str, Any] = {}
@@ -286,7 +289,9 @@ def table(config: OfflineMujocoConfig, metrics: dict[str, Metrics]) -> dict[str,
     return rows
 
 
-def _compare(rows: dict[Any, Any], kind: str, better: str, worse: str) -> dict[str, float]:
+def _compare(
+    rows: dict[tuple[str, str], Any], kind: str, better: str, worse: str
+) -> dict[str, float]:
     ev: dict[str, float] = {}
     wins = tested = 0
     for (env, k), entry in rows.items():
