@@ -65,7 +65,7 @@ def test_a_tiny_cell_runs_end_to_end(tmp_path):
         exp.make_config("quick"), seeds=1, kinds=("medium",), algos=("bc", "iterative-revkl"),
         sweeps={"revkl": (1.0,)}, generation=gen, data_dir=str(tmp_path / "data"),
         hidden=(16,), batch_size=32, bc_steps=20, q_steps=20, pi_steps=10, eval_episodes=2,
-        kl_states=50,
+        kl_states=50, curve_every=4,
     )  # fmt: skip
     cell = Cell(id="Hopper-v5-medium-seed0", params={"env": "Hopper-v5", "kind": "medium"}, seed=0)
     (tmp_path / "cell").mkdir()
@@ -73,8 +73,13 @@ def test_a_tiny_cell_runs_end_to_end(tmp_path):
     assert m["dataset_size"] == 300 and np.isfinite(m["bc:score"])
     assert np.isfinite(m["iterative-revkl@1:kl"]) and m["iterative-revkl@1:kl"] >= -1e-3
     assert len(m["iterative-revkl@1:q_minus_mc"]) == 2 and "bc:q_minus_mc" not in m
+    # learning curve: evaluations at the chunk ends past 4 and 8 policy steps, then the final one
+    assert m["iterative-revkl@1:curve_steps"] == [4.0, 8.0, 10.0]
+    assert m["iterative-revkl@1:curve_score"][-1] == m["iterative-revkl@1:score"]
+    assert "bc:curve_steps" not in m
     assert (tmp_path / "data" / "Hopper-v5" / "medium.hdf5").is_file()
     paths = exp.plots(cfg, {cell.id: m}, tmp_path)
     assert {p.name for p in paths} == {
-        "score_vs_alpha.png", "best_scores.png", "iterative_overestimation.png"
+        "score_vs_alpha.png", "best_scores.png", "learning_curves.png",
+        "iterative_overestimation.png",
     }  # fmt: skip

@@ -52,3 +52,19 @@ def test_warm_start_rejects_bc_results_and_other_shapes():
     wide = {**TINY, "hidden": (8, 8)}
     with pytest.raises(InputError, match="warm_start.beta"):
         fit(key, ds, make_config("onestep-revkl", **wide), warm_start=bc)
+
+
+@pytest.mark.parametrize(
+    ("algo", "steps"),
+    [("onestep-revkl", [50, 100]), ("multistep-revkl", [20, 40, 60, 80, 100]),
+     ("iterative-revkl", [50, 100])],
+)  # fmt: skip
+def test_policy_checkpoints_follow_the_policy_steps(algo, steps):
+    ds, key = _data(), jax.random.PRNGKey(1)
+    seen = []
+    cfg = make_config(algo, **{**TINY, "pi_steps": 100, "multi_q_steps": 20})
+    result = fit(key, ds, cfg, policy_checkpoint=lambda done, params: seen.append((done, params)))
+    assert [d for d, _ in seen] == steps
+    for a, b in zip(_leaves(seen[-1][1]), _leaves(result.policy), strict=True):
+        np.testing.assert_array_equal(a, b)
+    assert not np.allclose(_leaves(seen[0][1])[0], _leaves(result.policy)[0])

@@ -105,6 +105,9 @@ class OfflineMujocoConfig:
     """Evaluation episodes per policy (paper: 100)."""
     kl_states: int = 1_000
     """Dataset states of the KL(pi || beta_hat) estimate."""
+    curve_every: int = 500
+    """Evaluate the policy every this many policy steps during training (Fig 7.2's
+    learning curves); the final policy is always evaluated."""
 
 
 def make_config(scale: str) -> OfflineMujocoConfig:
@@ -128,6 +131,7 @@ def make_config(scale: str) -> OfflineMujocoConfig:
             pi_steps=100_000,
             multi_q_steps=200_000,
             eval_episodes=100,
+            curve_every=10_000,
         )
     return OfflineMujocoConfig()
 
@@ -185,7 +189,7 @@ def _offline_config(config: OfflineMujocoConfig, algo: str, name: str | None, va
         "q_steps": config.q_steps,
         "pi_steps": config.pi_steps,
         "multi_q_steps": config.multi_q_steps,
-        "log_every": max(1, min(1000, config.pi_steps)),
+        "log_every": max(1, min(1000, config.pi_steps, config.curve_every)),
     }
     if name is not None:
         overrides[name] = int(value) if name == "M" else float(value)
@@ -194,7 +198,7 @@ def _offline_config(config: OfflineMujocoConfig, algo: str, name: str | None, va
 
 def run_cell(config: OfflineMujocoConfig, cell: Cell, workdir: Path) -> Metrics:
     """Generate (or reuse) the data, train beta_hat and Q^beta once, then every policy."""
-    from frugalrl.offline import fit, load_d4rl, normalized_score
+    from frugalrl.offline import FitResult, fit, load_d4rl, normalized_score
     from frugalrl.offline.behaviour import generate
     from frugalrl.offline.diagnostics import kl_to_behaviour
     from frugalrl.offline.drivers import act
@@ -223,9 +227,30 @@ def run_cell(config: OfflineMujocoConfig, cell: Cell, workdir: Path) -> Metrics:
         "expert_return": float(ref["expert_return"]),
         "datasets_cached": float(kind in gen.cached),
     }
+    eval_seed = 10_000 * (cell.seed + 1)
+
+    def score_of(returns: np.ndarray) -> float:
+        lo, hi = ref["random_return"], ref["expert_return"]
+        return float(normalized_score(returns, ref_min=lo, ref_max=hi).mean())
+
     for i, (algo, name, value) in enumerate(runs_of(config, kind)):
         cfg = _offline_config(config, algo, name, value)
-        result = fit(key, ds, cfg, warm_start=base)
+        curve: list[tuple[int, float]] = []
+
+        def checkpoint(done: int, params: Any, cfg: Any = cfg, curve: list = curve) -> None:
+            last = curve[-1][0] if curve else 0
+            if done >= cfg.pi_steps or done // config.curve_every <= last // config.curve_every:
+                return  # the final policy is evaluated below
+            partial = FitResult(base.beta, None, params, None, [])
+            roll = rollout_returns(
+                lambda o: np.asarray(act(partial, jnp.asarray(o), cfg, deterministic=True)),
+                env_id, config.eval_episodes, seed=eval_seed,
+            )  # fmt: skip
+            curve.append((done, score_of(roll.returns)))
+
+        improves = cfg.operator not in ("bc", "easybcq")
+        result = fit(key, ds, cfg, warm_start=base,
+                     policy_checkpoint=checkpoint if improves else None)  # fmt: skip
         k_eval = jax.random.fold_in(key, 1000 + i)
 
         def policy(
@@ -233,14 +258,15 @@ def run_cell(config: OfflineMujocoConfig, cell: Cell, workdir: Path) -> Metrics:
         ) -> np.ndarray:
             return np.asarray(act(result, jnp.asarray(obs), cfg, key=k, deterministic=True))
 
-        roll = rollout_returns(policy, env_id, config.eval_episodes, seed=10_000 * (cell.seed + 1))
-        score = normalized_score(
-            roll.returns, ref_min=ref["random_return"], ref_max=ref["expert_return"]
-        )
+        roll = rollout_returns(policy, env_id, config.eval_episodes, seed=eval_seed)
         d4rl = normalized_score(roll.returns, env_id)
         prefix = run_key(algo, value)
         out[f"{prefix}:return"] = float(roll.returns.mean())
-        out[f"{prefix}:score"] = float(score.mean())
+        out[f"{prefix}:score"] = score_of(roll.returns)
+        if improves:
+            curve.append((cfg.pi_steps, out[f"{prefix}:score"]))
+            out[f"{prefix}:curve_steps"] = [float(d) for d, _ in curve]
+            out[f"{prefix}:curve_score"] = [v for _, v in curve]
         out[f"{prefix}:d4rl_score"] = float(d4rl.mean())
         if result.q is not None:
             q0 = np.asarray(
@@ -368,8 +394,9 @@ def claims(config: OfflineMujocoConfig, metrics: dict[str, Metrics]) -> list[Cla
 
 
 def plots(config: OfflineMujocoConfig, metrics: dict[str, Metrics], outdir: Path) -> list[Path]:
-    """Score vs alpha per dataset (Fig 7.2 right), best scores (Tables 7.1/7.2), the
-    mixture curve (Fig 7.6) and the iterative Q over-estimation histogram (Fig 7.5)."""
+    """Score vs alpha per dataset (Fig 7.2 right), best scores (Tables 7.1/7.2), learning
+    curves per alpha (Fig 7.2 left), the mixture curve (Fig 7.6) and the iterative Q
+    over-estimation histogram (Fig 7.5)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -413,6 +440,36 @@ def plots(config: OfflineMujocoConfig, metrics: dict[str, Metrics], outdir: Path
     fig.savefig(path, dpi=80, bbox_inches="tight")
     plt.close(fig)
     paths.append(path)
+
+    curves = [(ek, a) for ek, e in base for a in revkl if a in e]
+    if curves:
+        ncol = len({a for _, a in curves})
+        nrow = len(base)
+        fig, axes = plt.subplots(nrow, ncol, figsize=(3.2 * ncol, 2.6 * nrow), squeeze=False)
+        cols = sorted({a for _, a in curves}, key=revkl.index)
+        for r, ((env, kind), _) in enumerate(base):
+            for c, algo in enumerate(cols):
+                ax = axes[r][c]
+                for algo_, _, value in runs_of(config, kind):
+                    if algo_ != algo:
+                        continue
+                    key = f"{run_key(algo, value)}:curve_score"
+                    rows_ = [m for cid, m in sorted(metrics.items())
+                             if cid.startswith(f"{env}-{kind}-seed") and key in m]  # fmt: skip
+                    if not rows_:
+                        continue
+                    steps = rows_[0][f"{run_key(algo, value)}:curve_steps"]
+                    ys = np.mean([np.asarray(m[key], float) for m in rows_], axis=0)
+                    ax.plot(steps, ys, label=f"alpha={value:g}")
+                ax.set_title(f"{algo} {env} {kind}", fontsize=8)
+                ax.set_xlabel("policy steps", fontsize=8)
+        axes[0][0].set_ylabel("normalised score")
+        axes[0][0].legend(fontsize=6)
+        fig.tight_layout()
+        path = outdir / "learning_curves.png"
+        fig.savefig(path, dpi=70)
+        plt.close(fig)
+        paths.append(path)
 
     if config.mixtures:
         fig, ax = plt.subplots(figsize=(4.5, 3.2))

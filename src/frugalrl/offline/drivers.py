@@ -411,9 +411,10 @@ class FitResult(NamedTuple):
 
 
 Progress = Callable[[str, int, int], None]
+Checkpoint = Callable[[int, Any], None]
 
 
-def _run_phase(name, fn, carry, key, total, cfg, history, progress, *args):
+def _run_phase(name, fn, carry, key, total, cfg, history, progress, *args, on_chunk=None):
     done = 0
     static = step_config(cfg, improves=fn in (improve_phase, iterative_phase))
     while done < total:
@@ -424,6 +425,8 @@ def _run_phase(name, fn, carry, key, total, cfg, history, progress, *args):
         history.append({"phase": name, "step": done, **{k: float(v) for k, v in info.items()}})
         if progress is not None:
             progress(name, done, total)
+        if on_chunk is not None:
+            on_chunk(carry, done)
     return carry
 
 
@@ -433,6 +436,7 @@ def fit(
     cfg: OfflineConfig,
     progress: Progress | None = None,
     warm_start: FitResult | None = None,
+    policy_checkpoint: Checkpoint | None = None,
 ) -> FitResult:
     """Train ``beta_hat``, ``Q^beta`` and the driver's policy on ``dataset`` (Alg. 3).
 
@@ -483,20 +487,29 @@ def fit(
     q_beta_state = q
     strength = improve_strength(cfg)
     pi = new_state(jax.tree.map(jnp.array, beta.params), opt)
+
+    def chunk(offset: int, policy_of: Callable[[Any], Any]) -> Callable[[Any, int], None] | None:
+        if policy_checkpoint is None:
+            return None
+        return lambda carry, done: policy_checkpoint(offset + done, policy_of(carry).params)
+
     if cfg.driver == "onestep":
         pi = _run_phase("pi", improve_phase, pi, k_pi, cfg.pi_steps, cfg, hist, progress,
-                        data, q_beta, beta.params, strength)  # fmt: skip
+                        data, q_beta, beta.params, strength,
+                        on_chunk=chunk(0, lambda c: c))  # fmt: skip
     elif cfg.driver == "multistep":
         per = cfg.pi_steps // cfg.multi_iterations
         for i, k in enumerate(jax.random.split(k_pi, cfg.multi_iterations)):
             k1, k2 = jax.random.split(k)
             pi = _run_phase(f"pi_{i + 1}", improve_phase, pi, k1, per, cfg, hist, progress,
-                            data, q.params, beta.params, strength)  # fmt: skip
+                            data, q.params, beta.params, strength,
+                            on_chunk=chunk(i * per, lambda c: c))  # fmt: skip
             q = _run_phase(f"q_{i + 1}", _fqe_for(pi.params), q, k2, cfg.multi_q_steps, cfg,
                            hist, progress, data)  # fmt: skip
     else:
         pi, q = _run_phase("iterative", iterative_phase, (pi, q), k_pi, cfg.pi_steps, cfg, hist,
-                           progress, data, beta.params, strength)  # fmt: skip
+                           progress, data, beta.params, strength,
+                           on_chunk=chunk(0, lambda c: c[0]))  # fmt: skip
     return FitResult(beta.params, q_beta, pi.params, q.params, hist, q_beta_state)
 
 
