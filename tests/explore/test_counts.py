@@ -128,3 +128,29 @@ def test_tabular_counts():
     np.testing.assert_array_equal(counter.pairs(st, obs, act), [2, 2, 2, 1])
     np.testing.assert_array_equal(counter.grid(st, jnp.array([[3]]), jnp.array([0, 1])), [[2, 0]])
     np.testing.assert_array_equal(counter.state_visits(st), [2, 0, 0, 2, 1])
+
+
+def test_query_views_give_the_full_table_counts_while_it_fills():
+    import jax
+    import jax.numpy as jnp
+    import numpy as np
+
+    from frugalrl.explore import KernelCounter
+
+    counter = KernelCounter(
+        (-1.0,) * 3, (1.0,) * 3, (-1.0,), (1.0,), capacity=64, state_bandwidth=0.3,
+        merge_threshold=0.99,
+    )  # fmt: skip
+    rows_for = [counter.query_rows(n, min_rows=8) for n in (0, 1, 8, 9, 33, 64)]
+    assert rows_for == [8, 8, 8, 16, 64, 64]
+    rng = np.random.default_rng(0)
+    s, a = rng.uniform(-1, 1, (20, 3)), rng.uniform(-1, 1, (20, 1))
+    st = counter.insert_batch(counter.init(), s, a, jax.random.PRNGKey(0))
+    rows = counter.query_rows(int(st.size), min_rows=8)
+    view = counter.view(st, rows)
+    assert view.weights.shape == (rows,) and int(st.size) <= rows < 64
+    obs, act = jnp.asarray(rng.uniform(-1, 1, (5, 3))), jnp.asarray(rng.uniform(-1, 1, (5, 1)))
+    cand = jnp.asarray(rng.uniform(-1, 1, (7, 1)))
+    for query, args in ((counter.pairs, (obs, act)), (counter.grid, (obs, cand))):
+        np.testing.assert_allclose(query(view, *args), query(st, *args), rtol=1e-6)
+    assert counter.view(st, 64) is st

@@ -147,3 +147,29 @@ def test_exploration_q_sees_states_rescaled_by_the_counter_bounds():
         st = m.init(jax.random.PRNGKey(0), spec)
         got = m.explore_values(st.explore.q, spec, obs, act)
         np.testing.assert_allclose(got, mlp_apply(st.explore.q, x, "relu")[:, 0], rtol=1e-6)
+
+
+def test_updates_on_the_filled_prefix_of_the_table_equal_full_table_updates():
+    from frugalrl.core.replay import ReplayBuffer
+    from frugalrl.explore import KernelCounter
+
+    counter = KernelCounter((-1.0, -1.0), (1.0, 1.0), (-1.0,), (1.0,), capacity=4096)
+    spec = EnvSpec(obs_dim=2, action_dim=1)
+    m = deep("sac", counter, config=DEEPConfig(hidden=(8,), batch_size=16, warmup_steps=0))
+    st = m.init(jax.random.PRNGKey(0), spec)
+    rng = np.random.default_rng(0)
+    replay = ReplayBuffer.for_spec(spec, 100)
+    for i in range(40):
+        o, a = rng.uniform(-1, 1, 2).astype(np.float32), rng.uniform(-1, 1, 1).astype(np.float32)
+        st = m.observe(st, jnp.asarray(o), jnp.asarray(a), jax.random.PRNGKey(i))
+        replay.add(o, a, 0.0, o, 0.0, 0.0)
+    assert m.query_rows(st) == 1024 < counter.capacity
+    batch = replay.sample_many(jax.random.PRNGKey(1), 2, 16)
+    fast, _ = m._update_explore_only(st, batch, jax.random.PRNGKey(2))
+    full, _ = m._update_explore_jit(st, batch, jax.random.PRNGKey(2), None)
+    for a, b in zip(jax.tree.leaves(fast.explore.q), jax.tree.leaves(full.explore.q), strict=True):
+        np.testing.assert_allclose(a, b, rtol=1e-5, atol=1e-6)
+    assert fast.counts.weights.shape == (4096,)  # the state keeps the whole table
+    obs = jnp.zeros(2)
+    np.testing.assert_allclose(m.act(st, obs, jax.random.PRNGKey(3)),
+                               m._act_jit(st, obs, jax.random.PRNGKey(3), False, None))  # fmt: skip

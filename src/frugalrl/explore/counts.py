@@ -336,6 +336,31 @@ class KernelCounter:
         state, _ = jax.lax.scan(body, state, (obs, action, keys))
         return state
 
+    # ----- query views -----
+    def query_rows(self, size: int, min_rows: int = 1024) -> int:
+        """Table rows a query must cover when ``size`` slots are filled.
+
+        Slots fill in order and empty ones weigh 0, so queries over the first
+        ``query_rows(size)`` rows equal queries over the whole table. The number is a
+        power of two (at least ``min_rows``, at most ``capacity``) so that a growing table
+        recompiles a jitted query only a handful of times.
+        """
+        rows = max(int(min_rows), 1 << max(int(size) - 1, 0).bit_length())
+        return min(rows, self.capacity)
+
+    def view(self, state: KernelCountState, rows: int) -> KernelCountState:
+        """The first ``rows`` slots, for queries only (``pairs``, ``grid``, ``per_state``).
+
+        Exact whenever ``rows >= size`` (see :meth:`query_rows`); never insert into a view.
+        """
+        if rows >= self.capacity:
+            return state
+        return state._replace(
+            state_keys=state.state_keys[:rows],
+            action_keys=state.action_keys[:rows],
+            weights=state.weights[:rows],
+        )
+
     # ----- queries -----
     def _state_part(self, state: KernelCountState, obs: Array) -> Array:
         """``w_i k_s(s_m, s_i)``: ``(M, T)``."""

@@ -372,18 +372,49 @@ class DEEP:
         task, infos = jax.lax.scan(body, state.task, (batch, keys))
         return state.replace(task=task), jax.tree.map(jnp.mean, infos)
 
-    @partial(jax.jit, static_argnums=0)
+    def query_rows(self, state: DEEPState) -> int | None:
+        """Count-table rows the queries of this step need (``None``: the whole table).
+
+        A kernel table fills slot by slot, so while it is not full every count query runs
+        on its filled prefix, rounded up to a power of two (:meth:`KernelCounter.query_rows`):
+        the same counts at a fraction of the cost early in training. Inside a trace the
+        size is unknown and the whole table is used.
+        """
+        size = getattr(state.counts, "size", None)
+        if size is None or not hasattr(self.counter, "query_rows"):
+            return None
+        try:
+            return int(self.counter.query_rows(int(size)))
+        except jax.errors.ConcretizationTypeError:
+            return None
+
+    def _with_view(self, state: DEEPState, rows: int | None) -> DEEPState:
+        if rows is None:
+            return state
+        return state.replace(counts=self.counter.view(state.counts, rows))
+
     def update(self, state: DEEPState, batch: DEEPBatch, key: Array) -> tuple[Any, Any]:
         """One env step's updates: task agent on ``batch.task``, exploration Q on
         ``batch.explore``."""
-        k1, k2 = jax.random.split(key)
-        state, info_t = self.update_task(state, batch.task, k1)
-        state, info_e = self.update_explore(state, batch.explore, k2)
-        return state, {**info_t, **info_e}
+        return self._update_jit(state, batch, key, self.query_rows(state))
 
-    @partial(jax.jit, static_argnums=0)
-    def _update_explore_jit(self, state: DEEPState, batch: Transition, key: Array) -> Any:
-        return self.update_explore(state, batch, key)
+    @partial(jax.jit, static_argnums=(0, 4))
+    def _update_jit(self, state: DEEPState, batch: DEEPBatch, key: Array, rows: Any) -> Any:
+        k1, k2 = jax.random.split(key)
+        view = self._with_view(state, rows)
+        view, info_t = self.update_task(view, batch.task, k1)
+        view, info_e = self.update_explore(view, batch.explore, k2)
+        return view.replace(counts=state.counts), {**info_t, **info_e}
+
+    def _update_explore_only(self, state: DEEPState, batch: Transition, key: Array) -> Any:
+        return self._update_explore_jit(state, batch, key, self.query_rows(state))
+
+    @partial(jax.jit, static_argnums=(0, 4))
+    def _update_explore_jit(
+        self, state: DEEPState, batch: Transition, key: Array, rows: Any
+    ) -> tuple[Any, Any]:
+        view, info = self.update_explore(self._with_view(state, rows), batch, key)
+        return view.replace(counts=state.counts), info
 
     @partial(jax.jit, static_argnums=0)
     def _update_task_jit(self, state: DEEPState, batch: Transition, key: Array) -> Any:
@@ -412,7 +443,6 @@ class DEEP:
         q = q_values_all(state.task.q, jnp.asarray(obs, jnp.float32), state.task.config)
         return boltzmann_log_probs(q, state.task.config.temperature)
 
-    @partial(jax.jit, static_argnums=(0, 4))
     def act(self, state: DEEPState, obs: Array, key: Array, deterministic: bool = False) -> Array:
         """Behaviour action (eq. 3.4 by SNIS) or, if ``deterministic``, the task policy's.
 
@@ -425,8 +455,15 @@ class DEEP:
         Returns:
           One action.
         """
+        rows = None if deterministic else self.query_rows(state)
+        return self._act_jit(state, obs, key, deterministic, rows)
+
+    @partial(jax.jit, static_argnums=(0, 4, 5))
+    def _act_jit(self, state: DEEPState, obs: Array, key: Array, deterministic: bool,
+                 rows: Any) -> Array:  # fmt: skip
         if deterministic:
             return self.task_agent.act(state.task, obs, key, True)
+        state = self._with_view(state, rows)
         k1, k2 = jax.random.split(key)
         k = self.config.behaviour_candidates
         if state.spec.discrete:
@@ -454,7 +491,7 @@ class DEEP:
             return self.update(state, batch, k_u)
         if explore_on:
             b = replay.sample_many(k_e, self.config.updates_per_step, self.config.batch_size)
-            return self._update_explore_jit(state, b, k_u)
+            return self._update_explore_only(state, b, k_u)
         if task_on:
             b = replay.sample_many(k_t, tc.updates_per_step, tc.batch_size)
             return self._update_task_jit(state, b, k_u)
