@@ -36,10 +36,10 @@ from flax import struct
 
 from frugalrl.agents._common import Info, check_config, copy_tree, init_ensemble
 from frugalrl.agents.td3.config import TD3_PRESETS, TD3Config
+from frugalrl.agents.td3.learner import delayed_actor_update
 from frugalrl.agents.td3.losses import policy
 from frugalrl.core.errors import InputError
 from frugalrl.core.networks import MLPParams, mlp_apply, mlp_init
-from frugalrl.core.targets import soft_update
 from frugalrl.dyne.decoder import ActionEmbedding
 from frugalrl.dyne.storage import check_compatible
 from frugalrl.dyne.td3_losses import PlanBatch, actor_loss, critic_loss, plan_targets
@@ -161,33 +161,11 @@ def update_step(state: DynETD3State, batch: PlanBatch, key: jax.Array) -> tuple[
     critic = optax.apply_updates(state.critic, updates)
     step = state.step + 1
 
-    def actor_and_targets(args: tuple[Any, ...]) -> tuple[Any, ...]:
-        actor, actor_opt_state, target_actor, target_critic = args
-        grads, a_info = jax.grad(actor_loss, has_aux=True)(actor, critic, batch.obs, config, k)
-        updates, actor_opt_state = actor_opt.update(grads, actor_opt_state, actor)
-        actor = optax.apply_updates(actor, updates)
-        target_actor = soft_update(target_actor, actor, config.tau)
-        target_critic = soft_update(target_critic, critic, config.tau)
-        return actor, actor_opt_state, target_actor, target_critic, a_info["actor_loss"]
+    def actor_grads(actor: Any) -> Any:
+        return jax.grad(actor_loss, has_aux=True)(actor, critic, batch.obs, config, k)
 
-    def skip(args: tuple[Any, ...]) -> tuple[Any, ...]:
-        return (*args, jnp.zeros((), jnp.float32))
-
-    args = (state.actor, state.actor_opt_state, state.target_actor, state.target_critic)
-    do_actor = step % config.policy_delay == 0
-    if config.policy_delay == 1:
-        out = actor_and_targets(args)
-    else:
-        out = jax.lax.cond(do_actor, actor_and_targets, skip, args)
-    actor, actor_opt_state, target_actor, target_critic, a_loss = out
-    new_state = state.replace(
-        actor=actor,
-        target_actor=target_actor,
-        critic=critic,
-        target_critic=target_critic,
-        actor_opt_state=actor_opt_state,
-        critic_opt_state=critic_opt_state,
-        step=step,
+    new_state, a_loss, do_actor = delayed_actor_update(
+        state, critic, critic_opt_state, step, actor_grads, actor_opt, config
     )
     return new_state, {
         **info,

@@ -108,6 +108,65 @@ def _init(key: jax.Array, spec: EnvSpec, config: TD3Config) -> TD3State:
     )
 
 
+def delayed_actor_update(
+    state: Any,
+    critic: Any,
+    critic_opt_state: Any,
+    step: jax.Array,
+    actor_grads: Any,
+    actor_opt: optax.GradientTransformation,
+    config: TD3Config,
+) -> tuple[Any, jax.Array, jax.Array]:
+    """TD3's delayed half of an update: every ``policy_delay`` steps one actor step and a
+    Polyak move of both targets; the new critic is stored either way.
+
+    Shared by TD3 and DynE-TD3, whose states have the same actor/critic fields.
+
+    Args:
+      state: the state before the update (``actor``, ``target_actor``, ``target_critic``,
+        ``actor_opt_state`` are read).
+      critic: the critic after this step's critic update.
+      critic_opt_state: its optimiser state.
+      step: the new update count.
+      actor_grads: ``actor -> (grads, {"actor_loss": ...})`` of the actor loss.
+      actor_opt: the actor's optimiser.
+      config: ``policy_delay`` and ``tau`` are read.
+
+    Returns:
+      ``(new_state, actor_loss, actor_updated)`` (loss 0 on steps without an actor update).
+    """
+
+    def actor_and_targets(args: tuple[Any, ...]) -> tuple[Any, ...]:
+        actor, actor_opt_state, target_actor, target_critic = args
+        grads, actor_info = actor_grads(actor)
+        updates, actor_opt_state = actor_opt.update(grads, actor_opt_state, actor)
+        actor = optax.apply_updates(actor, updates)
+        target_actor = soft_update(target_actor, actor, config.tau)
+        target_critic = soft_update(target_critic, critic, config.tau)
+        return actor, actor_opt_state, target_actor, target_critic, actor_info["actor_loss"]
+
+    def skip(args: tuple[Any, ...]) -> tuple[Any, ...]:
+        return (*args, jnp.zeros((), jnp.float32))
+
+    args = (state.actor, state.actor_opt_state, state.target_actor, state.target_critic)
+    do_actor = step % config.policy_delay == 0
+    if config.policy_delay == 1:
+        out = actor_and_targets(args)
+    else:
+        out = jax.lax.cond(do_actor, actor_and_targets, skip, args)
+    actor, actor_opt_state, target_actor, target_critic, a_loss = out
+    new_state = state.replace(
+        actor=actor,
+        target_actor=target_actor,
+        critic=critic,
+        target_critic=target_critic,
+        actor_opt_state=actor_opt_state,
+        critic_opt_state=critic_opt_state,
+        step=step,
+    )
+    return new_state, a_loss, jnp.asarray(do_actor)
+
+
 def update_step(state: TD3State, batch: Transition, key: jax.Array) -> tuple[TD3State, Info]:
     """One TD3 gradient step (critic; delayed actor and targets); pure, not jitted.
 
@@ -134,33 +193,11 @@ def update_step(state: TD3State, batch: Transition, key: jax.Array) -> tuple[TD3
     critic = optax.apply_updates(state.critic, updates)
     step = state.step + 1
 
-    def actor_and_targets(args: tuple[Any, ...]) -> tuple[Any, ...]:
-        actor, actor_opt_state, target_actor, target_critic = args
-        grads, actor_info = jax.grad(actor_loss, has_aux=True)(actor, critic, batch.obs, config)
-        updates, actor_opt_state = actor_opt.update(grads, actor_opt_state, actor)
-        actor = optax.apply_updates(actor, updates)
-        target_actor = soft_update(target_actor, actor, config.tau)
-        target_critic = soft_update(target_critic, critic, config.tau)
-        return actor, actor_opt_state, target_actor, target_critic, actor_info["actor_loss"]
+    def actor_grads(actor: Any) -> Any:
+        return jax.grad(actor_loss, has_aux=True)(actor, critic, batch.obs, config)
 
-    def skip(args: tuple[Any, ...]) -> tuple[Any, ...]:
-        return (*args, jnp.zeros((), jnp.float32))
-
-    args = (state.actor, state.actor_opt_state, state.target_actor, state.target_critic)
-    do_actor = step % config.policy_delay == 0
-    if config.policy_delay == 1:
-        out = actor_and_targets(args)
-    else:
-        out = jax.lax.cond(do_actor, actor_and_targets, skip, args)
-    actor, actor_opt_state, target_actor, target_critic, a_loss = out
-    new_state = state.replace(
-        actor=actor,
-        target_actor=target_actor,
-        critic=critic,
-        target_critic=target_critic,
-        actor_opt_state=actor_opt_state,
-        critic_opt_state=critic_opt_state,
-        step=step,
+    new_state, a_loss, do_actor = delayed_actor_update(
+        state, critic, critic_opt_state, step, actor_grads, actor_opt, config
     )
     info = {**info, "actor_loss": a_loss, "actor_updated": do_actor.astype(jnp.float32)}
     return new_state, info
