@@ -29,6 +29,7 @@ from frugalrl.dyne.pixel_model import (
     train_pixel_model,
 )
 from frugalrl.dyne.pixel_model import encode as encode_pixels
+from frugalrl.dyne.pixel_wrapper import PixelEmbeddingWrapper
 from frugalrl.dyne.pixels import PixelStack, PixelWindowDataset, collect_pixel_windows
 from frugalrl.dyne.state_wrapper import DynEStateWrapper, encode_states
 from frugalrl.dyne.storage import check_compatible, load_embedding, save_embedding
@@ -46,6 +47,7 @@ from frugalrl.dyne.wrapper import DynEActionWrapper
 __all__ = [
     "PIXEL_PRESETS",
     "PixelDynEConfig",
+    "PixelEmbeddingWrapper",
     "PixelModel",
     "PixelStack",
     "PixelWindowDataset",

@@ -29,6 +29,7 @@ _BUILTIN: dict[str, str] = {
     "dyne-action-space": "frugalrl.experiments.dyne_action_space",
     "dyne-td3": "frugalrl.experiments.dyne_td3",
     "dyne-k": "frugalrl.experiments.dyne_k",
+    "dyne-state-value": "frugalrl.experiments.dyne_state_value",
     # ch. 6: offline contextual bandits
     "bandit-stability": "frugalrl.experiments.bandit_stability",
     "bandit-error": "frugalrl.experiments.bandit_error",

@@ -1,0 +1,647 @@
+"""``dyne-state-value`` (thesis §5.5.2, Fig 5.4): DynE state embeddings have neighbourhoods of
+similar value.
+
+The thesis collects 10K ReacherVertical states, embeds them three ways (the DynE embedding
+of state images, the low-dimensional joint states, pixels), reduces each with t-SNE and
+colours every point by its value under a fully trained TD3 policy on the low-d states:
+"DynE embeddings have neighborhoods with more similar values than states or pixels". The
+figure is qualitative; here a number tests it.
+
+Per seed (one cell):
+
+1. train TD3 (:func:`frugalrl.loop.train`) on ReacherVertical's 10-D low-d observation;
+2. collect states: ``policy_episodes`` rollouts of that policy with Gaussian behaviour
+   noise ``behaviour_noise`` plus ``random_episodes`` of the uniform random policy (the
+   thesis uses random-policy states only, as the paper scale does), keeping for every
+   state its low-d observation, its simulator state and, when rendering works, its 64x64
+   frame stack (:class:`~frugalrl.dyne.PixelStack`);
+3. value of each state (``value``): by default ``"mc"``, the discounted return of the
+   deterministic policy over ``value_horizon`` steps from the restored simulator state
+   (:func:`policy_values`; the environment is deterministic, so it is exact). The other
+   estimate, the critic's clipped double-Q ``min_j Q_j(s, pi(s))``, is reported beside it
+   (``knn_var_ratio_other_value_*``, ``value_critic_mc_spearman``): the critic is an MLP
+   of the low-d state, so its values are smooth in that representation by construction,
+   and a short training leaves it far from the policy's true values;
+4. representations of the same states: ``state`` (the low-d observation), ``dyne`` (the
+   posterior mean of the DynE state encoder ``e_s``, :func:`~frugalrl.dyne.encode_states`,
+   trained with a state encoder on uniform-random windows of the same 10-D observation,
+   eq. 5.1-5.3), ``pixels`` (the current 64x64 RGB frame, flattened) and, where
+   ``pixel_dyne`` is set, ``pixel_dyne`` (the S-DynE embedding of the 4-frame stack,
+   :func:`~frugalrl.dyne.train_pixel_model`: the thesis's Fig 5.4a representation);
+5. smoothness of value: every representation is standardised per dimension (z-scores);
+   DynE latents whose posterior mean varies by less than ``active_threshold`` over the
+   states are dropped first (the "active units" criterion of Burda et al. 2016: such a
+   latent carries no information, and z-scoring would blow its noise up to unit scale).
+   For every state the variance of the values of its ``knn`` nearest neighbours (itself
+   excluded) is taken; the mean over states divided by the variance of all values is the
+   representation's ``knn_var_ratio``: 0 when neighbours share values, about
+   ``(knn - 1) / knn`` for random neighbours. The ratio without standardisation is
+   reported too (``knn_var_ratio_unscaled_*``), and, as a diagnostic, how much of the
+   target position and of ``tip - target`` a linear map recovers from the low-d DynE
+   embedding (``dyne_target_r2``, ``dyne_tip_to_target_r2``).
+
+Claims (means over seeds): ``state-dyne-smoothest-value`` — the low-d DynE state
+embedding's ratio is lower than both the low-d state's and the pixels'; and, where
+``pixel_dyne`` is run, ``pixel-dyne-smoothest-value`` — the same for the pixel S-DynE
+embedding. Without rendering the pixel representations are skipped (``pixels_available
+= 0`` in the evidence) and the claims, which need them, are NOT REPRODUCED. Plot:
+``dyne_state_value_tsne.png``, t-SNE of each representation coloured by value (Fig 5.4).
+
+Departures: the low-d DynE model is trained on the task's 10-D observation (which includes
+the target), not on "all the joint angles and velocities" (App. 5.B), so that it could
+carry what the value depends on; its predictor's target ``s_{t+k} - s_t`` does not depend
+on the target position, though, so nothing in the objective asks it to keep it. The quick
+scale collects mostly policy states and skips the pixel S-DynE model (~0.1 s per update
+on a CPU, far over the quick budget).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import shutil
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import gymnasium
+import jax
+import jax.numpy as jnp
+import numpy as np
+from scipy.stats import spearmanr
+
+from frugalrl.core.errors import InputError
+from frugalrl.runner.experiment import SCALES, Cell, Claim, Experiment, Metrics
+
+ENV_ID = "frugalrl/ReacherVertical-v0"
+"""The task of Fig 5.4."""
+
+REPRESENTATIONS = ("state", "dyne", "pixels", "pixel_dyne")
+"""Every representation the experiment can compare, in plot order."""
+
+VALUES = ("mc", "critic")
+"""The two value estimates (:attr:`DynEStateValueConfig.value`)."""
+
+
+@dataclass(frozen=True)
+class DynEStateValueConfig:
+    """Config of the state-representation / value experiment (Fig 5.4)."""
+
+    seeds: int = 1
+    """Independent cells (each trains its own TD3 policy and DynE models)."""
+    td3_preset: str = "quick"
+    """``frugalrl.dyne.DYNE_TD3_PRESETS`` entry of the TD3 policy."""
+    td3_steps: int = 4_000
+    """Environment steps of TD3 training on the low-d states."""
+    td3_warmup: int = 500
+    """Random-action steps before TD3 learns."""
+    policy_episodes: int = 7
+    """Rollouts of the trained policy whose states are compared (100 states each)."""
+    random_episodes: int = 3
+    """Uniform-random-policy rollouts whose states are compared (thesis: all, 10K states)."""
+    behaviour_noise: float = 0.1
+    """Std of the Gaussian noise on the policy's actions in those rollouts."""
+    value: str = "mc"
+    """How a state's value is estimated: ``"mc"``, the discounted return of the
+    deterministic policy over ``value_horizon`` steps from the restored state
+    (:func:`policy_values`), or ``"critic"``, ``min_j Q_j(s, pi(s))``."""
+    value_horizon: int = 100
+    """Steps of each Monte-Carlo rollout (gamma^H of the tail is left out)."""
+    k: int = 4
+    """Action-sequence length of both DynE models (App. 5.B)."""
+    dyne_data_steps: int = 5_000
+    """Uniform-random-policy steps the low-d DynE model is trained on (thesis: 100K)."""
+    dyne_hidden: tuple[int, ...] = (64, 64)
+    """Hidden widths of the low-d DynE networks (thesis: 400, 400)."""
+    dyne_state_dim: int = 6
+    """Size of the DynE state embedding z_s on low-d states."""
+    dyne_steps: int = 2_000
+    """Adam updates of the low-d DynE model."""
+    dyne_learning_rate: float = 1e-3
+    """Adam step size of the low-d DynE model (thesis: 1e-4)."""
+    pixels: bool = True
+    """Render frames for the pixel representations (skipped when rendering fails)."""
+    frame_size: int = 64
+    """Side of the rendered frames (App. 5.A.1: 64)."""
+    pixel_dyne: bool = False
+    """Also train the pixel S-DynE model (Fig 5.4a's representation) and compare it."""
+    pixel_preset: str = "quick"
+    """``frugalrl.dyne.PIXEL_PRESETS`` entry of the pixel model (method set to s-dyne)."""
+    pixel_steps: int | None = None
+    """Adam updates of the pixel model; ``None`` keeps the preset's."""
+    pixel_data_steps: int = 5_000
+    """Uniform-random-policy rendered steps the pixel model is trained on."""
+    knn: int = 10
+    """Neighbours per state in the value-variance measure."""
+    active_threshold: float = 0.01
+    """A DynE latent is kept when its posterior mean's variance over the states exceeds this."""
+    tsne_points: int = 1_000
+    """States embedded by t-SNE for the plot (a random subset when there are more)."""
+    tsne_iterations: int = 500
+    """t-SNE optimisation steps."""
+
+
+def make_config(scale: str) -> DynEStateValueConfig:
+    """Quick: 4k TD3 steps, 1000 states (700 policy, 300 random), a small low-d DynE, no
+    pixel DynE. Paper: 3 seeds, TD3 with the TD3 code's defaults for 200k steps, 10K
+    random-policy states (the thesis), App. 5.B's DynE sizes, the pixel S-DynE model.
+
+    Raises:
+      InputError: unknown scale.
+    """
+    if scale not in SCALES:
+        raise InputError(f"scale: must be one of {SCALES}, got {scale!r}")
+    if scale == "paper":
+        return DynEStateValueConfig(
+            seeds=3,
+            td3_preset="paper",
+            td3_steps=200_000,
+            td3_warmup=10_000,
+            policy_episodes=0,
+            random_episodes=100,
+            dyne_data_steps=100_000,
+            dyne_hidden=(400, 400),
+            dyne_steps=50_000,
+            dyne_learning_rate=1e-4,
+            pixel_dyne=True,
+            pixel_preset="paper",
+            pixel_data_steps=100_000,
+            tsne_points=10_000,
+            tsne_iterations=1_000,
+        )
+    return DynEStateValueConfig()
+
+
+def cells(config: DynEStateValueConfig) -> list[Cell]:
+    """One cell per seed."""
+    if config.value not in VALUES:
+        raise InputError(f"config.value: must be one of {VALUES}, got {config.value!r}")
+    if config.policy_episodes + config.random_episodes < 1:
+        raise InputError("config.policy_episodes: with random_episodes, must give >= 1 episode")
+    return [Cell(id=f"seed{s}", params={}, seed=s) for s in range(config.seeds)]
+
+
+# ---------------------------------------------------------------- the measure
+
+
+def standardise(x: np.ndarray) -> np.ndarray:
+    """Per-dimension z-scores of ``(N, D)`` features; constant dimensions become 0."""
+    x = np.asarray(x, np.float64)
+    std = x.std(0)
+    return (x - x.mean(0)) / np.where(std > 1e-12, std, 1.0)
+
+
+def active_dims(z: np.ndarray, threshold: float) -> np.ndarray:
+    """Indices of latents whose value varies by more than ``threshold`` (variance) over the
+    states (Burda et al. 2016's active units); every index when none does."""
+    var = np.asarray(z, np.float64).var(0)
+    keep = np.flatnonzero(var > threshold)
+    return keep if keep.size else np.arange(var.shape[0])
+
+
+def neighbours(x: np.ndarray, knn: int) -> np.ndarray:
+    """``(N, knn)`` indices of each point's nearest neighbours (Euclidean), itself excluded."""
+    from sklearn.neighbors import NearestNeighbors
+
+    n = x.shape[0]
+    if not 1 <= knn < n:
+        raise InputError(f"knn: must be in [1, {n - 1}] for {n} states, got {knn}")
+    idx = NearestNeighbors(n_neighbors=knn + 1).fit(x).kneighbors(x, return_distance=False)
+    own = idx == np.arange(n)[:, None]
+    # a duplicate point may come before the point itself: then drop the farthest instead
+    own[~own.any(1), -1] = True
+    return idx[~own].reshape(n, knn)
+
+
+def knn_value_variance(x: np.ndarray, values: np.ndarray, knn: int, scale: bool = True) -> float:
+    """Mean variance of values among each state's ``knn`` nearest neighbours, over the
+    variance of all values (0: neighbours share their value; ~(knn-1)/knn: random).
+
+    Args:
+      x: ``(N, D)`` a representation of N states.
+      values: ``(N,)`` their values.
+      knn: neighbours per state.
+      scale: standardise every dimension first (:func:`standardise`).
+    """
+    v = np.asarray(values, np.float64)
+    if v.ndim != 1 or v.shape[0] != np.shape(x)[0]:
+        raise InputError(f"values: expected ({np.shape(x)[0]},), got {v.shape}")
+    feats = standardise(x) if scale else np.asarray(x, np.float64)
+    idx = neighbours(feats, knn)
+    total = float(v.var())
+    if total <= 0:
+        return float("nan")
+    return float(v[idx].var(axis=1).mean() / total)
+
+
+# ---------------------------------------------------------------- the cell
+
+
+def _make_env(pixels: bool, size: int) -> Any:
+    from frugalrl.dyne import PixelStack
+    from frugalrl.envs import make_env
+
+    if not pixels:
+        return make_env(ENV_ID)
+    return PixelStack(gymnasium.make(ENV_ID, render_mode="rgb_array"), size=size, frames=4)
+
+
+def _train_td3(config: DynEStateValueConfig, seed: int, workdir: Path) -> tuple[Any, Metrics]:
+    from frugalrl.dyne import DYNE_TD3_PRESETS
+    from frugalrl.loop import load_trained_agent, train
+
+    if config.td3_preset not in DYNE_TD3_PRESETS:
+        raise InputError(
+            f"config.td3_preset: must be one of {sorted(DYNE_TD3_PRESETS)}, "
+            f"got {config.td3_preset!r}"
+        )
+    td3 = dataclasses.replace(
+        DYNE_TD3_PRESETS[config.td3_preset], warmup_steps=int(config.td3_warmup)
+    )
+    out = workdir / "td3"
+    if out.exists():  # an interrupted cell starts over
+        shutil.rmtree(out)
+    every = max(config.td3_steps // 4, 1)
+    metrics = train(
+        "td3", td3, ENV_ID, steps=config.td3_steps, seed=seed, out=out,
+        eval_every=every, eval_episodes=5, tensorboard=False,
+    )  # fmt: skip
+    _, _, state = load_trained_agent(out)
+    return state, metrics
+
+
+def _critic_value(state: Any, obs: np.ndarray) -> np.ndarray:
+    from frugalrl.agents._common import critic_values
+    from frugalrl.agents.td3.losses import policy
+
+    @jax.jit
+    def value(s: Any, o: jax.Array) -> jax.Array:
+        q = critic_values(s.critic, o, policy(s.actor, o, s.config), s.config.activation)
+        return jnp.min(q, axis=0)
+
+    return np.asarray(value(state, jnp.asarray(obs, jnp.float32)), np.float64)
+
+
+def collect_states(
+    config: DynEStateValueConfig, state: Any, seed: int, pixels: bool
+) -> dict[str, np.ndarray]:
+    """Roll the policy (with behaviour noise) and the random policy; keep every visited state.
+
+    Returns:
+      ``obs (N, 10)``, ``t (N,)`` (step in its episode), ``policy (N,)`` (1 for policy
+      rollouts), ``reward (N,)`` (of the action taken in the state), the simulator state
+      ``qpos (N, 2)``, ``qvel (N, 2)``, ``target (N, 2)`` (to restart from it,
+      :func:`policy_values`) and, with ``pixels``, ``frames (N, size, size, 12)`` uint8
+      stacks.
+    """
+    from frugalrl.agents.td3.losses import policy
+
+    pi = jax.jit(lambda actor, o: policy(actor, o, state.config))
+    env = _make_env(pixels, config.frame_size)
+    rng = np.random.default_rng(seed + 1234)
+    names = ("obs", "t", "policy", "reward", "qpos", "qvel", "target", "frames")
+    out: dict[str, list[Any]] = {k: [] for k in names}
+    try:
+        n_ep = config.policy_episodes + config.random_episodes
+        for ep in range(n_ep):
+            use_policy = ep < config.policy_episodes
+            first, info = env.reset(seed=seed * 100003 + 50_000 + ep)
+            low = info["state"] if pixels else first
+            frames = first
+            t, done = 0, False
+            while not done:
+                out["obs"].append(np.asarray(low, np.float32))
+                for name in ("qpos", "qvel", "target"):
+                    out[name].append(np.asarray(info[name], np.float64))
+                if pixels:
+                    out["frames"].append(frames)
+                out["t"].append(t)
+                out["policy"].append(float(use_policy))
+                if use_policy:
+                    a = np.asarray(pi(state.actor, jnp.asarray(low, jnp.float32)))
+                    a = np.clip(a + config.behaviour_noise * rng.normal(size=a.shape), -1, 1)
+                else:
+                    a = rng.uniform(-1.0, 1.0, env.action_space.shape)
+                nxt, r, terminated, truncated, info = env.step(a.astype(np.float32))
+                out["reward"].append(float(r))
+                low = info["state"] if pixels else nxt
+                frames = nxt
+                t += 1
+                done = bool(terminated or truncated)
+    finally:
+        env.close()
+    result = {k: np.asarray(v) for k, v in out.items() if v}
+    result["obs"] = result["obs"].astype(np.float32)
+    return result
+
+
+def policy_values(
+    state: Any,
+    starts: dict[str, np.ndarray],
+    horizon: int,
+    chunk: int = 250,
+) -> np.ndarray:
+    """Discounted returns of the deterministic policy ``pi`` from each state (Monte Carlo).
+
+    Every state is restored exactly in a fresh ReacherVertical simulator (joint positions,
+    velocities and target) and ``pi`` is rolled for ``horizon`` steps; the environment is
+    deterministic, so one rollout gives ``V_H(s) = sum_{t < H} gamma^t r_t`` exactly.
+    Simulators step in lockstep, ``chunk`` at a time, with one batched policy call per step.
+
+    Args:
+      state: a trained TD3 state (its actor and ``config.gamma`` are used).
+      starts: ``obs (N, 10)``, ``qpos``, ``qvel``, ``target`` as :func:`collect_states`
+        gives them.
+      horizon: steps per rollout (>= 1).
+      chunk: simulators stepped together.
+
+    Returns:
+      ``(N,)`` float64 values.
+    """
+    from frugalrl.agents.td3.losses import policy
+    from frugalrl.envs.reacher import ReacherVerticalEnv
+
+    if isinstance(horizon, bool) or int(horizon) != horizon or horizon < 1:
+        raise InputError(f"horizon: must be an integer >= 1, got {horizon!r}")
+    pi = jax.jit(lambda actor, o: policy(actor, o, state.config))
+    gamma = float(state.config.gamma)
+    n = len(starts["obs"])
+    pool = [ReacherVerticalEnv() for _ in range(min(chunk, n))]
+    values = np.zeros(n)
+    for lo in range(0, n, chunk):
+        idx = np.arange(lo, min(lo + chunk, n))
+        envs = pool[: len(idx)]
+        for env, i in zip(envs, idx, strict=True):
+            env.reset(seed=0)
+            env.set_target(starts["target"][i])
+            env.set_state(starts["qpos"][i], starts["qvel"][i])
+        obs = np.asarray(starts["obs"][idx], np.float32)
+        discount = 1.0
+        for _ in range(int(horizon)):
+            actions = np.asarray(pi(state.actor, jnp.asarray(obs)))
+            for j, env in enumerate(envs):
+                o, r, *_ = env.step(actions[j])
+                obs[j] = o
+                values[idx[j]] += discount * r
+            discount *= gamma
+    return values
+
+
+def _dyne_embedding(config: DynEStateValueConfig, seed: int, obs: np.ndarray) -> tuple[Any, float]:
+    from frugalrl.dyne import DynEConfig, collect_random_windows, encode_states, train_dyne
+    from frugalrl.envs import make_env
+
+    env = make_env(ENV_ID)
+    try:
+        data = collect_random_windows(env, num_steps=config.dyne_data_steps, k=config.k, seed=seed)
+    finally:
+        env.close()
+    cfg = DynEConfig(
+        hidden=tuple(int(h) for h in config.dyne_hidden),
+        state_embed_dim=int(config.dyne_state_dim),
+        steps=int(config.dyne_steps),
+        learning_rate=float(config.dyne_learning_rate),
+    )
+    model, losses = train_dyne(data, jax.random.key(seed), cfg)
+    return encode_states(model, obs), float(losses[-100:].mean())
+
+
+def _pixel_dyne_embedding(
+    config: DynEStateValueConfig, seed: int, frames: np.ndarray
+) -> tuple[np.ndarray, float]:
+    from frugalrl.dyne import PIXEL_PRESETS, collect_pixel_windows, train_pixel_model
+    from frugalrl.dyne.pixel_model import encode
+
+    if config.pixel_preset not in PIXEL_PRESETS:
+        raise InputError(
+            f"config.pixel_preset: must be one of {sorted(PIXEL_PRESETS)}, "
+            f"got {config.pixel_preset!r}"
+        )
+    cfg = dataclasses.replace(PIXEL_PRESETS[config.pixel_preset], method="s-dyne")
+    if config.pixel_steps is not None:
+        cfg = dataclasses.replace(cfg, steps=int(config.pixel_steps))
+    env = _make_env(True, config.frame_size)
+    try:
+        data = collect_pixel_windows(
+            env, num_steps=config.pixel_data_steps, k=config.k, seed=seed + 1
+        )
+    finally:
+        env.close()
+    model, losses = train_pixel_model(data, jax.random.key(seed + 1), cfg)
+    z = np.concatenate([encode(model, frames[i : i + 256]) for i in range(0, len(frames), 256)])
+    return z, float(losses[-max(len(losses) // 10, 1) :].mean())
+
+
+def _tsne(x: np.ndarray, seed: int, iterations: int) -> np.ndarray:
+    """2-D t-SNE (PCA to 50 dimensions first for wide inputs), single-threaded: beside
+    JAX's threads, sklearn's thread pools oversubscribe a small CPU (~6x slower)."""
+    from sklearn.decomposition import PCA
+    from sklearn.manifold import TSNE
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(1):
+        if x.shape[1] > 50:
+            x = PCA(50, random_state=seed).fit_transform(x)
+        perplexity = min(30.0, (x.shape[0] - 1) / 3.0)
+        tsne = TSNE(2, perplexity=perplexity, max_iter=iterations, init="pca", random_state=seed)
+        return np.asarray(tsne.fit_transform(x))
+
+
+def linear_r2(x: np.ndarray, y: np.ndarray) -> float:
+    """R^2 of the least-squares affine map from ``x (N, D)`` to ``y (N, P)`` (in-sample)."""
+    x1 = np.concatenate([np.asarray(x, np.float64), np.ones((len(x), 1))], axis=1)
+    y = np.asarray(y, np.float64)
+    coef, *_ = np.linalg.lstsq(x1, y, rcond=None)
+    resid = ((y - x1 @ coef) ** 2).sum()
+    total = ((y - y.mean(0)) ** 2).sum()
+    return float(1.0 - resid / total) if total > 0 else float("nan")
+
+
+def run_cell(config: DynEStateValueConfig, cell: Cell, workdir: Path) -> Metrics:
+    """Train TD3, collect states, embed them every way, measure each one's value smoothness."""
+    seed = cell.seed
+    state, td3_metrics = _train_td3(config, seed, workdir)
+    pixels, pixels_error = config.pixels, ""
+    if pixels:
+        try:
+            data = collect_states(config, state, seed, pixels=True)
+        except RuntimeError as err:  # no GL backend: compare the low-d representations only
+            pixels, pixels_error = False, str(err)
+    if not pixels:
+        data = collect_states(config, state, seed, pixels=False)
+    obs = data["obs"]
+    critic = _critic_value(state, obs)
+    mc = policy_values(state, data, config.value_horizon)
+    values = mc if config.value == "mc" else critic
+    z_dyne, dyne_loss = _dyne_embedding(config, seed, obs)
+    keep = active_dims(z_dyne, config.active_threshold)
+    reps: dict[str, np.ndarray] = {"state": obs, "dyne": z_dyne[:, keep]}
+    metrics: Metrics = {
+        "td3_final_eval_return": float(td3_metrics["final_eval_return"]),
+        "td3_best_eval_return": float(td3_metrics["best_eval_return"]),
+        "states": float(len(obs)),
+        "policy_states": float(data["policy"].sum()),
+        "value_mean": float(values.mean()),
+        "value_std": float(values.std()),
+        "value_critic_mc_spearman": float(spearmanr(critic, mc).statistic),
+        "dyne_loss_final": dyne_loss,
+        "dyne_active_dims": float(len(keep)),
+        "dyne_target_r2": linear_r2(z_dyne[:, keep], data["target"]),
+        "dyne_tip_to_target_r2": linear_r2(z_dyne[:, keep], obs[:, 8:10]),
+        "pixels_available": float(pixels),
+        "pixels_error": pixels_error,
+    }
+    if pixels:
+        frames = data["frames"]
+        reps["pixels"] = frames[..., -3:].reshape(len(frames), -1).astype(np.float32) / 255.0
+        if config.pixel_dyne:
+            z_pix, pix_loss = _pixel_dyne_embedding(config, seed, frames)
+            keep_pix = active_dims(z_pix, config.active_threshold)
+            reps["pixel_dyne"] = z_pix[:, keep_pix]
+            metrics["pixel_dyne_loss_final"] = pix_loss
+            metrics["pixel_dyne_active_dims"] = float(len(keep_pix))
+    rng = np.random.default_rng(seed + 99)
+    sub = np.sort(rng.permutation(len(obs))[: config.tsne_points])
+    metrics["tsne_value"] = values[sub]
+    for name, x in reps.items():
+        metrics[f"knn_var_ratio_{name}"] = knn_value_variance(x, values, config.knn)
+        metrics[f"knn_var_ratio_unscaled_{name}"] = knn_value_variance(
+            x, values, config.knn, scale=False
+        )
+        other = critic if config.value == "mc" else mc
+        metrics[f"knn_var_ratio_other_value_{name}"] = knn_value_variance(x, other, config.knn)
+        metrics[f"dims_{name}"] = float(x.shape[1])
+        xy = _tsne(standardise(x[sub]), seed, config.tsne_iterations)
+        metrics[f"tsne_{name}_x"], metrics[f"tsne_{name}_y"] = xy[:, 0], xy[:, 1]
+    return metrics
+
+
+# ---------------------------------------------------------------- claims and plot
+
+
+def _mean(metrics: dict[str, Metrics], name: str) -> float:
+    got = [float(m[name]) for m in metrics.values() if name in m]
+    return float(np.mean(got)) if got else float("nan")
+
+
+def _smoothest_claim(
+    config: DynEStateValueConfig, metrics: dict[str, Metrics], rep: str, claim_id: str, what: str
+) -> Claim:
+    ratios = {name: _mean(metrics, f"knn_var_ratio_{name}") for name in ("state", "pixels", rep)}
+    pixels = _mean(metrics, "pixels_available")
+    mine = ratios[rep]
+    rivals = [ratios["state"], ratios["pixels"]]
+    done = [m for m in metrics.values() if f"knn_var_ratio_{rep}" in m]
+    reproduced = (
+        bool(done)
+        and pixels == 1.0
+        and np.isfinite(mine)
+        and all(np.isfinite(r) and mine < r for r in rivals)
+    )
+    evidence = {
+        f"knn_var_ratio_{name}": value for name, value in ratios.items()
+    } | {
+        f"knn_var_ratio_unscaled_{name}": _mean(metrics, f"knn_var_ratio_unscaled_{name}")
+        for name in ("state", "pixels", rep)
+    } | {
+        f"knn_var_ratio_other_value_{name}": _mean(metrics, f"knn_var_ratio_other_value_{name}")
+        for name in ("state", "pixels", rep)
+    } | {
+        "chance_ratio": (config.knn - 1) / config.knn,
+        "seeds_lowest": float(
+            sum(
+                all(
+                    m[f"knn_var_ratio_{rep}"] < m.get(f"knn_var_ratio_{o}", -np.inf)
+                    for o in ("state", "pixels")
+                )
+                for m in done
+            )
+        ),
+        "pixels_available": pixels,
+        "value_critic_mc_spearman": _mean(metrics, "value_critic_mc_spearman"),
+        "td3_final_eval_return": _mean(metrics, "td3_final_eval_return"),
+        "cells": float(len(done)),
+    }  # fmt: skip
+    return Claim(
+        id=claim_id,
+        statement=(
+            f"{what} has neighbourhoods of more similar value than the low-d states or "
+            f"pixels: the variance of TD3 values among each state's {config.knn} nearest "
+            "neighbours (per-dimension standardised), relative to the variance of all "
+            "values, is lower for it than for both (§5.5.2, Fig 5.4)."
+        ),
+        reproduced=bool(reproduced),
+        evidence=evidence,
+    )
+
+
+def claims(config: DynEStateValueConfig, metrics: dict[str, Metrics]) -> list[Claim]:
+    """Fig 5.4: DynE embeddings are smoother in value than states or pixels."""
+    out = [
+        _smoothest_claim(
+            config, metrics, "dyne", "state-dyne-smoothest-value",
+            "The DynE state embedding (trained on low-d states)",
+        )
+    ]  # fmt: skip
+    if config.pixel_dyne:
+        out.append(
+            _smoothest_claim(
+                config, metrics, "pixel_dyne", "pixel-dyne-smoothest-value",
+                "The DynE embedding of state images (S-DynE)",
+            )
+        )  # fmt: skip
+    return out
+
+
+TITLES = {
+    "state": "low-d state",
+    "dyne": "DynE (low-d states)",
+    "pixels": "pixels",
+    "pixel_dyne": "DynE (pixels)",
+}
+
+
+def plots(config: DynEStateValueConfig, metrics: dict[str, Metrics], outdir: Path) -> list[Path]:
+    """Fig 5.4: t-SNE of every representation, each point coloured by its value."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    if not metrics:
+        return []
+    m = metrics[sorted(metrics)[0]]
+    names = [n for n in REPRESENTATIONS if f"tsne_{n}_x" in m]
+    value = np.asarray(m["tsne_value"])
+    fig, axes = plt.subplots(1, len(names), figsize=(3.6 * len(names), 3.4), squeeze=False)
+    sc = None
+    for ax, name in zip(axes[0], names, strict=True):
+        sc = ax.scatter(
+            np.asarray(m[f"tsne_{name}_x"]), np.asarray(m[f"tsne_{name}_y"]),
+            c=value, s=3, cmap="viridis",
+        )  # fmt: skip
+        ratio = float(m[f"knn_var_ratio_{name}"])
+        ax.set_title(f"{TITLES[name]}\nkNN value var ratio {ratio:.3f}", fontsize=9)
+        ax.set_xticks([])
+        ax.set_yticks([])
+    if sc is not None:
+        label = (
+            f"value: return of π over {config.value_horizon} steps"
+            if config.value == "mc"
+            else "value: min_j Q_j(s, π(s))"
+        )
+        fig.colorbar(sc, ax=list(axes[0]), label=label, shrink=0.8)
+    path = outdir / "dyne_state_value_tsne.png"
+    fig.savefig(path, dpi=80, bbox_inches="tight")
+    plt.close(fig)
+    return [path]
+
+
+EXPERIMENT = Experiment(
+    name="dyne-state-value",
+    summary="DynE state embeddings have neighbourhoods of similar value (Fig 5.4).",
+    make_config=make_config,
+    cells=cells,
+    run_cell=run_cell,
+    claims=claims,
+    plots=plots,
+)
