@@ -115,3 +115,22 @@ def test_frugalrl_namespace_registration(monkeypatch):
     assert env.unwrapped.g == 9.0
     assert env.spec.max_episode_steps == 50
     gymnasium.registry.pop("frugalrl/TestPendulum-v0")
+
+
+def test_dm_control_import_does_not_leak_its_gl_setting_to_later_processes():
+    import os
+    import subprocess
+    import sys
+
+    env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "DISPLAY")}
+    code = (
+        "import os\n"
+        "from frugalrl.envs import dmc_ids, make_env\n"
+        "make_env('dmc:cartpole-swingup').close()\n"
+        "make_env('dmc:ball_in_cup-catch_explore').close()\n"
+        "dmc_ids()\n"
+        "print(os.environ.get('MUJOCO_GL'))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                         check=True, timeout=300)  # fmt: skip
+    assert out.stdout.strip().splitlines()[-1] == "None"

@@ -189,8 +189,9 @@ CELL_SCRIPT = textwrap.dedent(
 
 def test_tiny_cell_in_a_fresh_interpreter(tmp_path):
     """Low-d part always; pixels and pixel S-DynE where EGL renders (MUJOCO_GL is read
-    once, when mujoco is first imported, hence the fresh interpreter)."""
-    env = {**os.environ, "MUJOCO_GL": "egl"}
+    once, when mujoco is first imported, hence the fresh interpreter). MUJOCO_GL is left
+    unset, as for a user: importing the experiment picks EGL where it exists."""
+    env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "DISPLAY")}
     out = subprocess.run(
         [sys.executable, "-c", CELL_SCRIPT, str(tmp_path)],
         env=env,

@@ -58,8 +58,11 @@ import numpy as np
 
 from frugalrl.core.errors import InputError
 
-if not os.environ.get("DISPLAY"):  # never renders unless asked: skip the GLFW probe
-    os.environ.setdefault("MUJOCO_GL", "disable")
+# Never renders unless asked: skip the GLFW probe while dm_control imports, and do not
+# leave the setting behind for processes started later (see envs.make._headless_gl).
+_GL_SET_HERE = not os.environ.get("DISPLAY") and "MUJOCO_GL" not in os.environ
+if _GL_SET_HERE:
+    os.environ["MUJOCO_GL"] = "disable"
 
 from dm_control.rl import control  # noqa: E402
 from dm_control.suite import ball_in_cup, base, finger, reacher, walker  # noqa: E402
@@ -68,6 +71,9 @@ from gymnasium import spaces  # noqa: E402
 from gymnasium.utils import EzPickle  # noqa: E402
 from shimmy.dm_control_compatibility import DmControlCompatibilityV0  # noqa: E402
 from shimmy.utils.dm_env import dm_spec2gym_space  # noqa: E402
+
+if _GL_SET_HERE:
+    os.environ.pop("MUJOCO_GL", None)
 
 EXPLORE_SUFFIX = "_explore"
 DEFAULT_EPISODE_STEPS = 1000

@@ -19,6 +19,8 @@ from __future__ import annotations
 
 import difflib
 import os
+from collections.abc import Iterator
+from contextlib import contextmanager
 from typing import Any
 
 import gymnasium
@@ -52,19 +54,36 @@ class Float32Observation(gymnasium.ObservationWrapper):  # type: ignore[type-arg
         return np.asarray(observation, dtype=np.float32)
 
 
-def _headless_gl(kwargs: dict[str, Any]) -> None:
-    # dm_control picks an OpenGL backend on import; frugalrl never renders unless asked,
-    # so on a headless machine skip the (noisy, failing) GLFW probe.
-    if "render_mode" not in kwargs and not os.environ.get("DISPLAY"):
-        os.environ.setdefault("MUJOCO_GL", "disable")
+@contextmanager
+def _headless_gl(kwargs: dict[str, Any]) -> Iterator[None]:
+    """Import dm_control with its OpenGL probe off, without leaking the setting.
+
+    dm_control picks an OpenGL backend once, on import; frugalrl never renders unless
+    asked, so on a headless machine the (noisy, failing) GLFW probe is skipped by setting
+    ``MUJOCO_GL=disable`` around the import. The variable is removed again afterwards so
+    that worker processes started later (the runner spawns them) choose their own
+    backend, e.g. EGL for pixel observations.
+    """
+    set_here = (
+        "render_mode" not in kwargs
+        and not os.environ.get("DISPLAY")
+        and "MUJOCO_GL" not in os.environ
+    )
+    if set_here:
+        os.environ["MUJOCO_GL"] = "disable"
+    try:
+        yield
+    finally:
+        if set_here:
+            os.environ.pop("MUJOCO_GL", None)
 
 
 def dmc_ids() -> list[str]:
     """Every DeepMind Control Suite task and explore variant as a ``"dmc:DOMAIN-TASK"`` id."""
-    _headless_gl({})
-    from dm_control import suite
+    with _headless_gl({}):
+        from dm_control import suite
 
-    from frugalrl.envs.dmc_explore import explore_ids
+        from frugalrl.envs.dmc_explore import explore_ids
 
     return sorted([f"{DMC_PREFIX}{d}-{t}" for d, t in suite.ALL_TASKS] + explore_ids())
 
@@ -84,17 +103,17 @@ def _unknown(env_id: str, candidates: list[str], why: str = "unknown environment
 
 
 def _make_dmc(env_id: str, kwargs: dict[str, Any]) -> gymnasium.Env:  # type: ignore[type-arg]
-    _headless_gl(kwargs)
-    try:
-        import shimmy
-        from dm_control import suite
-    except ImportError as err:  # pragma: no cover - both are dependencies
-        raise InputError(
-            f"env: {env_id!r} needs dm_control and shimmy (pip install 'shimmy[dm-control]')"
-        ) from err
+    with _headless_gl(kwargs):
+        try:
+            import shimmy
+            from dm_control import suite
+        except ImportError as err:  # pragma: no cover - both are dependencies
+            raise InputError(
+                f"env: {env_id!r} needs dm_control and shimmy (pip install 'shimmy[dm-control]')"
+            ) from err
+        from frugalrl.envs.dmc_explore import GYM_IDS
     name = env_id[len(DMC_PREFIX) :]
     domain, _, task = name.partition("-")
-    from frugalrl.envs.dmc_explore import GYM_IDS
 
     if (domain, task) in GYM_IDS:  # the chapter-3 explore variants (App. 3.D)
         register_envs()

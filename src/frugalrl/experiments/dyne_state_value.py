@@ -69,6 +69,7 @@ import jax.numpy as jnp
 import numpy as np
 from scipy.stats import spearmanr
 
+import frugalrl.dyne.pixels  # noqa: F401  (chooses EGL before MuJoCo loads, so cells can render)
 from frugalrl.core.errors import InputError
 from frugalrl.runner.experiment import SCALES, Cell, Claim, Experiment, Metrics
 
