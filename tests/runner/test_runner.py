@@ -134,6 +134,14 @@ def test_local_worker_processes_give_the_same_numbers_as_sequential(tmp_path):
     assert read_json(seq.path / "result.json") == read_json(par.path / "result.json")
 
 
+def test_a_single_cell_runs_in_a_fresh_worker_unless_workers_1_is_asked(tmp_path):
+    over = {"scales": (1.0,)}
+    one = run_experiment("_selftest", seeds=1, out=tmp_path / "one", progress=False, overrides=over)
+    assert one.exit_code == 0
+    cell = read_json(one.path / "cells" / "s0-seed0" / "metrics.json")
+    assert cell["pid"] != os.getpid()  # not in this process, although there is one cell
+
+
 def test_ray_backend_gives_the_same_numbers_as_local(tmp_path):
     pytest.importorskip("ray")
     local = run_experiment("_selftest", out=tmp_path / "local", workers=1, progress=False)

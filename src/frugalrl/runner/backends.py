@@ -88,7 +88,8 @@ def run_cells(
       cells: the cells to run.
       workdirs: each cell's folder.
       on_done: called once per cell, in completion order.
-      backend: ``"local"`` (worker processes; in-process when one worker) or ``"ray"``.
+      backend: ``"local"`` (worker processes; in this process with ``workers=1``) or
+        ``"ray"``.
       workers: local processes / Ray CPUs; default ``min(len(cells), os.cpu_count())``.
       address: Ray cluster address (``ray.init(address=...)``); a local Ray instance if ``None``.
     """
@@ -99,12 +100,15 @@ def run_cells(
         return
     if backend != "local":
         raise InputError(f"backend: unknown backend {backend!r}; choose one of {BACKENDS}")
-    n = workers if workers is not None else min(len(cells), os.cpu_count() or 1)
-    if n <= 1:
+    if workers is not None and workers <= 1:  # asked for: run in this process
         for cell, wd in zip(cells, workdirs, strict=True):
             on_done(execute_cell(module, config, cell, str(wd)))
         return
-    _run_processes(module, config, cells, workdirs, on_done, n)
+    # By default even a single cell gets a fresh worker process, so that what earlier
+    # experiments of a `reproduce` loaded here (e.g. MuJoCo's OpenGL backend, chosen once
+    # per process) cannot change how it runs.
+    n = workers if workers is not None else min(len(cells), os.cpu_count() or 1)
+    _run_processes(module, config, cells, workdirs, on_done, max(n, 1))
 
 
 def _run_processes(
