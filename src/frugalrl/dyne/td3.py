@@ -36,7 +36,7 @@ from flax import struct
 
 from frugalrl.agents._common import Info, check_config, copy_tree, init_ensemble
 from frugalrl.agents.td3.config import TD3_PRESETS, TD3Config
-from frugalrl.agents.td3.learner import delayed_actor_update
+from frugalrl.agents.td3.learner import delayed_actor_update, optimizers
 from frugalrl.agents.td3.losses import policy
 from frugalrl.core.errors import InputError
 from frugalrl.core.networks import MLPParams, mlp_apply, mlp_init
@@ -91,10 +91,6 @@ class DynETD3State(struct.PyTreeNode):
     """Raw actions per plan."""
 
 
-def _optimizers(config: TD3Config) -> tuple[optax.GradientTransformation, ...]:
-    return optax.adam(config.actor_lr), optax.adam(config.critic_lr)
-
-
 def init_dyne_td3(
     key: jax.Array, obs_dim: int, embed_dim: int, k: int, config: TD3Config | None = None
 ) -> DynETD3State:
@@ -123,7 +119,7 @@ def _init(key: jax.Array, obs_dim: int, embed_dim: int, k: int, config: TD3Confi
     actor_key, critic_key = jax.random.split(key)
     actor = mlp_init(actor_key, (obs_dim, *config.actor_hidden, embed_dim))
     critic = init_ensemble(critic_key, (obs_dim + embed_dim + k, *config.critic_hidden, 1), 2)
-    actor_opt, critic_opt = _optimizers(config)
+    actor_opt, critic_opt = optimizers(config)
     return DynETD3State(
         actor=actor,
         target_actor=copy_tree(actor),
@@ -152,7 +148,7 @@ def update_step(state: DynETD3State, batch: PlanBatch, key: jax.Array) -> tuple[
       (0 on steps without an actor update), ``actor_updated`` (0/1).
     """
     config, k = state.config, state.k
-    actor_opt, critic_opt = _optimizers(config)
+    actor_opt, critic_opt = optimizers(config)
     noise = jax.random.normal(key, (*jnp.shape(batch.ret), state.embed_dim), jnp.float32)
     grads, info = jax.grad(critic_loss, has_aux=True)(
         state.critic, state.target_critic, state.target_actor, batch, noise, config, k

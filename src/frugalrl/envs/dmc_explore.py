@@ -51,29 +51,21 @@ actions): ``frugalrl/BallInCupCatchExplore-v0``, ``frugalrl/ReacherHardExplore-v
 from __future__ import annotations
 
 import math
-import os
 from typing import Any
 
 import numpy as np
+from gymnasium import spaces
+from gymnasium.utils import EzPickle
 
 from frugalrl.core.errors import InputError
+from frugalrl.envs.make import headless_gl
 
-# Never renders unless asked: skip the GLFW probe while dm_control imports, and do not
-# leave the setting behind for processes started later (see envs.make._headless_gl).
-_GL_SET_HERE = not os.environ.get("DISPLAY") and "MUJOCO_GL" not in os.environ
-if _GL_SET_HERE:
-    os.environ["MUJOCO_GL"] = "disable"
-
-from dm_control.rl import control  # noqa: E402
-from dm_control.suite import ball_in_cup, base, finger, reacher, walker  # noqa: E402
-from dm_control.suite.utils import randomizers  # noqa: E402
-from gymnasium import spaces  # noqa: E402
-from gymnasium.utils import EzPickle  # noqa: E402
-from shimmy.dm_control_compatibility import DmControlCompatibilityV0  # noqa: E402
-from shimmy.utils.dm_env import dm_spec2gym_space  # noqa: E402
-
-if _GL_SET_HERE:
-    os.environ.pop("MUJOCO_GL", None)
+with headless_gl({}):  # never renders unless asked: no GLFW probe, nothing left behind
+    from dm_control.rl import control
+    from dm_control.suite import ball_in_cup, base, finger, reacher, walker
+    from dm_control.suite.utils import randomizers
+    from shimmy.dm_control_compatibility import DmControlCompatibilityV0
+    from shimmy.utils.dm_env import dm_spec2gym_space
 
 EXPLORE_SUFFIX = "_explore"
 DEFAULT_EPISODE_STEPS = 1000

@@ -55,7 +55,7 @@ class Float32Observation(gymnasium.ObservationWrapper):  # type: ignore[type-arg
 
 
 @contextmanager
-def _headless_gl(kwargs: dict[str, Any]) -> Iterator[None]:
+def headless_gl(kwargs: dict[str, Any]) -> Iterator[None]:
     """Import dm_control with its OpenGL probe off, without leaking the setting.
 
     dm_control picks an OpenGL backend once, on import; frugalrl never renders unless
@@ -80,7 +80,7 @@ def _headless_gl(kwargs: dict[str, Any]) -> Iterator[None]:
 
 def dmc_ids() -> list[str]:
     """Every DeepMind Control Suite task and explore variant as a ``"dmc:DOMAIN-TASK"`` id."""
-    with _headless_gl({}):
+    with headless_gl({}):
         from dm_control import suite
 
         from frugalrl.envs.dmc_explore import explore_ids
@@ -103,7 +103,7 @@ def _unknown(env_id: str, candidates: list[str], why: str = "unknown environment
 
 
 def _make_dmc(env_id: str, kwargs: dict[str, Any]) -> gymnasium.Env:  # type: ignore[type-arg]
-    with _headless_gl(kwargs):
+    with headless_gl(kwargs):
         try:
             import shimmy
             from dm_control import suite

@@ -62,7 +62,8 @@ class TD3State(struct.PyTreeNode):
     """Environment spaces (static)."""
 
 
-def _optimizers(config: TD3Config) -> tuple[optax.GradientTransformation, ...]:
+def optimizers(config: TD3Config) -> tuple[optax.GradientTransformation, ...]:
+    """The actor's and the critics' Adam optimisers (shared with DynE-TD3)."""
     return optax.adam(config.actor_lr), optax.adam(config.critic_lr)
 
 
@@ -94,7 +95,7 @@ def _init(key: jax.Array, spec: EnvSpec, config: TD3Config) -> TD3State:
     critic = init_ensemble(
         critic_key, (spec.obs_dim + spec.action_dim, *config.critic_hidden, 1), 2
     )
-    actor_opt, critic_opt = _optimizers(config)
+    actor_opt, critic_opt = optimizers(config)
     return TD3State(
         actor=actor,
         target_actor=copy_tree(actor),
@@ -182,7 +183,7 @@ def update_step(state: TD3State, batch: Transition, key: jax.Array) -> tuple[TD3
     config = state.config
     check_batch(batch, state.spec, "TD3")
     batch = Transition(*(jnp.asarray(x) for x in batch))
-    actor_opt, critic_opt = _optimizers(config)
+    actor_opt, critic_opt = optimizers(config)
 
     assert state.spec.action_dim is not None
     noise = jax.random.normal(key, (*jnp.shape(batch.reward), state.spec.action_dim), jnp.float32)
