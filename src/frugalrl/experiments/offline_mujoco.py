@@ -229,6 +229,13 @@ def run_cell(config: OfflineMujocoConfig, cell: Cell, workdir: Path) -> Metrics:
     }
     eval_seed = 10_000 * (cell.seed + 1)
 
+    def evaluate(result: Any, cfg: Any, k: jax.Array) -> Any:
+        """The policy mean of ``result`` on the evaluation episodes (all side by side)."""
+        return rollout_returns(
+            lambda o: np.asarray(act(result, jnp.asarray(o), cfg, key=k, deterministic=True)),
+            env_id, config.eval_episodes, seed=eval_seed,
+        )  # fmt: skip
+
     def score_of(returns: np.ndarray) -> float:
         lo, hi = ref["random_return"], ref["expert_return"]
         return float(normalized_score(returns, ref_min=lo, ref_max=hi).mean())
@@ -242,23 +249,12 @@ def run_cell(config: OfflineMujocoConfig, cell: Cell, workdir: Path) -> Metrics:
             if done >= cfg.pi_steps or done // config.curve_every <= last // config.curve_every:
                 return  # the final policy is evaluated below
             partial = FitResult(base.beta, None, params, None, [])
-            roll = rollout_returns(
-                lambda o: np.asarray(act(partial, jnp.asarray(o), cfg, deterministic=True)),
-                env_id, config.eval_episodes, seed=eval_seed,
-            )  # fmt: skip
-            curve.append((done, score_of(roll.returns)))
+            curve.append((done, score_of(evaluate(partial, cfg, key).returns)))
 
         improves = cfg.operator not in ("bc", "easybcq")
         result = fit(key, ds, cfg, warm_start=base,
                      policy_checkpoint=checkpoint if improves else None)  # fmt: skip
-        k_eval = jax.random.fold_in(key, 1000 + i)
-
-        def policy(
-            obs: np.ndarray, cfg: Any = cfg, result: Any = result, k: jax.Array = k_eval
-        ) -> np.ndarray:
-            return np.asarray(act(result, jnp.asarray(obs), cfg, key=k, deterministic=True))
-
-        roll = rollout_returns(policy, env_id, config.eval_episodes, seed=eval_seed)
+        roll = evaluate(result, cfg, jax.random.fold_in(key, 1000 + i))
         d4rl = normalized_score(roll.returns, env_id)
         prefix = run_key(algo, value)
         out[f"{prefix}:return"] = float(roll.returns.mean())
@@ -273,7 +269,7 @@ def run_cell(config: OfflineMujocoConfig, cell: Cell, workdir: Path) -> Metrics:
                 q_apply(result.q, jnp.asarray(roll.first_obs), jnp.asarray(roll.first_actions))
             )
             out[f"{prefix}:q_minus_mc"] = (q0 - roll.discounted).tolist()
-        if cfg.operator not in ("bc", "easybcq"):
+        if improves:
             kl = kl_to_behaviour(jax.random.fold_in(key, 2000 + i), result.policy, result.beta,
                                  jnp.asarray(kl_obs), cfg.policy)  # fmt: skip
             out[f"{prefix}:kl"] = float(kl)

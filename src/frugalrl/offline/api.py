@@ -208,20 +208,13 @@ def evaluate_policy(
     env = _make(env_id, seed)
     obs_dim = int(np.prod(env.observation_space.shape))
     act_dim = int(np.prod(env.action_space.shape or (0,)))
+    env.close()
     if obs_dim != agent.obs_dim or act_dim != agent.act_dim:
-        env.close()
         raise InputError(
             f"env: {env_id} has obs_dim {obs_dim}, act_dim {act_dim}; the agent was trained on "
             f"obs_dim {agent.obs_dim}, act_dim {agent.act_dim}"
         )
-    returns = []
-    for i in range(episodes):
-        obs, _ = env.reset(seed=seed + i)
-        total, done = 0.0, False
-        while not done:
-            obs, r, term, trunc, _ = env.step(agent.predict(obs))
-            total += float(r)
-            done = bool(term or trunc)
-        returns.append(total)
-    env.close()
-    return np.asarray(returns)
+    from frugalrl.offline.evaluation import rollout_returns
+
+    # all episodes side by side, one batched predict per time step
+    return rollout_returns(agent.predict, env_id, episodes, seed=seed).returns
