@@ -54,6 +54,11 @@ def test_train_writes_the_run_directory(tmp_path, capsys):
     assert main([*argv, "--resume"]) == 0
     assert main([*argv[:-3], "--seed", "1", "--out", str(out), "--resume"]) == 2
     assert "different config (seed differ)" in _err_line(capsys)
+    # --stop-at-return ends the run at the first evaluation that clears the bar
+    stopped = tmp_path / "stopped"
+    assert main([*argv[:-2], str(stopped), "--no-progress", "--stop-at-return=-1e9"]) == 0
+    assert "after 150 steps (reached --stop-at-return)" in capsys.readouterr().out
+    assert json.loads((stopped / "summary.json").read_text())["metrics"]["eval_step"] == [150]
 
 
 @pytest.mark.parametrize(

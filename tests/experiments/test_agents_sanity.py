@@ -23,8 +23,9 @@ def test_configs_cells_and_registration():
     assert exp.agent_config(quick, "td3").warmup_steps == quick.pendulum_warmup
 
 
-def _metrics(best, final=None):
+def _metrics(best, final=None, steps=10_000):
     return {
+        "steps": steps,
         "best_eval_return": best,
         "final_eval_return": best if final is None else final,
         "env_steps_per_s": 100.0,
@@ -36,7 +37,7 @@ def _metrics(best, final=None):
 def test_claims_read_the_numbers():
     cfg = replace(exp.make_config("quick"), seeds=2)
     metrics = {
-        "sac-pendulum-seed0": _metrics(-200.0),
+        "sac-pendulum-seed0": _metrics(-200.0, steps=4000),  # stopped at the threshold
         "sac-pendulum-seed1": _metrics(-280.0),  # mean -240 >= -250
         "td3-pendulum-seed0": _metrics(-240.0),
         "td3-pendulum-seed1": _metrics(-300.0),  # mean -270 < -250
@@ -46,6 +47,7 @@ def test_claims_read_the_numbers():
     assert claims["sac-pendulum"].reproduced
     assert claims["sac-pendulum"].evidence["best_eval_return_mean"] == -240.0
     assert claims["sac-pendulum"].evidence["best_eval_return_min"] == -280.0
+    assert claims["sac-pendulum"].evidence["steps_taken_mean"] == 7000.0
     assert not claims["td3-pendulum"].reproduced
     assert not claims["ddqn-cartpole"].reproduced  # a claim needs every seed
     assert (

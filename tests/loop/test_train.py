@@ -203,3 +203,20 @@ def test_resume_refuses_a_non_deterministic_env(tiny, tmp_path):
             resume=True,
             **kw,
         )
+
+
+def test_stop_at_return_stops_at_the_first_evaluation_reaching_it(tiny, tmp_path):
+    full = _run(tiny)
+    assert full["stopped_early"] is False and full["steps"] == STEPS
+    # a bar every evaluation clears stops at the first one; the numbers up to it are unchanged
+    low = min(full["eval_return"]) - 1.0
+    out = tmp_path / "run"
+    m = _run(tiny, out, stop_at_return=low)
+    assert m["stopped_early"] is True and m["steps"] == 250 and m["eval_step"] == [250]
+    assert m["eval_return"] == full["eval_return"][:1]
+    assert json.loads((out / "config.json").read_text())["run"]["stop_at_return"] == low
+    # a bar no evaluation clears runs every step
+    high = max(full["eval_return"]) + 1.0
+    assert _reproducible(_run(tiny, stop_at_return=high)) == _reproducible(full)
+    with pytest.raises(InputError, match="stop_at_return"):
+        _run(tiny, stop_at_return=float("nan"))

@@ -46,10 +46,12 @@ def _train(args: argparse.Namespace) -> int:
         resume=args.resume,
         progress=not args.no_progress,
         preset=args.preset,
+        stop_at_return=args.stop_at_return,
     )
+    stopped = " (reached --stop-at-return)" if metrics["stopped_early"] else ""
     print(
         f"{args.agent} on {args.env}: final evaluation return {metrics['final_eval_return']:.2f} "
-        f"(best {metrics['best_eval_return']:.2f}) after {metrics['steps']} steps, "
+        f"(best {metrics['best_eval_return']:.2f}) after {metrics['steps']} steps{stopped}, "
         f"{metrics['env_steps_per_s']:.0f} env-steps/s -> {out}"
     )
     return 0
@@ -104,6 +106,12 @@ def register(sub: argparse._SubParsersAction[Any]) -> None:
         type=_int(0),
         default=10_000,
         help="env steps between checkpoints (default 10000; 0: only at the end)",
+    )
+    p.add_argument(
+        "--stop-at-return",
+        type=float,
+        metavar="R",
+        help="stop at the first evaluation whose mean return is >= R (default: run --steps)",
     )
     p.add_argument("--resume", action="store_true", help="continue the run in --out")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")

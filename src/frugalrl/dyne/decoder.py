@@ -16,6 +16,7 @@ largest whitened |z| seen), rescaled to ``[-1, 1]`` by the wrapper.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from typing import Any
 
@@ -134,6 +135,40 @@ def decoder_loss(
     return recon + norm_weight * norm, {"recon": recon, "norm": norm}
 
 
+@functools.partial(jax.jit, static_argnames=("k", "config"))
+def _train_scan(
+    params: Any,
+    z_all: jax.Array,
+    encoder: Any,
+    z_mean: jax.Array,
+    z_std: jax.Array,
+    key: jax.Array,
+    k: int,
+    config: DecoderConfig,
+) -> tuple[Any, jax.Array]:
+    """``config.steps`` Adam steps of :func:`decoder_loss` on random minibatches of ``z_all``.
+
+    Data and encoder are arguments rather than closed-over constants, so one compilation
+    (and the persistent compile cache) serves every model of the same shapes.
+    """
+    opt = optax.adam(config.learning_rate)
+    n = z_all.shape[0]
+
+    def step(carry: Any, key: jax.Array) -> tuple[Any, jax.Array]:
+        params, opt_state = carry
+        z = z_all[jax.random.randint(key, (config.batch_size,), 0, n)]
+        (loss, _), grads = jax.value_and_grad(decoder_loss, has_aux=True)(
+            params, z, encoder, z_mean, z_std, k, config.activation, config.norm_weight
+        )
+        updates, opt_state = opt.update(grads, opt_state, params)
+        return (optax.apply_updates(params, updates), opt_state), loss
+
+    (params, _), losses = jax.lax.scan(
+        step, (params, opt.init(params)), jax.random.split(key, config.steps)
+    )
+    return params, losses
+
+
 def train_decoder(
     model: DynEModel,
     data: WindowDataset,
@@ -178,27 +213,9 @@ def train_decoder(
     k_init, k_train = jax.random.split(key)
     hidden = tuple(int(h) for h in config.hidden)
     params = mlp_init(k_init, (model.embed_dim, *hidden, k * model.action_dim))
-    opt = optax.adam(config.learning_rate)
-    zm, zs = jnp.asarray(z_mean), jnp.asarray(z_std)
-    n = z_all.shape[0]
-
-    @jax.jit
-    def run(params: Any, key: jax.Array) -> tuple[Any, jax.Array]:
-        def step(carry: Any, key: jax.Array) -> tuple[Any, jax.Array]:
-            params, opt_state = carry
-            z = z_all[jax.random.randint(key, (config.batch_size,), 0, n)]
-            (loss, _), grads = jax.value_and_grad(decoder_loss, has_aux=True)(
-                params, z, encoder, zm, zs, k, config.activation, config.norm_weight
-            )
-            updates, opt_state = opt.update(grads, opt_state, params)
-            return (optax.apply_updates(params, updates), opt_state), loss
-
-        (params, _), losses = jax.lax.scan(
-            step, (params, opt.init(params)), jax.random.split(key, config.steps)
-        )
-        return params, losses
-
-    params, losses = run(params, k_train)
+    params, losses = _train_scan(
+        params, z_all, encoder, jnp.asarray(z_mean), jnp.asarray(z_std), k_train, k, config
+    )
     emb = ActionEmbedding(
         k=k,
         action_low=np.asarray(model.action_low, np.float32),

@@ -20,6 +20,7 @@ drawn uniformly with replacement from a :class:`~frugalrl.dyne.collect.WindowDat
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -269,6 +270,35 @@ def _whitened(
     return jnp.asarray(s, jnp.float32), jnp.asarray(a, jnp.float32), jnp.asarray(d, jnp.float32)
 
 
+@functools.partial(jax.jit, static_argnames=("config",))
+def _train_scan(
+    params: Any, batch_all: tuple[jax.Array, ...], key: jax.Array, config: DynEConfig
+) -> tuple[Any, jax.Array]:
+    """``config.steps`` Adam steps on random minibatches of ``batch_all`` (one ``lax.scan``).
+
+    The data are arguments rather than closed-over constants, so one compilation (and the
+    persistent compile cache) serves every dataset of the same shapes.
+    """
+    opt = optax.adam(config.learning_rate)
+    n = batch_all[0].shape[0]
+
+    def step(carry: Any, key: jax.Array) -> tuple[Any, jax.Array]:
+        params, opt_state = carry
+        k_idx, k_noise = jax.random.split(key)
+        idx = jax.random.randint(k_idx, (config.batch_size,), 0, n)
+        batch = tuple(x[idx] for x in batch_all)
+        (loss, _), grads = jax.value_and_grad(dyne_loss, has_aux=True)(
+            params, batch, k_noise, config
+        )
+        updates, opt_state = opt.update(grads, opt_state, params)
+        return (optax.apply_updates(params, updates), opt_state), loss
+
+    (params, _), losses = jax.lax.scan(
+        step, (params, opt.init(params)), jax.random.split(key, config.steps)
+    )
+    return params, losses
+
+
 def train_dyne(
     data: WindowDataset, key: jax.Array, config: DynEConfig = DynEConfig()
 ) -> tuple[DynEModel, np.ndarray]:
@@ -287,30 +317,9 @@ def train_dyne(
     _check_config(config)
     stats = _whiten_dataset(data)
     batch_all = _whitened(stats, data)
-    n = data.states.shape[0]
     k_init, k_train = jax.random.split(key)
     params = init_dyne_params(k_init, data.state_dim, data.action_dim, data.k, config)
-    opt = optax.adam(config.learning_rate)
-
-    @jax.jit
-    def run(params: Any, key: jax.Array) -> tuple[Any, jax.Array]:
-        def step(carry: Any, key: jax.Array) -> tuple[Any, jax.Array]:
-            params, opt_state = carry
-            k_idx, k_noise = jax.random.split(key)
-            idx = jax.random.randint(k_idx, (config.batch_size,), 0, n)
-            batch = tuple(x[idx] for x in batch_all)
-            (loss, _), grads = jax.value_and_grad(dyne_loss, has_aux=True)(
-                params, batch, k_noise, config
-            )
-            updates, opt_state = opt.update(grads, opt_state, params)
-            return (optax.apply_updates(params, updates), opt_state), loss
-
-        (params, _), losses = jax.lax.scan(
-            step, (params, opt.init(params)), jax.random.split(key, config.steps)
-        )
-        return params, losses
-
-    params, losses = run(params, k_train)
+    params, losses = _train_scan(params, batch_all, k_train, config)
     model = DynEModel(
         config=config,
         params=jax.tree_util.tree_map(np.asarray, params),

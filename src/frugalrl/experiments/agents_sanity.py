@@ -9,8 +9,10 @@ every ``eval_every`` steps. "Reaches" means the best of those evaluations, the u
 reading of a learning curve; the final evaluation is reported beside it.
 
 Quick scale uses smaller budgets (10k steps on Pendulum, 25k on CartPole, one seed) with
-the same thresholds; the thresholds are fields of the config and are printed in the
-report. A claim that fails is reported as not reproduced, never tuned away.
+the same thresholds, and a run stops at its first evaluation that reaches the threshold
+(the claim is decided there; ``steps_taken_mean`` in the evidence says when). The
+thresholds are fields of the config and are printed in the report. A claim that fails is
+reported as not reproduced, never tuned away.
 
 Departures from the presets, all on Pendulum (a 200-step task): TD3 warms up for 1000
 random steps instead of the 25k of its MuJoCo default (25k would exceed the budget).
@@ -58,10 +60,14 @@ class AgentsSanityConfig:
     """Random warm-up steps of SAC and TD3 on Pendulum-v1 (TD3's MuJoCo default is 25k)."""
     hidden: tuple[int, ...] | None = None
     """Hidden widths of every network; ``None`` keeps the presets' (2x256). Tests only."""
+    stop_at_threshold: bool = False
+    """End a run at its first evaluation that reaches the threshold (the claim is then
+    decided; the rest of the budget would only extend the plotted curve)."""
 
 
 def make_config(scale: str) -> AgentsSanityConfig:
-    """Quick: 1 seed, 10k/10k/25k steps; paper: 5 seeds, 20k/20k/50k; thresholds -250 / 475.
+    """Quick: 1 seed, 10k/10k/25k steps, stopping at the threshold; paper: 5 seeds,
+    20k/20k/50k steps; thresholds -250 / 475.
 
     Raises:
       InputError: unknown scale.
@@ -92,6 +98,7 @@ def make_config(scale: str) -> AgentsSanityConfig:
         cartpole_eval_every=2500,
         eval_episodes=5,
         pendulum_warmup=1000,
+        stop_at_threshold=True,
     )
 
 
@@ -132,6 +139,7 @@ def run_cell(config: AgentsSanityConfig, cell: Cell, workdir: Path) -> Metrics:
     agent = str(cell.params["agent"])
     steps, every = _budget(config, agent)
     out = workdir / "run"
+    threshold = config.cartpole_threshold if agent == "ddqn" else config.pendulum_threshold
     metrics = train(
         agent,
         agent_config(config, agent),
@@ -143,6 +151,7 @@ def run_cell(config: AgentsSanityConfig, cell: Cell, workdir: Path) -> Metrics:
         eval_episodes=config.eval_episodes,
         checkpoint_every=every,
         resume=(out / "config.json").is_file(),
+        stop_at_return=threshold if config.stop_at_threshold else None,
     )
     return {k: v for k, v in metrics.items() if not k.startswith("train/")}
 
@@ -170,6 +179,7 @@ def claims(config: AgentsSanityConfig, metrics: dict[str, Metrics]) -> list[Clai
                 best_eval_return_mean=float(np.mean(best)),
                 best_eval_return_min=float(np.min(best)),
                 final_eval_return_mean=float(np.mean(final)),
+                steps_taken_mean=float(np.mean([m["steps"] for m in done])),
                 env_steps_per_s=float(np.mean([m["env_steps_per_s"] for m in done])),
             )
         out.append(

@@ -98,9 +98,10 @@ def run_config(
     seed: int,
     eval_every: int,
     eval_episodes: int,
+    stop_at_return: float | None = None,
 ) -> dict[str, Any]:
     """What determines a run's numbers; resuming requires it to be identical."""
-    return {
+    run = {
         "agent": agent.name,
         "preset": preset,
         "agent_config": to_jsonable(dataclasses.asdict(config)),
@@ -110,6 +111,9 @@ def run_config(
         "eval_every": eval_every,
         "eval_episodes": eval_episodes,
     }
+    if stop_at_return is not None:  # absent otherwise: older runs keep their config hash
+        run["stop_at_return"] = float(stop_at_return)
+    return run
 
 
 def config_hash(run: Mapping[str, Any]) -> str:
@@ -209,6 +213,7 @@ def train(
     *,
     preset: str | None = None,
     tensorboard: bool = True,
+    stop_at_return: float | None = None,
 ) -> dict[str, Any]:
     """Train an off-policy agent online; optionally write a run directory and checkpoints.
 
@@ -229,10 +234,12 @@ def train(
       progress: show a progress bar with env-steps/s.
       preset: name of one of ``agent.presets`` (when ``config`` is ``None``).
       tensorboard: also log evaluation rows to ``out/tb`` when ``tensorboardX`` is installed.
+      stop_at_return: stop at the first evaluation whose mean return is at least this
+        (``None``: always run ``steps``); ``steps`` in the result says where it stopped.
 
     Returns:
-      Flat metrics: ``steps``, ``episodes``, ``updates``, ``final_eval_return``,
-      ``best_eval_return``, ``final_train_return`` (mean of the last 10 training episodes),
+      Flat metrics: ``steps`` (taken), ``stopped_early``, ``episodes``, ``updates``,
+      ``final_eval_return``, ``best_eval_return``, ``final_train_return`` (mean of the last 10 training episodes),
       lists ``eval_step``/``eval_return``/``eval_return_std``, the last update's info
       (``train/<name>``), and the timings ``wall_s``/``env_steps_per_s`` (the only keys
       that differ between a resumed run and an uninterrupted one).
@@ -249,9 +256,13 @@ def train(
     eval_episodes = _check_positive("eval_episodes", eval_episodes)
     checkpoint_every = _check_positive("checkpoint_every", checkpoint_every, 0)
     seed = _check_positive("seed", seed, 0)
+    if stop_at_return is not None and not math.isfinite(float(stop_at_return)):
+        raise InputError(f"stop_at_return: must be a finite number, got {stop_at_return!r}")
     if (checkpoint_every or resume) and out is None:
         raise InputError("out: checkpoints and --resume need a run directory (--out)")
-    run = run_config(agent, config, preset_name, env_id, steps, seed, eval_every, eval_episodes)
+    run = run_config(
+        agent, config, preset_name, env_id, steps, seed, eval_every, eval_episodes, stop_at_return
+    )
     env = make_env(env_id)
     eval_env = make_env(env_id)
     try:
@@ -295,6 +306,7 @@ class TrainLoop:
         capacity = max(1, min(int(config.buffer_size), self.steps))
         self.buffer = ReplayBuffer.for_spec(spec, capacity)
         self.t = 0
+        self.stopped = False
         self.episode = 0
         self.updates = 0
         self.ep_return = 0.0
@@ -312,6 +324,7 @@ class TrainLoop:
         return {
             "config_hash": config_hash(self.run_cfg),
             "t": self.t,
+            "stopped": self.stopped,
             "episode": self.episode,
             "updates": self.updates,
             "ep_return": self.ep_return,
@@ -348,6 +361,7 @@ class TrainLoop:
         self.state = ckpt.restore_agent_state(self.state, c.agent_leaves)
         self.buffer.load_state_dict(c.buffer)
         self.t, self.episode, self.updates = int(m["t"]), int(m["episode"]), int(m["updates"])
+        self.stopped = bool(m.get("stopped", False))
         self.ep_return = float(m["ep_return"])
         self.episodes, self.evals = list(m["episodes"]), list(m["evals"])
         self.last_info = {k: float(v) for k, v in m["last_info"].items()}
@@ -364,6 +378,11 @@ class TrainLoop:
         self.obs = obs
 
     # -- the loop --------------------------------------------------------------------
+    @property
+    def finished(self) -> bool:
+        """All ``steps`` taken, or an evaluation reached ``stop_at_return``."""
+        return self.stopped or self.t >= self.steps
+
     def _act(self, key: np.ndarray) -> np.ndarray:
         if self.t < int(self.config.warmup_steps):
             return _random_action(self.spec, key)
@@ -436,10 +455,11 @@ class TrainLoop:
         """Train until ``steps`` env steps, evaluating and checkpointing on the way."""
         writer = outputs.tensorboard_writer(self.root) if tensorboard and self.root else None
         eval_every = int(self.run_cfg["eval_every"])
+        stop_at = self.run_cfg.get("stop_at_return")
         bar = outputs.ProgressBar(self.steps, self.t, enabled=progress, title=self.run_cfg["agent"])
         try:
             start = time.perf_counter()
-            while self.t < self.steps:
+            while not self.finished:
                 self.step()
                 bar.advance(self.t)
                 if self.t % eval_every == 0 or self.t == self.steps:
@@ -449,8 +469,10 @@ class TrainLoop:
                         outputs.write_tables(self.root, self.evals, self.episodes)
                     if writer is not None:
                         outputs.log_tensorboard(writer, row)
+                    if stop_at is not None and row["eval_return"] >= float(stop_at):
+                        self.stopped = True
                 at_checkpoint = self.checkpoint_every and self.t % self.checkpoint_every == 0
-                if self.root is not None and (at_checkpoint or self.t == self.steps):
+                if self.root is not None and (at_checkpoint or self.finished):
                     now = time.perf_counter()
                     self.wall_s += now - start
                     start = now
@@ -473,6 +495,7 @@ class TrainLoop:
         last_train = [e["return"] for e in self.episodes[-10:]]
         return {
             "steps": self.t,
+            "stopped_early": self.stopped,
             "episodes": self.episode,
             "updates": self.updates,
             "final_eval_return": returns[-1] if returns else math.nan,
