@@ -34,7 +34,7 @@ import hashlib
 import json
 import math
 import time
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -121,7 +121,8 @@ def config_hash(run: Mapping[str, Any]) -> str:
     return hashlib.sha256(json.dumps(to_jsonable(run), sort_keys=True).encode()).hexdigest()
 
 
-def _check_fit(agent: Any, env: Any, env_id: str) -> Any:
+def check_fit(agent: Any, env: Any, env_id: str) -> Any:
+    """The env's :class:`EnvSpec`; raises InputError naming ``agent`` if it cannot act there."""
     spec = env_spec(env)
     if spec.discrete != bool(agent.discrete):
         need = "discrete (Discrete(n))" if agent.discrete else "continuous (Box)"
@@ -131,7 +132,7 @@ def _check_fit(agent: Any, env: Any, env_id: str) -> Any:
     return spec
 
 
-def _prepare_out(out: Path, run: dict[str, Any], resume: bool) -> bool:
+def prepare_run_dir(out: Path, run: dict[str, Any], resume: bool) -> bool:
     """Create or reopen the run directory; returns whether a checkpoint should be loaded."""
     cfg = out / CONFIG_FILE
     if cfg.is_file():
@@ -239,10 +240,11 @@ def train(
 
     Returns:
       Flat metrics: ``steps`` (taken), ``stopped_early``, ``episodes``, ``updates``,
-      ``final_eval_return``, ``best_eval_return``, ``final_train_return`` (mean of the last 10 training episodes),
-      lists ``eval_step``/``eval_return``/``eval_return_std``, the last update's info
-      (``train/<name>``), and the timings ``wall_s``/``env_steps_per_s`` (the only keys
-      that differ between a resumed run and an uninterrupted one).
+      ``final_eval_return``, ``best_eval_return``, ``final_train_return`` (mean of the
+      last 10 training episodes), lists ``eval_step``/``eval_return``/
+      ``eval_return_std``, the last update's info (``train/<name>``), and the timings
+      ``wall_s``/``env_steps_per_s`` (the only keys that differ between a resumed run
+      and an uninterrupted one).
 
     Raises:
       InputError: unknown agent/preset/env, an agent that does not fit the action space,
@@ -266,9 +268,9 @@ def train(
     env = make_env(env_id)
     eval_env = make_env(env_id)
     try:
-        spec = _check_fit(agent, env, env_id)
+        spec = check_fit(agent, env, env_id)
         root = Path(out) if out is not None else None
-        load = root is not None and _prepare_out(root, run, resume)
+        load = root is not None and prepare_run_dir(root, run, resume)
         if load and root is not None and (root / SUMMARY_FILE).is_file():
             return dict(read_json(root / SUMMARY_FILE)["metrics"])
         loop = TrainLoop(agent, config, spec, env, eval_env, run, root, checkpoint_every)
@@ -293,12 +295,14 @@ class TrainLoop:
         run: dict[str, Any],
         root: Path | None,
         checkpoint_every: int,
+        on_evaluate: Callable[[TrainLoop, dict[str, Any]], None] | None = None,
     ) -> None:
         self.agent, self.config, self.spec = agent, config, spec
         self.env, self.eval_env, self.run_cfg, self.root = env, eval_env, run, root
         self.seed, self.steps = int(run["seed"]), int(run["steps"])
         self.env_id = str(run["env"])
         self.checkpoint_every = checkpoint_every
+        self.on_evaluate = on_evaluate  # called after each evaluation with (loop, row)
         base = jax.random.PRNGKey(self.seed)
         self.keys = _Keys(jax.random.fold_in(base, 1))
         self.eval_key = jax.random.fold_in(base, 2)
@@ -464,6 +468,8 @@ class TrainLoop:
                 bar.advance(self.t)
                 if self.t % eval_every == 0 or self.t == self.steps:
                     row = self._evaluate()
+                    if self.on_evaluate is not None:
+                        self.on_evaluate(self, row)
                     bar.set_eval(row["eval_return"])
                     if self.root is not None:
                         outputs.write_tables(self.root, self.evals, self.episodes)

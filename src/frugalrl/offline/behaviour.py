@@ -217,7 +217,7 @@ class _SAC:
 
     def __init__(self, env_id: str, seed: int, config: GenerateConfig, root: Path) -> None:
         from frugalrl.agents import get_agent
-        from frugalrl.loop.train import TrainLoop, _check_fit, _prepare_out, run_config
+        from frugalrl.loop.train import TrainLoop, check_fit, prepare_run_dir, run_config
 
         agent = get_agent("sac")
         if config.sac_config is not None:
@@ -242,19 +242,16 @@ class _SAC:
         env, eval_env = make_env(env_id), make_env(env_id)
         snapshots: list[tuple[int, float, Any]] = []
 
-        class Loop(TrainLoop):  # type: ignore[misc]
-            def _evaluate(self) -> dict[str, Any]:
-                row = super()._evaluate()
-                ret = float(row["eval_return"])
-                if not snapshots or ret > snapshots[-1][1]:  # a first crossing is a record
-                    policy = self.state.actor if hasattr(self.state, "actor") else self.state
-                    snapshots.append((self.t, ret, jax.device_get(policy)))
-                return row
+        def snapshot(loop: TrainLoop, row: dict[str, Any]) -> None:
+            ret = float(row["eval_return"])
+            if not snapshots or ret > snapshots[-1][1]:  # a first crossing is a record
+                policy = loop.state.actor if hasattr(loop.state, "actor") else loop.state
+                snapshots.append((loop.t, ret, jax.device_get(policy)))
 
         try:
-            spec = _check_fit(agent, env, env_id)
-            _prepare_out(root, run, False)
-            self.loop = Loop(agent, sac_cfg, spec, env, eval_env, run, root, 0)
+            spec = check_fit(agent, env, env_id)
+            prepare_run_dir(root, run, False)
+            self.loop = TrainLoop(agent, sac_cfg, spec, env, eval_env, run, root, 0, snapshot)
             self.metrics = self.loop.run(progress=False, tensorboard=False)
         finally:
             env.close()
