@@ -39,3 +39,12 @@ def test_cell_ids_must_be_unique_and_filesystem_safe():
             rundir.check_cells([Cell(bad, {}, 0)])
     with pytest.raises(ValueError, match="duplicate"):
         rundir.check_cells([Cell("a", {}, 0), Cell("a", {}, 1)])
+    with pytest.raises(ValueError, match="reserved"):
+        rundir.check_cells([Cell(rundir.SHARED_DIR, {}, 0)])
+
+
+def test_shared_dir_is_one_folder_beside_the_cells(tmp_path):
+    a, b = rundir.cell_dir(tmp_path, "a"), rundir.cell_dir(tmp_path, "b")
+    shared = rundir.shared_dir(a)
+    assert shared == rundir.shared_dir(b) == tmp_path / "cells" / rundir.SHARED_DIR
+    assert shared.is_dir()

@@ -19,14 +19,17 @@ measures off the loss-data curve averaged over seeds (App. 4.A: 8 seeds per size
 from __future__ import annotations
 
 import functools
+import hashlib
+import io
 from dataclasses import dataclass, replace
 from pathlib import Path
 
 import jax
 import numpy as np
 
+from frugalrl._version import __version__
 from frugalrl.core.errors import InputError
-from frugalrl.core.io import atomic_write_text
+from frugalrl.core.io import atomic_write_bytes, atomic_write_text, exclusive_lock
 from frugalrl.experiments._common import (
     aggregate_curves,
     comparison,
@@ -49,6 +52,7 @@ from frugalrl.represent.evaluate import auto_epsilon
 from frugalrl.represent.measures import esc, mdl, sdl, va
 from frugalrl.represent.probes import ProbeConfig
 from frugalrl.runner.experiment import SCALES, Cell, Claim, Experiment, Metrics
+from frugalrl.runner.rundir import shared_dir
 
 REPRESENTATIONS = ("cnn", "pixels", "vae")
 """Table 4.1's columns (CIFAR -> a conv net pretrained on other digits)."""
@@ -138,11 +142,13 @@ def make_config(scale: str) -> MnistConfig:
 
 
 def cells(config: MnistConfig) -> list[Cell]:
-    """One cell per (representation, seed)."""
+    """One cell per (representation, seed), seed-major: parallel workers start on different
+    representations, so each trained network is ready (:func:`_shared_features`) before
+    the next seed's cell asks for it."""
     return [
         Cell(id=f"{rep}-seed{seed}", params={"representation": rep}, seed=seed)
-        for rep in REPRESENTATIONS
         for seed in range(config.seeds)
+        for rep in REPRESENTATIONS
     ]
 
 
@@ -162,6 +168,34 @@ def _trained_features(
     feats, info = representation_features(cfg, representation, digits.images, tr)
     feats.setflags(write=False)
     return feats, tuple(sorted(info.items()))
+
+
+def _shared_features(
+    representation: str, train: TrainConfig, config: MnistConfig, workdir: Path
+) -> tuple[np.ndarray, Metrics]:
+    """:func:`_trained_features` computed once per run and shared by its cells on disk.
+
+    The seed cells of one representation all need the same trained network; with parallel
+    workers each would otherwise train it again. The file is keyed by everything the
+    training depends on, written atomically, and created under a lock.
+    """
+    args = (representation, train, config.representation_seed, config.n_val, config.split_seed)
+    key = hashlib.sha256(repr((__version__, *args)).encode()).hexdigest()[:16]
+    path = shared_dir(workdir) / f"mnist-{representation}-{key}.npz"
+    with exclusive_lock(path.with_suffix(".lock")):
+        if path.is_file():
+            with np.load(path) as saved:
+                feats = saved["features"]
+                info = {k: float(saved[k]) for k in saved.files if k != "features"}
+            return feats, info
+        feats, items = _trained_features(*args)
+        info = dict(items)
+        buffer = io.BytesIO()
+        arrays: dict[str, np.ndarray] = {"features": feats}
+        arrays.update({k: np.asarray(v, np.float64) for k, v in info.items()})
+        np.savez(buffer, **arrays)  # type: ignore[arg-type]
+        atomic_write_bytes(path, buffer.getvalue())
+        return feats, info
 
 
 def representation_features(
@@ -205,14 +239,12 @@ def run_cell(config: MnistConfig, cell: Cell, workdir: Path) -> Metrics:
     rep = str(cell.params["representation"])
     digits = load_mnist_digits()
     tr, vl = split_indices(len(digits.labels), config.n_val, config.split_seed)
+    info: Metrics
     if rep == "pixels":
         feats, info = digits.images, {}
     else:
         train = config.vae if rep == "vae" else config.cnn
-        feats, items = _trained_features(
-            rep, train, config.representation_seed, config.n_val, config.split_seed
-        )
-        info = dict(items)
+        feats, info = _shared_features(rep, train, config, workdir)
     y = digits.labels
     data = prepare_probe_data(feats[tr], y[tr], val_features=feats[vl], val_labels=y[vl])
     curve = loss_data_curve(

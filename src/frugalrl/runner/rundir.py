@@ -6,6 +6,8 @@ Layout (every file written atomically, so an interrupted run never tears one)::
     DIR/cells/<id>/metrics.json  a finished cell (its presence = done; reruns skip it)
     DIR/cells/<id>/error.txt     the traceback of a failed cell
     DIR/cells/<id>/...           the cell's own artifacts (its ``workdir``)
+    DIR/cells/_shared/...        what the cells of one run compute once and share
+                                 (:func:`shared_dir`; e.g. a representation trained once)
     DIR/metrics.csv              one row per finished cell: cell, seed, params, scalar metrics
     DIR/arrays.csv               list-valued metrics in long format: cell, key, index, value
     DIR/result.json, report.md, plots/*.png   written by :mod:`frugalrl.runner.report`
@@ -30,6 +32,7 @@ from frugalrl.runner.experiment import Cell, Metrics
 
 CONFIG_FILE = "config.json"
 METRICS_FILE = "metrics.json"
+SHARED_DIR = "_shared"
 ERROR_FILE = "error.txt"
 _SAFE_ID = re.compile(r"^[A-Za-z0-9_=+,@-][A-Za-z0-9._=+,@-]*$")
 _COMPARED = ("experiment", "scale", "config")
@@ -43,12 +46,27 @@ def check_cells(cells: Sequence[Cell]) -> None:
             raise ValueError(f"cell id {cell.id!r} is not filesystem-safe ([A-Za-z0-9._=+,@-])")
         if cell.id in seen:
             raise ValueError(f"duplicate cell id {cell.id!r}")
+        if cell.id == SHARED_DIR:
+            raise ValueError(f"cell id {SHARED_DIR!r} is reserved for the run's shared folder")
         seen.add(cell.id)
 
 
 def cell_dir(root: Path, cell_id: str) -> Path:
     """The folder of one cell (its ``workdir``)."""
     return root / "cells" / cell_id
+
+
+def shared_dir(workdir: str | Path) -> Path:
+    """The folder the cells of one run share, next to their ``workdir`` folders (created).
+
+    For intermediate artifacts that several cells need and that are deterministic given
+    their inputs (a representation trained once per run, say): key file names by those
+    inputs and guard their creation with :func:`frugalrl.core.io.exclusive_lock`, so
+    parallel workers take turns instead of computing the same thing twice.
+    """
+    path = Path(workdir).parent / SHARED_DIR
+    path.mkdir(parents=True, exist_ok=True)
+    return path
 
 
 def config_dict(config: Any) -> dict[str, Any]:
