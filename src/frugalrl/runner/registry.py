@@ -24,6 +24,7 @@ _BUILTIN: dict[str, str] = {
     "gridworld-exploration": "frugalrl.experiments.gridworld_exploration",
     "hallway": "frugalrl.experiments.hallway",
     "control-explore": "frugalrl.experiments.control_explore",
+    "deep-presets": "frugalrl.experiments.deep_presets",
     # ch. 5: dynamics-aware embeddings
     "dyne-exploration": "frugalrl.experiments.dyne_exploration",
     "dyne-action-space": "frugalrl.experiments.dyne_action_space",

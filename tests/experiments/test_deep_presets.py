@@ -1,0 +1,147 @@
+"""``deep-presets``: the coverage measure against a brute-force count, a tiny end-to-end run,
+and the claims' verdicts on hand-made numbers."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from frugalrl.agents import SACConfig
+from frugalrl.core.errors import InputError
+from frugalrl.experiments import deep_presets as dp
+from frugalrl.runner.registry import get_experiment
+
+TINY = replace(
+    dp.make_config("quick"),
+    seeds=2,
+    episodes=2,
+    episode_steps=12,
+    sac=SACConfig(actor_hidden=(8,), critic_hidden=(8,), batch_size=8, warmup_steps=8),
+    deep_overrides={"batch_size": 8, "warmup_steps": 8, "updates_per_step": 1},
+    counter_capacity=64,
+    buffer_size=1000,
+    n_boot=50,
+)
+
+
+def _brute_force_coverage(episodes, bins, low, high):
+    """For every cell of the grid, whether some observation of the first n episodes lies in
+    it (half-open cells, the last one closed at ``high``; outside points clipped)."""
+    low, high = np.asarray(low, float), np.asarray(high, float)
+    width = (high - low) / np.asarray(bins)
+    out, points = [], []
+    for ep in episodes:
+        points.extend(np.clip(np.asarray(ep, float), low, high))
+        hit = 0
+        for i in range(bins[0]):
+            for j in range(bins[1]):
+                lo = low + width * np.array([i, j])
+                last = np.array([i == bins[0] - 1, j == bins[1] - 1])
+                hi = np.where(last, high, lo + width)
+                for p in points:
+                    inside = (p >= lo) & ((p < hi) | (last & (p <= hi)))
+                    if inside.all():
+                        hit += 1
+                        break
+        out.append(hit / (bins[0] * bins[1]))
+    return np.asarray(out)
+
+
+def test_coverage_matches_brute_force():
+    rng = np.random.default_rng(0)
+    bins = (8, 4)  # cell widths 0.25 x 0.5: the edges below are exact in binary
+    low, high = np.array([-1.0, -2.0]), np.array([1.0, 0.0])
+    edges = np.array([[-1.0, -2.0], [1.0, 0.0], [1.0, -2.0], [-0.75, -1.5], [0.25, -0.5]])
+    episodes = [
+        rng.uniform(low, high, size=(5, 2)),
+        np.vstack([edges, rng.uniform(low - 0.3, high + 0.3, size=(6, 2))]),  # some outside
+        rng.uniform(low, high, size=(1, 2)),
+        np.repeat(rng.uniform(low, high, size=(1, 2)), 4, axis=0),  # one cell, four times
+    ]
+    got = dp.coverage_curve(episodes, bins, low, high)
+    want = _brute_force_coverage(episodes, bins, low, high)
+    np.testing.assert_allclose(got, want)
+    assert np.all(np.diff(got) >= 0) and got[-1] < 1.0
+
+
+def test_cell_indices_edges_and_errors():
+    idx = dp.cell_indices(np.array([[-1.0, 1.0], [0.0, -0.01], [0.99, 5.0]]), (4, 2))
+    np.testing.assert_array_equal(idx, [[0, 1], [2, 0], [3, 1]])
+    with pytest.raises(InputError, match="^bins"):
+        dp.cell_indices(np.zeros((3, 2)), (4,))
+    with pytest.raises(InputError, match="^high"):
+        dp.cell_indices(np.zeros((3, 2)), (4, 2), low=1.0, high=1.0)
+    with pytest.raises(InputError, match="^bins"):
+        replace(TINY, bins=(0, 2))
+    with pytest.raises(InputError, match="^methods"):
+        replace(TINY, methods=("sac", "bbe"))
+
+
+def test_presets_differ_only_in_the_fast_fields():
+    paper, fast = dp.deep_config(TINY, "deep_paper"), dp.deep_config(TINY, "deep_fast")
+    assert paper.batch_size == fast.batch_size == 8  # shared override on both
+    changed = {k for k in paper.__dataclass_fields__ if getattr(paper, k) != getattr(fast, k)}
+    assert changed == {"hidden", "update_candidates", "behaviour_candidates"}
+    assert dp.make_config("paper").deep_overrides == {}
+    with pytest.raises(InputError, match="^method"):
+        dp.deep_config(TINY, "sac")
+
+
+def test_tiny_run_end_to_end(tmp_path):
+    # plain SAC and the fast preset (each DEEP preset compiles its own programs: the
+    # paper preset's are the same code with other sizes, see the test above)
+    cfg = replace(TINY, seeds=1, methods=("sac", "deep_fast"))
+    assert get_experiment("deep-presets") is dp.EXPERIMENT
+    cells = dp.cells(cfg)
+    assert [c.id for c in cells] == ["deep_fast-seed0", "sac-seed0"]
+    metrics = {c.id: dp.run_cell(cfg, c, tmp_path) for c in cells}
+    total = cfg.bins[0] * cfg.bins[1]
+    for m in metrics.values():
+        curve = np.asarray(m["coverage_curve"])
+        assert curve.shape == (2,) and np.all(np.diff(curve) >= 0)
+        assert 1 <= m["cells_visited"] <= min(total, 2 * (cfg.episode_steps + 1))
+        assert m["coverage"] == curve[-1] == m["cells_visited"] / total
+        assert 0.0 <= m["max_distance"] <= cfg.length - 0.1 + 1e-6
+        assert m["steps_per_s"] > 0
+    claims = {c.id: c for c in dp.claims(cfg, metrics)}
+    assert set(claims) == {"fast-keeps-coverage", "deep-covers-more-than-sac"}
+    # without the paper preset neither claim can be decided
+    assert not any(c.reproduced for c in claims.values())
+    ev = claims["deep-covers-more-than-sac"].evidence
+    assert ev["deep_fast/coverage_mean"] == metrics["deep_fast-seed0"]["coverage"]
+    assert ev["deep_paper/seeds"] == 0.0
+    assert all(p.stat().st_size > 0 for p in dp.plots(cfg, metrics, tmp_path))
+
+
+def _cell(method, coverage, speed=100.0):
+    return {"method": method, "coverage": coverage, "max_distance": 1.0, "steps_per_s": speed}
+
+
+def test_claims_from_hand_made_metrics():
+    cfg = replace(TINY, seeds=3, n_boot=200)
+    good = {
+        "p0": _cell("deep_paper", 0.50, 10.0),
+        "p1": _cell("deep_paper", 0.60, 10.0),
+        "p2": _cell("deep_paper", 0.70, 10.0),
+        "f0": _cell("deep_fast", 0.50, 40.0),
+        "f1": _cell("deep_fast", 0.55, 40.0),
+        "f2": _cell("deep_fast", 0.60, 40.0),
+        "s0": _cell("sac", 0.20),
+        "s1": _cell("sac", 0.30),
+        "s2": _cell("sac", 0.25),
+    }
+    a, b = dp.claims(cfg, good)
+    assert a.reproduced and b.reproduced
+    assert np.isclose(a.evidence["deep_fast/coverage_mean"], 0.55)
+    assert 0.5 <= a.evidence["deep_paper/coverage_ci_low"] <= 0.6
+    assert np.isclose(a.evidence["fast_over_paper_steps_per_s"], 4.0)
+    # fast far below paper's interval; SAC above fast: both claims fail
+    bad = dict(good, f0=_cell("deep_fast", 0.1), f1=_cell("deep_fast", 0.1))
+    bad["s1"] = _cell("sac", 0.9)
+    a, b = dp.claims(cfg, bad)
+    assert not a.reproduced and not b.reproduced
+    # a missing method decides nothing
+    a, b = dp.claims(cfg, {k: v for k, v in good.items() if not k.startswith("s")})
+    assert a.reproduced and not b.reproduced
