@@ -31,6 +31,7 @@ _BUILTIN: dict[str, str] = {
     "dyne-td3": "frugalrl.experiments.dyne_td3",
     "dyne-k": "frugalrl.experiments.dyne_k",
     "dyne-state-value": "frugalrl.experiments.dyne_state_value",
+    "dyne-pixels": "frugalrl.experiments.dyne_pixels",
     # ch. 6: offline contextual bandits
     "bandit-stability": "frugalrl.experiments.bandit_stability",
     "bandit-error": "frugalrl.experiments.bandit_error",
