@@ -173,3 +173,64 @@ def test_updates_on_the_filled_prefix_of_the_table_equal_full_table_updates():
     obs = jnp.zeros(2)
     np.testing.assert_allclose(m.act(st, obs, jax.random.PRNGKey(3)),
                                m._act_jit(st, obs, jax.random.PRNGKey(3), False, None))  # fmt: skip
+
+
+@pytest.mark.parametrize("discrete", [True, False])
+def test_grid_values_equal_pairwise_values(discrete):
+    from frugalrl.explore import KernelCounter
+
+    if discrete:
+        spec, counter = EnvSpec(obs_dim=6, num_actions=4), TabularCounter(9, 4, state_index)
+        cand = jnp.arange(4)
+        m = deep("ddqn", counter, config=DEEPConfig(hidden=(8, 8), activation="tanh"))
+    else:
+        spec = EnvSpec(obs_dim=2, action_dim=2)
+        counter = KernelCounter((0.0, -2.0), (4.0, 2.0), (-1.0, -1.0), (1.0, 1.0), capacity=8)
+        cand = jax.random.uniform(jax.random.PRNGKey(1), (5, 2), minval=-1.0, maxval=1.0)
+        m = deep("sac", counter, config=DEEPConfig(hidden=(8, 8)))
+    st = m.init(jax.random.PRNGKey(0), spec)
+    obs = jax.random.uniform(jax.random.PRNGKey(2), (3, spec.obs_dim), maxval=2.0)
+    got = m._grid_values(st.explore.q, spec, obs, cand)
+    pairs = np.array([[m.explore_values(st.explore.q, spec, o, c) for c in cand] for o in obs])
+    assert got.shape == (3, cand.shape[0])
+    np.testing.assert_allclose(got, pairs, rtol=1e-5, atol=1e-6)
+
+
+def test_task_learner_trains_on_logged_task_rewards_like_the_plain_agent():
+    """DEEP's task DDQN, given the same init and batches, ends exactly where DDQN alone does,
+    and evaluation (``deterministic``) acts with that task policy alone."""
+    from frugalrl.agents import get_agent
+    from frugalrl.core.replay import ReplayBuffer
+    from frugalrl.envs.gridworld import encode
+
+    size, spec = 5, EnvSpec(obs_dim=10, num_actions=4)
+    tc = DDQNConfig(
+        hidden=(16,), warmup_steps=8, batch_size=8, target_update_period=3, updates_per_step=2
+    )
+    dc = DEEPConfig(hidden=(8,), batch_size=8, warmup_steps=8, updates_per_step=3)
+    m = deep("ddqn", TabularCounter(25, 4, state_index), task_config=tc, config=dc)
+    st = m.init(jax.random.PRNGKey(0), spec)
+    ddqn = get_agent("ddqn")
+    alone = ddqn.init(jax.random.split(jax.random.PRNGKey(0))[0], spec, tc)
+    rng = np.random.default_rng(0)
+    replay = ReplayBuffer.for_spec(spec, 64)
+    for i in range(40):
+        x, y, a = (int(v) for v in rng.integers(0, [size, size, 4]))
+        r = float(x == y == size - 1)
+        st, logged = m.observe_transition(st, encode((x, y), size), a, r, jax.random.PRNGKey(i))
+        assert logged == r
+        replay.add(encode((x, y), size), a, logged, encode((min(x + 1, 4), y), size), 0.0, 0.0)
+    key = jax.random.PRNGKey(7)
+    for _ in range(5):
+        key, k = jax.random.split(key)
+        st, _ = m.train(st, replay, k)
+        k_t = jax.random.split(k, 3)[0]
+        batch = replay.sample_many(k_t, tc.updates_per_step, tc.batch_size)
+        alone, _ = ddqn.update_many(alone, batch, k)
+    assert int(st.task.step) == int(alone.step) == 10
+    for a, b in zip(jax.tree.leaves(st.task.q), jax.tree.leaves(alone.q), strict=True):
+        np.testing.assert_allclose(a, b, rtol=1e-5, atol=1e-6)
+    obs = jnp.asarray(np.stack([encode((x, y), size) for x in range(size) for y in range(size)]))
+    greedy = ddqn.act(alone, obs, key, True)
+    got = jnp.stack([m.act(st, o, jax.random.PRNGKey(i), True) for i, o in enumerate(obs)])
+    np.testing.assert_array_equal(got, greedy)

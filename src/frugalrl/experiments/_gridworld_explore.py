@@ -28,6 +28,8 @@ class GridMethods:
     """Task DDQN learning rate."""
     task_target_period: int = 50
     """Task DDQN hard target copy every this many updates (App. 3.E.2)."""
+    task_updates: int = 1
+    """Task DDQN updates per env step (the thesis does not say; every method gets the same)."""
     explore_updates: int = 10
     """Exploration Q updates per env step on the grid-world (App. 3.E)."""
     bbe_scale: float = 1.0
@@ -42,6 +44,7 @@ def make_method(name: str, m: GridMethods) -> Any:
         learning_rate=m.task_lr,
         warmup_steps=128,
         target_update_period=m.task_target_period,
+        updates_per_step=m.task_updates,
     )
     if name == "ddqn":
         return plain("ddqn", config=tc)

@@ -54,10 +54,19 @@ class WarmstartConfig:
 
 
 def make_config(scale: str) -> WarmstartConfig:
-    """Quick: 2 seeds, 24 episodes, 2x64 networks; paper: 5 seeds, 100 episodes, 2x512."""
+    """Quick: 2 seeds, 20 episodes, 2x64 networks, 4 task DDQN updates per env step (for
+    every method); paper: 5 seeds, 100 episodes, 2x512, 1 task update per step.
+
+    With one task update per step the task Q (target copied every 50 updates) has not
+    carried the goal's value back to the start after 24 episodes, for DDQN and DEEP alike
+    (both reach the goal from about episode 30 on); 4 updates per step bring that within
+    the quick budget.
+    """
     if scale == "paper":
         return WarmstartConfig(seeds=5, episodes=100)
-    return WarmstartConfig(seeds=2, episodes=24, eval_every=2, methods=GridMethods(hidden=(64, 64)))
+    return WarmstartConfig(
+        seeds=2, episodes=20, eval_every=2, methods=GridMethods(hidden=(64, 64), task_updates=4)
+    )
 
 
 def cells(config: WarmstartConfig) -> list[Cell]:

@@ -83,7 +83,9 @@ def make_config(scale: str) -> HallwayConfig:
 
     a 1.2-long hallway (goals keep their radii, so they are relatively larger) with
     100-step episodes of frame skip 2 (a 0.04 s control step), 12 episodes, 2 seeds; 2x64 SAC
-    (lr 1e-3, batch 64, 200 warm-up steps, initial alpha 0.1) and a 2x64 exploration Q
+    (lr 1e-3, batch 64, 200 warm-up steps, 2 updates per step, initial alpha 0.1; with one
+    update per step the task SAC has not yet learned from the few far-goal transitions
+    DEEP collects) and a 2x64 exploration Q
     (1 update per step, batch 64, 16 update / 32 behaviour candidates, c = 1); a 4096-entry
     count table; evaluation every 4 episodes.
     """
@@ -101,6 +103,7 @@ def make_config(scale: str) -> HallwayConfig:
             critic_hidden=(64, 64),
             batch_size=64,
             warmup_steps=200,
+            updates_per_step=2,
             actor_lr=1e-3,
             critic_lr=1e-3,
             temperature_lr=1e-3,

@@ -39,7 +39,7 @@ from flax import struct
 
 from frugalrl.core.distributions import boltzmann_log_probs, softmax_expectation
 from frugalrl.core.errors import InputError
-from frugalrl.core.networks import MLPParams, mlp_apply, mlp_init
+from frugalrl.core.networks import ACTIVATIONS, MLPParams, mlp_apply, mlp_init
 from frugalrl.core.replay import ReplayBuffer
 from frugalrl.core.types import EnvSpec, Transition, bootstrap_mask
 from frugalrl.explore.bonuses import OPTIMISM_FORMS, count_bonus, optimistic_value
@@ -257,11 +257,19 @@ class DEEP:
         return mlp_apply(params, x, self.config.activation)[..., 0]
 
     def _grid_values(self, params: MLPParams, spec: EnvSpec, obs: Array, cand: Array) -> Array:
-        """``Q(s_m, a_k)``: ``obs (M, d)``, shared ``cand (K, ...)`` -> ``(M, K)``."""
-        m, k = obs.shape[0], cand.shape[0]
-        o = jnp.broadcast_to(obs[:, None, :], (m, k, obs.shape[-1]))
-        c = jnp.broadcast_to(cand[None], (m, *cand.shape))
-        return self.explore_values(params, spec, o, c)
+        """``Q(s_m, a_k)``: ``obs (M, d)``, shared ``cand (K, ...)`` -> ``(M, K)``.
+
+        Equal to :meth:`explore_values` on every ``(s_m, a_k)`` pair; the first layer is
+        split over the concatenation (``[s, a] W = s W_s + a W_a``) so its state part runs
+        once per state rather than once per pair (``hidden`` is never empty).
+        """
+        first, rest = params[0], params[1:]
+        s = self._obs_features(obs)
+        a = self._features(spec, cand)
+        d = s.shape[-1]
+        h = (s @ first["w"][:d])[:, None, :] + (a @ first["w"][d:] + first["b"])[None]
+        h = ACTIVATIONS[self.config.activation](h)
+        return mlp_apply(rest, h, self.config.activation)[..., 0]
 
     def uniform_actions(self, key: Array, spec: EnvSpec, n: int | None) -> Array:
         """``n`` uniform actions (all actions in order if ``n is None`` and discrete)."""
