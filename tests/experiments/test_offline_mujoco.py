@@ -21,6 +21,14 @@ def test_scales_follow_tables_7_1_to_7_3():
     runs = exp.runs_of(quick, "medium")
     assert ("bc", None, None) in runs and ("iterative-revkl", "alpha", 10.0) in runs
     assert {r[0] for r in exp.runs_of(paper, "mixture-0.4")} == set(paper.mixture_algos)
+    # Fig 7.3/7.5 (App. 7.C.2): halfcheetah-medium, 1000 pairs x 3 rollouts, checkpoints
+    # every 5000 steps, independent Q^pi by 1M FQE steps on beta_hat data of the same size
+    assert paper.mc_pairs == 1000 and paper.mc_rollouts == 3 and paper.diag_every == 5000
+    assert paper.heldout_q_steps == 1_000_000 and paper.heldout_steps is None
+    assert exp.diagnoses(paper, "HalfCheetah-v5", "medium")
+    assert not exp.diagnoses(paper, "Hopper-v5", "medium")
+    assert exp.diagnoses(quick, "Hopper-v5", "medium")
+    assert not exp.diagnoses(quick, "Hopper-v5", "random")
 
 
 def _metrics(one, it, one_spread=(0.0, 0.0), it_spread=(0.0, 0.0)):
@@ -54,6 +62,51 @@ def test_claims_read_the_tuned_scores():
     assert not any(c.reproduced for c in exp.claims(cfg, {}))
 
 
+def _diag_metrics(train, heldout, onestep, mse_first, mse_last, kls=(0.1, 1.0)):
+    """Two medium seeds of hand-set diagnostics at alpha 0.1 and 1 (a list per alpha)."""
+    rows = {}
+    for s in range(2):
+        m = {}
+        for j, v in enumerate(("0.1", "1")):
+            it, one = f"iterative-revkl@{v}", f"onestep-revkl@{v}"
+            m[f"{it}:train_overest"], m[f"{it}:heldout_overest"] = train[j], heldout[j]
+            m[f"{one}:train_overest"] = onestep[j]
+            m[f"{it}:kl_curve"] = [kls[j] / 2 + s, kls[j] + s]
+            m[f"{it}:heldout_mse_curve"] = [mse_first[j] + s, mse_last[j] + s]
+        rows[f"Hopper-v5-medium-seed{s}"] = m
+    return rows
+
+
+def test_diagnostic_claims_read_the_seed_means():
+    cfg = replace(exp.make_config("quick"), algos=("onestep-revkl", "iterative-revkl"),
+                  sweeps={"revkl": (0.1, 1.0)})  # fmt: skip
+    got = {c.id: c for c in exp.claims(cfg, _diag_metrics((5.0, 1.0), (2.0, 3.0), (0.0, 0.0),
+                                                          (1.0, 2.0), (3.0, 4.0)))}  # fmt: skip
+    indep = got["training-q-overestimates-more"]
+    assert indep.evidence["pairs_tested"] == 2 and indep.evidence["pairs_supporting"] == 1
+    assert not indep.reproduced  # 1 of 2 alphas is not "most"
+    assert indep.evidence["Hopper-v5:medium:alpha=0.1:training_q"] == 5.0
+    assert got["iterative-overestimates-more-than-onestep"].reproduced
+    # (KL, MSE) per seed: (0.05, 1), (0.1, 3), (0.5, 2), (1, 4), then (+1, +1) for seed 1;
+    # by hand: KL ranks 1..8, MSE ranks (1, 4.5, 2.5, 6.5, 2.5, 6.5, 4.5, 8)
+    corr = got["kl-mse-correlated"]
+    assert corr.reproduced and corr.evidence["policies"] == 8
+    assert corr.evidence["spearman"] == pytest.approx(28.5 / np.sqrt(42 * 40.5))
+    assert got["mse-increases-over-training"].reproduced
+    assert got["mse-increases-over-training"].evidence["Hopper-v5:medium:alpha=1:final_mse"] == 4.5
+    flipped = {c.id: c for c in exp.claims(cfg, _diag_metrics((5.0, 4.0), (2.0, 3.0), (6.0, 5.0),
+                                                              (3.0, 4.0), (1.0, 2.0)))}  # fmt: skip
+    assert flipped["training-q-overestimates-more"].reproduced
+    assert not flipped["iterative-overestimates-more-than-onestep"].reproduced
+    assert not flipped["mse-increases-over-training"].reproduced
+    anti = _diag_metrics((1.0, 1.0), (1.0, 1.0), (1.0, 1.0), (1.0, 1.0), (1.0, 1.0))
+    for m in anti.values():  # MSE falls as KL rises
+        for v in ("0.1", "1"):
+            kl = m[f"iterative-revkl@{v}:kl_curve"]
+            m[f"iterative-revkl@{v}:heldout_mse_curve"] = [10.0 - x for x in kl]
+    assert not {c.id: c for c in exp.claims(cfg, anti)}["kl-mse-correlated"].reproduced
+
+
 @pytest.mark.slow
 def test_a_tiny_cell_runs_end_to_end(tmp_path):
     gen = GenerateConfig(
@@ -62,10 +115,12 @@ def test_a_tiny_cell_runs_end_to_end(tmp_path):
                              buffer_size=300, batch_size=32),
     )  # fmt: skip
     cfg = replace(
-        exp.make_config("quick"), seeds=1, kinds=("medium",), algos=("bc", "iterative-revkl"),
+        exp.make_config("quick"), seeds=1, kinds=("medium",),
+        algos=("bc", "onestep-revkl", "iterative-revkl"),
         sweeps={"revkl": (1.0,)}, generation=gen, data_dir=str(tmp_path / "data"),
         hidden=(16,), batch_size=32, bc_steps=20, q_steps=20, pi_steps=10, eval_episodes=2,
-        kl_states=50, curve_every=4,
+        kl_states=50, curve_every=4, diag_every=4, mc_pairs=3, mc_rollouts=2, mc_horizon=30,
+        heldout_steps=64, heldout_q_steps=8,
     )  # fmt: skip
     cell = Cell(id="Hopper-v5-medium-seed0", params={"env": "Hopper-v5", "kind": "medium"}, seed=0)
     (tmp_path / "cell").mkdir()
@@ -77,9 +132,23 @@ def test_a_tiny_cell_runs_end_to_end(tmp_path):
     assert m["iterative-revkl@1:curve_steps"] == [4.0, 8.0, 10.0]
     assert m["iterative-revkl@1:curve_score"][-1] == m["iterative-revkl@1:score"]
     assert "bc:curve_steps" not in m
+    # Fig 7.3/7.5 diagnostics at the same checkpoints and at the final policy
+    it, one = "iterative-revkl@1", "onestep-revkl@1"
+    assert m[f"{it}:diag_steps"] == [4.0, 8.0, 10.0] == m[f"{one}:diag_steps"]
+    assert m[f"{it}:kl_curve"][-1] == m[f"{it}:kl"]
+    for name in ("kl_curve", "mse_curve", "overest_curve", "heldout_mse_curve"):
+        assert len(m[f"{it}:{name}"]) == 3 and np.all(np.isfinite(m[f"{it}:{name}"]))
+    assert len(m[f"{it}:train_q_errors"]) == 3 == len(m[f"{it}:heldout_q_errors"])
+    assert m[f"{it}:train_mse"] == pytest.approx(m[f"{it}:mse_curve"][-1])
+    assert m[f"{it}:heldout_mse"] == pytest.approx(m[f"{it}:heldout_mse_curve"][-1])
+    assert f"{one}:heldout_q_errors" not in m and f"{one}:train_overest" in m
+    assert "bc:diag_steps" not in m
+    claims = {c.id: c for c in exp.claims(cfg, {cell.id: m})}
+    assert claims["training-q-overestimates-more"].evidence["pairs_tested"] == 1
+    assert claims["kl-mse-correlated"].evidence["policies"] == 3
     assert (tmp_path / "data" / "Hopper-v5" / "medium.hdf5").is_file()
     paths = exp.plots(cfg, {cell.id: m}, tmp_path)
     assert {p.name for p in paths} == {
         "score_vs_alpha.png", "best_scores.png", "learning_curves.png",
-        "iterative_overestimation.png",
+        "iterative_overestimation.png", "fig7_3_mse_kl.png", "fig7_5_overestimation.png",
     }  # fmt: skip

@@ -1,4 +1,4 @@
-"""``offline-mujoco`` (thesis §7.5-7.7, Tables 7.1/7.2, Fig 7.2, 7.5, 7.6): one-step vs
+"""``offline-mujoco`` (thesis §7.5-7.7, Tables 7.1/7.2, Fig 7.2, 7.3, 7.5, 7.6): one-step vs
 multi-step vs iterative offline RL on locally generated MuJoCo datasets.
 
 Per cell ``(env, dataset kind, seed)``:
@@ -15,7 +15,20 @@ Per cell ``(env, dataset kind, seed)``:
    own data; both are recorded);
 4. diagnostics (§7.6): ``KL(pi || beta_hat)`` on dataset states, and the learned Q at
    each evaluation episode's first state-action minus that episode's discounted return
-   (a Monte-Carlo ``Q^pi`` with one rollout): the over-estimation of Fig 7.5.
+   (a Monte-Carlo ``Q^pi`` with one rollout);
+5. on the diagnostic datasets (``diag_envs`` x ``diag_kinds``; the thesis: halfcheetah-
+   medium), Fig 7.3 and 7.5 (App. 7.C.2/7.C.4): ``mc_pairs`` state-actions drawn once
+   from the training data are tracked over training. At every ``diag_every`` policy
+   steps (through :func:`~frugalrl.offline.fit`'s ``critic_checkpoint``, no extra
+   training of the policy) and for the final policy of each ``diag_algos`` run, their
+   Monte-Carlo ``Q^pi`` (``mc_rollouts`` rollouts of the sampled policy from the
+   restored MuJoCo state) is compared with the *training* Q (the Q the policy is being
+   improved against) and ``KL(pi || beta_hat)`` is estimated. For ``heldout_algos``
+   (final policies) and ``heldout_curve_algos`` (every checkpoint) an *independently
+   trained* ``Q^pi`` is fitted from scratch by FQE on held-out data sampled with
+   ``beta_hat`` (the training set's size, as App. 7.C.2) and compared at the same
+   state-actions: the MSE curves and KL-MSE scatter of Fig 7.3 and the two
+   over-estimation histograms of Fig 7.5.
 
 Algorithms are tuned as in Tables 7.1/7.2: per dataset, the hyperparameter with the
 best mean score over seeds. Quick scale runs Hopper with a weak SAC "expert" (a few
@@ -25,6 +38,7 @@ three-value subset of the alpha set; paper scale runs the thesis's grid.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -34,6 +48,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from frugalrl.agents.sac.config import SACConfig
+from frugalrl.offline.bc import policy_sample
 from frugalrl.offline.behaviour import MIX_PROPORTIONS, PRESETS, GenerateConfig
 from frugalrl.runner.experiment import Cell, Claim, Experiment, Metrics
 
@@ -108,6 +123,34 @@ class OfflineMujocoConfig:
     curve_every: int = 500
     """Evaluate the policy every this many policy steps during training (Fig 7.2's
     learning curves); the final policy is always evaluated."""
+    diag_envs: tuple[str, ...] | None = None
+    """Tasks whose cells run the Fig 7.3/7.5 diagnostics (``None``: all of ``envs``;
+    the thesis: halfcheetah)."""
+    diag_kinds: tuple[str, ...] = ("medium",)
+    """Dataset kinds with the Fig 7.3/7.5 diagnostics (the thesis: medium)."""
+    diag_algos: tuple[str, ...] = ("onestep-revkl", "multistep-revkl", "iterative-revkl")
+    """Algorithms whose Q error and KL are tracked over training (those the cell runs)."""
+    diag_every: int = 500
+    """Diagnose the policy every this many policy steps (App. 7.C.2: 5000); the final
+    policy is always diagnosed."""
+    mc_pairs: int = 10
+    """Training state-actions whose Monte-Carlo Q^pi is tracked (App. 7.C.2: 1000)."""
+    mc_rollouts: int = 3
+    """Rollouts per state-action (App. 7.C.2: 3)."""
+    mc_horizon: int = 1000
+    """Steps per Monte-Carlo rollout at most (terminations end them earlier)."""
+    heldout_steps: int | None = None
+    """Held-out transitions sampled with beta_hat (``None``: the training set's size,
+    App. 7.C.2)."""
+    heldout_q_steps: int | None = None
+    """FQE steps of each independently trained Q^pi (App. 7.C.2: 1M). ``None``: the
+    iterative training Q's whole budget, ``q_steps + 2 * pi_steps`` -- at quick scale no
+    Q is near convergence, and a control trained for fewer steps would under-estimate
+    by construction."""
+    heldout_algos: tuple[str, ...] = ("iterative-revkl",)
+    """Algorithms whose final policies get an independently trained Q^pi (Fig 7.5)."""
+    heldout_curve_algos: tuple[str, ...] = ("iterative-revkl",)
+    """Algorithms whose checkpointed policies get one too (Fig 7.3: iterative)."""
 
 
 def make_config(scale: str) -> OfflineMujocoConfig:
@@ -132,6 +175,11 @@ def make_config(scale: str) -> OfflineMujocoConfig:
             multi_q_steps=200_000,
             eval_episodes=100,
             curve_every=10_000,
+            diag_envs=("HalfCheetah-v5",),
+            diag_every=5_000,
+            mc_pairs=1_000,
+            heldout_q_steps=1_000_000,
+            heldout_algos=("iterative-revkl", "onestep-revkl"),
         )
     return OfflineMujocoConfig()
 
@@ -189,18 +237,51 @@ def _offline_config(config: OfflineMujocoConfig, algo: str, name: str | None, va
         "q_steps": config.q_steps,
         "pi_steps": config.pi_steps,
         "multi_q_steps": config.multi_q_steps,
-        "log_every": max(1, min(1000, config.pi_steps, config.curve_every)),
+        "log_every": max(1, min(1000, config.pi_steps, config.curve_every, config.diag_every)),
     }
     if name is not None:
         overrides[name] = int(value) if name == "M" else float(value)
     return offline_config(algo, config.preset, **overrides)
 
 
+@functools.partial(jax.jit, static_argnames=("cfg",))
+def _sample(params: Any, obs: jax.Array, key: jax.Array, cfg: Any) -> jax.Array:
+    return jnp.clip(policy_sample(key, params, obs, cfg), -1.0, 1.0)
+
+
+def _sampler(params: Any, cfg: Any) -> Any:
+    """``(obs batch, key) -> actions`` sampled from the policy (the Monte-Carlo policy)."""
+    return lambda obs, k: np.asarray(_sample(params, jnp.asarray(obs), k, cfg))
+
+
+def heldout_q_steps(config: OfflineMujocoConfig) -> int:
+    """FQE steps of an independently trained Q^pi (see ``heldout_q_steps``)."""
+    if config.heldout_q_steps is not None:
+        return config.heldout_q_steps
+    return config.q_steps + 2 * config.pi_steps
+
+
+def diagnoses(config: OfflineMujocoConfig, env: str, kind: str) -> bool:
+    """Whether the cells of ``(env, kind)`` run the Fig 7.3/7.5 diagnostics."""
+    envs = config.envs if config.diag_envs is None else config.diag_envs
+    return env in envs and kind in config.diag_kinds
+
+
+def _crosses(points: list, done: int, every: int) -> bool:
+    last = points[-1][0] if points else 0
+    return done // every > last // every
+
+
 def run_cell(config: OfflineMujocoConfig, cell: Cell, workdir: Path) -> Metrics:
     """Generate (or reuse) the data, train beta_hat and Q^beta once, then every policy."""
     from frugalrl.offline import FitResult, fit, load_d4rl, normalized_score
     from frugalrl.offline.behaviour import generate
-    from frugalrl.offline.diagnostics import kl_to_behaviour
+    from frugalrl.offline.diagnostics import (
+        collect_batched,
+        fit_q_pi,
+        kl_to_behaviour,
+        monte_carlo_q_batched,
+    )
     from frugalrl.offline.drivers import act
     from frugalrl.offline.evaluation import rollout_returns
     from frugalrl.offline.fqe import q_apply
@@ -217,7 +298,8 @@ def run_cell(config: OfflineMujocoConfig, cell: Cell, workdir: Path) -> Metrics:
     ref = gen.references
     ds = load_d4rl(gen.paths[kind])
     key = jax.random.PRNGKey(cell.seed)
-    base = fit(key, ds, _offline_config(config, "onestep-easybcq", "M", 10))
+    base_cfg = _offline_config(config, "onestep-easybcq", "M", 10)
+    base = fit(key, ds, base_cfg)
     rng = np.random.default_rng(cell.seed)
     kl_obs = ds.observations[rng.choice(ds.size, min(config.kl_states, ds.size), replace=False)]
     out: Metrics = {
@@ -228,6 +310,40 @@ def run_cell(config: OfflineMujocoConfig, cell: Cell, workdir: Path) -> Metrics:
         "datasets_cached": float(kind in gen.cached),
     }
     eval_seed = 10_000 * (cell.seed + 1)
+
+    # Fig 7.3/7.5: the tracked training state-actions and (lazily) the held-out data.
+    diag = diagnoses(config, env_id, kind) and "infos/qpos" in ds.extras
+    mc_idx = rng.choice(ds.size, min(config.mc_pairs, ds.size), replace=False)
+    mc_obs, mc_act = jnp.asarray(ds.observations[mc_idx]), ds.actions[mc_idx]
+    heldout: list[Any] = []
+
+    def heldout_data() -> Any:
+        if not heldout:
+            heldout.append(collect_batched(
+                env_id, _sampler(base.beta, base_cfg.policy), config.heldout_steps or ds.size,
+                key=jax.random.fold_in(key, 5000), seed=50_000 + 1000 * cell.seed,
+                metadata={"policy": "beta_hat"},
+            ))  # fmt: skip
+        return heldout[0]
+
+    def diagnose(
+        params: Any, q_params: Any, cfg: Any, k: jax.Array, kl_key: jax.Array, independent: bool
+    ) -> dict[str, Any]:
+        """KL, and training (and independent) Q minus Monte-Carlo Q^pi at the pairs."""
+        kl = kl_to_behaviour(kl_key, params, base.beta, jnp.asarray(kl_obs), cfg.policy)
+        q_mc = monte_carlo_q_batched(
+            env_id, _sampler(params, cfg.policy), ds.extras["infos/qpos"][mc_idx],
+            ds.extras["infos/qvel"][mc_idx], mc_act, key=jax.random.fold_in(k, 1),
+            rollouts=config.mc_rollouts, gamma=cfg.q.gamma, horizon=config.mc_horizon,
+            seed=eval_seed,
+        )  # fmt: skip
+        train = np.asarray(q_apply(q_params, mc_obs, jnp.asarray(mc_act))) - q_mc
+        row = {"kl": float(kl), "q_mc": q_mc, "train": train}
+        if independent:
+            q_ind = fit_q_pi(jax.random.fold_in(k, 2), heldout_data(), params, cfg,
+                             heldout_q_steps(config))  # fmt: skip
+            row["heldout"] = np.asarray(q_apply(q_ind, mc_obs, jnp.asarray(mc_act))) - q_mc
+        return row
 
     def evaluate(result: Any, cfg: Any, k: jax.Array) -> Any:
         """The policy mean of ``result`` on the evaluation episodes (all side by side)."""
@@ -243,17 +359,28 @@ def run_cell(config: OfflineMujocoConfig, cell: Cell, workdir: Path) -> Metrics:
     for i, (algo, name, value) in enumerate(runs_of(config, kind)):
         cfg = _offline_config(config, algo, name, value)
         curve: list[tuple[int, float]] = []
+        rows: list[tuple[int, dict[str, Any]]] = []
+        run_diag = diag and algo in config.diag_algos
+        k_diag = jax.random.fold_in(key, 3000 + i)
 
-        def checkpoint(done: int, params: Any, cfg: Any = cfg, curve: list = curve) -> None:
-            last = curve[-1][0] if curve else 0
-            if done >= cfg.pi_steps or done // config.curve_every <= last // config.curve_every:
-                return  # the final policy is evaluated below
-            partial = FitResult(base.beta, None, params, None, [])
-            curve.append((done, score_of(evaluate(partial, cfg, key).returns)))
+        def checkpoint(
+            done: int, params: Any, q_params: Any, cfg: Any = cfg, curve: list = curve,
+            rows: list = rows, run_diag: bool = run_diag, algo: str = algo,
+            k_diag: jax.Array = k_diag,
+        ) -> None:  # fmt: skip
+            if done >= cfg.pi_steps:
+                return  # the final policy is evaluated (and diagnosed) below
+            if _crosses(curve, done, config.curve_every):
+                partial = FitResult(base.beta, None, params, None, [])
+                curve.append((done, score_of(evaluate(partial, cfg, key).returns)))
+            if run_diag and _crosses(rows, done, config.diag_every):
+                k = jax.random.fold_in(k_diag, done)
+                rows.append((done, diagnose(params, q_params, cfg, k, jax.random.fold_in(k, 0),
+                                            algo in config.heldout_curve_algos)))  # fmt: skip
 
         improves = cfg.operator not in ("bc", "easybcq")
         result = fit(key, ds, cfg, warm_start=base,
-                     policy_checkpoint=checkpoint if improves else None)  # fmt: skip
+                     critic_checkpoint=checkpoint if improves else None)  # fmt: skip
         roll = evaluate(result, cfg, jax.random.fold_in(key, 1000 + i))
         d4rl = normalized_score(roll.returns, env_id)
         prefix = run_key(algo, value)
@@ -269,11 +396,41 @@ def run_cell(config: OfflineMujocoConfig, cell: Cell, workdir: Path) -> Metrics:
                 q_apply(result.q, jnp.asarray(roll.first_obs), jnp.asarray(roll.first_actions))
             )
             out[f"{prefix}:q_minus_mc"] = (q0 - roll.discounted).tolist()
+        kl_key = jax.random.fold_in(key, 2000 + i)
         if improves:
-            kl = kl_to_behaviour(jax.random.fold_in(key, 2000 + i), result.policy, result.beta,
+            kl = kl_to_behaviour(kl_key, result.policy, result.beta,
                                  jnp.asarray(kl_obs), cfg.policy)  # fmt: skip
             out[f"{prefix}:kl"] = float(kl)
+        if run_diag and improves:
+            independent = algo in config.heldout_algos or algo in config.heldout_curve_algos
+            rows.append((cfg.pi_steps, diagnose(result.policy, result.q, cfg,
+                                                jax.random.fold_in(k_diag, cfg.pi_steps),
+                                                kl_key, independent)))  # fmt: skip
+            out.update(_diag_metrics(prefix, rows, algo in config.heldout_curve_algos))
     return out
+
+
+def _diag_metrics(prefix: str, rows: list[tuple[int, dict[str, Any]]], curve: bool) -> Metrics:
+    """The metrics of one run's diagnosed points (the last one is the final policy)."""
+    train = [r["train"] for _, r in rows]
+    m: Metrics = {
+        f"{prefix}:diag_steps": [float(d) for d, _ in rows],
+        f"{prefix}:kl_curve": [r["kl"] for _, r in rows],
+        f"{prefix}:mse_curve": [float(np.mean(e**2)) for e in train],
+        f"{prefix}:overest_curve": [float(np.mean(e)) for e in train],
+        f"{prefix}:mc_q": float(np.mean(rows[-1][1]["q_mc"])),
+        f"{prefix}:train_q_errors": train[-1].tolist(),
+        f"{prefix}:train_overest": float(np.mean(train[-1])),
+        f"{prefix}:train_mse": float(np.mean(train[-1] ** 2)),
+    }
+    final = rows[-1][1]
+    if "heldout" in final:
+        m[f"{prefix}:heldout_q_errors"] = final["heldout"].tolist()
+        m[f"{prefix}:heldout_overest"] = float(np.mean(final["heldout"]))
+        m[f"{prefix}:heldout_mse"] = float(np.mean(final["heldout"] ** 2))
+    if curve and all("heldout" in r for _, r in rows):
+        m[f"{prefix}:heldout_mse_curve"] = [float(np.mean(r["heldout"] ** 2)) for _, r in rows]
+    return m
 
 
 # ---------------------------------------------------------------- aggregation and claims
@@ -332,8 +489,162 @@ def _spread(entry: dict[str, Any]) -> float:
     return float(max(means) - min(means))
 
 
+def _diag_datasets(config: OfflineMujocoConfig) -> list[tuple[str, str]]:
+    return [(e, k) for e in config.envs for k in _all_kinds(config) if diagnoses(config, e, k)]
+
+
+def _mean_of(metrics: dict[str, Metrics], env: str, kind: str, name: str) -> float | None:
+    vals = _values(metrics, env, kind, name)
+    return float(np.mean(vals)) if vals else None
+
+
+def _paired(
+    config: OfflineMujocoConfig,
+    metrics: dict[str, Metrics],
+    first: tuple[str, str],
+    second: tuple[str, str],
+    label: tuple[str, str],
+    context: tuple[str, ...] = (),
+) -> dict[str, float]:
+    """Per diagnostic dataset and alpha: the seed means of ``first`` and ``second``
+    (``(algo, metric)``); a pair supports when the first is larger. ``context``: algos
+    whose mean Monte-Carlo Q^pi is reported beside them (the scale of the errors)."""
+    ev: dict[str, float] = {}
+    tested = wins = 0
+    for env, kind in _diag_datasets(config):
+        for value in config.sweeps["revkl"]:
+            a = _mean_of(metrics, env, kind, f"{run_key(first[0], value)}:{first[1]}")
+            b = _mean_of(metrics, env, kind, f"{run_key(second[0], value)}:{second[1]}")
+            if a is None or b is None:
+                continue
+            at = f"{env}:{kind}:alpha={value:g}"
+            ev[f"{at}:{label[0]}"], ev[f"{at}:{label[1]}"] = a, b
+            for algo in context:
+                mc = _mean_of(metrics, env, kind, f"{run_key(algo, value)}:mc_q")
+                if mc is not None:
+                    ev[f"{at}:{algo}:mc_q"] = mc
+            tested += 1
+            wins += int(a > b)
+    ev["pairs_tested"], ev["pairs_supporting"] = float(tested), float(wins)
+    return ev
+
+
+def kl_mse_points(
+    config: OfflineMujocoConfig, metrics: dict[str, Metrics], algo: str = "iterative-revkl"
+) -> list[tuple[float, float]]:
+    """``(KL, MSE of the independently trained Q)`` of every diagnosed ``algo`` policy
+    (checkpoints where they were diagnosed with one, else the final policies; Fig 7.3
+    left)."""
+    points: list[tuple[float, float]] = []
+    for env, kind in _diag_datasets(config):
+        for value in config.sweeps["revkl"]:
+            p = run_key(algo, value)
+            for cid, m in sorted(metrics.items()):
+                if not cid.startswith(f"{env}-{kind}-seed") or f"{p}:kl_curve" not in m:
+                    continue
+                if f"{p}:heldout_mse_curve" in m:
+                    points += zip(m[f"{p}:kl_curve"], m[f"{p}:heldout_mse_curve"], strict=True)
+                elif f"{p}:heldout_mse" in m:
+                    points.append((m[f"{p}:kl_curve"][-1], m[f"{p}:heldout_mse"]))
+    return [(float(a), float(b)) for a, b in points]
+
+
+def _diag_claims(config: OfflineMujocoConfig, metrics: dict[str, Metrics]) -> list[Claim]:
+    """§7.6.2/7.6.3 (Fig 7.3, 7.5) on the diagnostic datasets."""
+    from scipy.stats import spearmanr
+
+    note = (
+        ""
+        if config.preset == "paper"
+        else f" (quick scale: {config.mc_pairs} state-actions x {config.mc_rollouts} "
+        f"rollouts, independent Q^pi trained {heldout_q_steps(config)} FQE steps, "
+        f"Q^beta {config.q_steps})"
+    )
+    it, one = "iterative-revkl", "onestep-revkl"
+    indep = _paired(config, metrics, (it, "train_overest"), (it, "heldout_overest"),
+                    ("training_q", "independent_q"), (it,))  # fmt: skip
+    vs_one = _paired(config, metrics, (it, "train_overest"), (one, "train_overest"),
+                     ("iterative", "onestep"), (it, one))  # fmt: skip
+    points = kl_mse_points(config, metrics)
+    corr: dict[str, float] = {"policies": float(len(points))}
+    if len(points) >= 3:
+        res = spearmanr([p[0] for p in points], [p[1] for p in points])
+        corr["spearman"], corr["p_value"] = float(res.statistic), float(res.pvalue)
+    rising: dict[str, float] = {}
+    r_tested = r_ok = 0
+    for env, kind in _diag_datasets(config):
+        for value in config.sweeps["revkl"]:
+            name = f"{run_key(it, value)}:heldout_mse_curve"
+            here = [m for cid, m in sorted(metrics.items()) if cid.startswith(f"{env}-{kind}-seed")]
+            curves = [m[name] for m in here if len(m.get(name, ())) >= 2]
+            if not curves:
+                continue
+            first = float(np.mean([c[0] for c in curves]))
+            last = float(np.mean([c[-1] for c in curves]))
+            at = f"{env}:{kind}:alpha={value:g}"
+            rising[f"{at}:first_mse"], rising[f"{at}:final_mse"] = first, last
+            r_tested += 1
+            r_ok += int(last > first)
+    rising["pairs_tested"], rising["pairs_supporting"] = float(r_tested), float(r_ok)
+
+    def most(ev: dict[str, float]) -> bool:
+        t, w = ev["pairs_tested"], ev["pairs_supporting"]
+        return t > 0 and w > t / 2
+
+    rho = corr.get("spearman", float("nan"))
+    return [
+        Claim(
+            id="training-q-overestimates-more",
+            statement=(
+                "On medium data the iterative algorithm's training Q over-estimates the "
+                "Monte-Carlo Q^pi of its final policy more (mean Q - Q_MC at the same "
+                "state-actions) than a Q^pi trained from scratch on held-out data, for most "
+                "alphas tested: 'These independently trained Q functions do not have the "
+                f"same overestimation bias' (§7.6.3, Fig 7.5){note}."
+            ),
+            reproduced=most(indep),
+            evidence=indep,
+        ),
+        Claim(
+            id="iterative-overestimates-more-than-onestep",
+            statement=(
+                "On medium data the iterative algorithm's training Q over-estimates its final "
+                "policy's Monte-Carlo Q^pi more than one-step's Q^beta does for the one-step "
+                "policy, at the same alpha, for most alphas tested: iterative error "
+                "exploitation 'introduces a bias towards overestimation at each step' and "
+                "'is particular to multi-step and iterative algorithms' (§7.6, §7.6.3)"
+                f"{note}."
+            ),
+            reproduced=most(vs_one),
+            evidence=vs_one,
+        ),
+        Claim(
+            id="kl-mse-correlated",
+            statement=(
+                "Over the iterative algorithm's diagnosed policies (alphas, seeds, "
+                "checkpoints) on medium data, KL(pi || beta_hat) and the MSE of a Q^pi "
+                "trained from scratch on held-out data are positively rank-correlated: "
+                f"'The results show a correlation between KL and MSE' (§7.6.2, Fig 7.3){note}."
+            ),
+            reproduced=len(points) >= 3 and rho > 0,
+            evidence=corr,
+        ),
+        Claim(
+            id="mse-increases-over-training",
+            statement=(
+                "On medium data the MSE of the independently trained Q^pi of the iterative "
+                "algorithm's policy is larger at the end of training than at its first "
+                "checkpoint (seed means), for most alphas tested: 'the MSE generally "
+                f"increases over training' (§7.6.2, Fig 7.3){note}."
+            ),
+            reproduced=most(rising),
+            evidence=rising,
+        ),
+    ]
+
+
 def claims(config: OfflineMujocoConfig, metrics: dict[str, Metrics]) -> list[Claim]:
-    """Tables 7.1/7.2 and Fig 7.2 on this run's datasets."""
+    """Tables 7.1/7.2, Fig 7.2 and (§7.6) Fig 7.3/7.5 on this run's datasets."""
     rows = table(config, metrics)
     medium = _compare(rows, "medium", "onestep-revkl", "iterative-revkl")
     random = _compare(rows, "random", "iterative-revkl", "onestep-revkl")
@@ -383,6 +694,7 @@ def claims(config: OfflineMujocoConfig, metrics: dict[str, Metrics]) -> list[Cla
             reproduced=majority(robust, all_needed=False),
             evidence=robust,
         ),
+        *_diag_claims(config, metrics),
     ]
 
 
@@ -391,8 +703,8 @@ def claims(config: OfflineMujocoConfig, metrics: dict[str, Metrics]) -> list[Cla
 
 def plots(config: OfflineMujocoConfig, metrics: dict[str, Metrics], outdir: Path) -> list[Path]:
     """Score vs alpha per dataset (Fig 7.2 right), best scores (Tables 7.1/7.2), learning
-    curves per alpha (Fig 7.2 left), the mixture curve (Fig 7.6) and the iterative Q
-    over-estimation histogram (Fig 7.5)."""
+    curves per alpha (Fig 7.2 left), the mixture curve (Fig 7.6), the iterative Q's
+    over-estimation at the evaluation episodes' first steps, and Fig 7.3/7.5."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -496,6 +808,100 @@ def plots(config: OfflineMujocoConfig, metrics: dict[str, Metrics], outdir: Path
         ax.set_xlabel("Q(s0, a0) - Monte-Carlo return (iterative rev-KL)")
         ax.set_ylabel("episodes")
         path = outdir / "iterative_overestimation.png"
+        fig.savefig(path, dpi=80, bbox_inches="tight")
+        plt.close(fig)
+        paths.append(path)
+    paths += _diag_plots(config, metrics, outdir, plt)
+    return paths
+
+
+def _diag_plots(
+    config: OfflineMujocoConfig, metrics: dict[str, Metrics], outdir: Path, plt: Any
+) -> list[Path]:
+    """Fig 7.3 (KL vs independent-Q MSE; MSE and KL curves per algorithm and alpha) and
+    Fig 7.5 (histograms of training and independent Q minus Monte-Carlo Q)."""
+    from frugalrl.offline.diagnostics import shared_histograms
+
+    datasets = _diag_datasets(config)
+    algos = [a for a in config.diag_algos if a in ("onestep-revkl", "multistep-revkl",
+                                                     "iterative-revkl")]  # fmt: skip
+    colours = {"onestep-revkl": "C0", "multistep-revkl": "C1", "iterative-revkl": "C2"}
+    values = list(config.sweeps["revkl"])
+
+    def curve(env: str, kind: str, p: str, name: str) -> tuple[list[float], np.ndarray] | None:
+        here = [m for cid, m in sorted(metrics.items())
+                if cid.startswith(f"{env}-{kind}-seed") and f"{p}:{name}" in m]  # fmt: skip
+        if not here:
+            return None
+        n = min(len(m[f"{p}:{name}"]) for m in here)
+        ys = np.mean([np.asarray(m[f"{p}:{name}"][:n], float) for m in here], axis=0)
+        return [float(x) for x in here[0][f"{p}:diag_steps"][:n]], ys
+
+    paths: list[Path] = []
+    if any(curve(e, k, run_key(a, v), "kl_curve") for e, k in datasets for a in algos
+           for v in values):  # fmt: skip
+        fig, axes = plt.subplots(len(datasets), 4, figsize=(14, 3.0 * len(datasets)),
+                                 squeeze=False)  # fmt: skip
+        points = kl_mse_points(config, metrics)
+        for r, (env, kind) in enumerate(datasets):
+            ax = axes[r][0]
+            if points:
+                ax.scatter([p[0] for p in points], [p[1] for p in points], s=12, c="C2")
+            ax.set_xlabel("KL(pi || beta_hat)")
+            ax.set_ylabel("MSE, independent Q^pi")
+            ax.set_title(f"iterative policies, {env} {kind}", fontsize=8)
+            for j, v in enumerate(values):
+                shade = 0.35 + 0.65 * (j + 1) / len(values)
+                got = curve(env, kind, run_key("iterative-revkl", v), "heldout_mse_curve")
+                if got:
+                    axes[r][1].plot(*got, c="C2", alpha=shade, label=f"alpha={v:g}")
+                for algo in algos:
+                    for col, name in ((2, "mse_curve"), (3, "kl_curve")):
+                        got = curve(env, kind, run_key(algo, v), name)
+                        if got:
+                            axes[r][col].plot(*got, c=colours[algo], alpha=shade,
+                                              label=f"{algo} alpha={v:g}")  # fmt: skip
+            for col, title in ((1, "MSE, independent Q^pi (iterative)"),
+                               (2, "MSE, training Q"), (3, "KL(pi || beta_hat)")):  # fmt: skip
+                axes[r][col].set_title(title, fontsize=8)
+                axes[r][col].set_xlabel("policy steps", fontsize=8)
+            axes[r][2].set_yscale("log")
+        axes[0][1].legend(fontsize=6)
+        axes[0][3].legend(fontsize=5)
+        fig.tight_layout()
+        path = outdir / "fig7_3_mse_kl.png"
+        fig.savefig(path, dpi=70)
+        plt.close(fig)
+        paths.append(path)
+
+    def pooled(algo: str, name: str) -> list[float]:
+        out: list[float] = []
+        for e, k in datasets:
+            for v in values:
+                for cid, m in sorted(metrics.items()):
+                    if cid.startswith(f"{e}-{k}-seed"):
+                        out += m.get(f"{run_key(algo, v)}:{name}", [])
+        return out
+
+    lists = {f"{a} {label}": pooled(a, name) for a in ("iterative-revkl", "onestep-revkl")
+             for label, name in (("training Q", "train_q_errors"),
+                                 ("independent Q", "heldout_q_errors"))}  # fmt: skip
+    errs = {k: np.asarray(v, float) for k, v in lists.items() if v}
+    if any(k.startswith("iterative-revkl") for k in errs):
+        edges, counts = shared_histograms(errs, bins=30)
+        fig, axes = plt.subplots(1, 2, figsize=(8.0, 3.0), sharex=True)
+        for ax, label in zip(axes, ("training Q", "independent Q"), strict=True):
+            for algo, style in (("iterative-revkl", "bar"), ("onestep-revkl", "step")):
+                name = f"{algo} {label}"
+                if name in counts:
+                    ax.hist(edges[:-1], bins=edges, weights=counts[name], histtype=style,
+                            color=colours[algo], alpha=0.7 if style == "bar" else 1.0,
+                            label=f"{algo} (mean {errs[name].mean():.3g})")  # fmt: skip
+            ax.axvline(0.0, c="k", lw=0.8)
+            ax.set_title(f"{label}: Q - Monte-Carlo Q^pi", fontsize=9)
+            ax.legend(fontsize=6)
+        axes[0].set_ylabel("state-actions")
+        path = outdir / "fig7_5_overestimation.png"
         fig.savefig(path, dpi=80, bbox_inches="tight")
         plt.close(fig)
         paths.append(path)

@@ -8,10 +8,19 @@
   following ``pi``; App. 7.C.2 uses 1000 pairs and 3 rollouts each.
 - :func:`q_errors`: MSE (Fig 7.3, left) and the overestimation histogram
   ``Q_hat - Q^pi`` (Fig 7.5).
+- :func:`monte_carlo_q_batched`: the same Monte-Carlo ``Q^pi`` for a stochastic,
+  batched policy, every rollout side by side (one policy call per time step).
+- :func:`collect_batched`: held-out data sampled with a batched policy in several
+  environments side by side; App. 7.C.2 samples it with ``beta_hat``.
+- :func:`fit_q_pi`: an *independently trained* ``Q^pi``: off-policy FQE (eq. 7.2,
+  ``a' ~ pi``) from scratch on held-out data (App. 7.C.2, the control of Fig 7.3/7.5).
+- :func:`shared_histograms`: histograms of several error samples on common bins (the
+  side-by-side panels of Fig 7.5).
 """
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 from typing import Any
 
@@ -20,9 +29,15 @@ import jax.numpy as jnp
 import numpy as np
 
 from frugalrl.core.errors import InputError
-from frugalrl.offline.bc import PolicyConfig, policy_log_prob, policy_sample
+from frugalrl.offline.bc import PolicyConfig, adam, new_state, policy_log_prob, policy_sample
+from frugalrl.offline.dataset import OfflineDataset, make_dataset
+from frugalrl.offline.fqe import q_init
+
+BatchedPolicy = Callable[[np.ndarray, jax.Array], np.ndarray]
+"""``(obs (N, obs_dim) float32, key) -> (N, act_dim)`` actions in ``[-1, 1]``."""
 
 
+@functools.partial(jax.jit, static_argnames=("cfg", "n_samples"))
 def kl_to_behaviour(
     key: jax.Array,
     pi_params: Any,
@@ -32,6 +47,9 @@ def kl_to_behaviour(
     n_samples: int = 10,
 ) -> jax.Array:
     """``mean_s mean_j [log pi(a_j|s) - log beta_hat(a_j|s)]``, ``a_j ~ pi(.|s)`` (App. 7.C.2).
+
+    Jitted (``cfg`` and ``n_samples`` are static): one compiled program per network and
+    batch shape instead of op-by-op dispatch at every checkpoint.
 
     Args:
       key: PRNG key.
@@ -138,3 +156,258 @@ def q_errors(q_pred: np.ndarray, q_true: np.ndarray, bins: int = 30) -> dict[str
         "hist_counts": counts.tolist(),
         "hist_edges": edges.tolist(),
     }
+
+
+def monte_carlo_q_batched(
+    env_id: str,
+    policy: BatchedPolicy,
+    qpos: np.ndarray,
+    qvel: np.ndarray,
+    actions: np.ndarray,
+    *,
+    key: jax.Array,
+    rollouts: int = 3,
+    gamma: float = 0.99,
+    horizon: int = 1000,
+    seed: int = 0,
+    max_envs: int = 64,
+) -> np.ndarray:
+    """Monte-Carlo ``Q^pi(s_i, a_i)`` of a stochastic policy, all rollouts side by side.
+
+    The estimate of :func:`monte_carlo_q` (rollout ``r`` of pair ``i`` resets with
+    ``seed + r``, restores ``(qpos_i, qvel_i)``, takes ``a_i`` and then follows the
+    policy; a termination ends it, ``horizon`` cuts it), but the ``K * rollouts``
+    rollouts run in up to ``max_envs`` environments at once and the policy is asked for
+    all their actions in one call per time step (its batch always has the same size, so
+    a jitted policy compiles once). App. 7.C.2: 1000 pairs, 3 rollouts each.
+
+    Args:
+      env_id: a MuJoCo Gymnasium id (``"Hopper-v5"``).
+      policy: ``(obs batch, key) -> actions`` (e.g. samples of ``pi``).
+      qpos: ``(K, nq)`` positions of the states to evaluate.
+      qvel: ``(K, nv)`` velocities.
+      actions: ``(K, act_dim)`` first actions in ``[-1, 1]``.
+      key: PRNG key of the policy's samples (one split per batch and time step).
+      rollouts: rollouts per state-action; their returns are averaged.
+      gamma: discount.
+      horizon: steps per rollout at most.
+      seed: reset seed of the first rollout.
+      max_envs: environments stepped side by side at most.
+
+    Returns:
+      ``(K,)`` mean discounted returns.
+
+    Raises:
+      InputError: lengths differ, a count is < 1, or the env cannot restore a state.
+    """
+    from frugalrl.envs import make_env
+
+    k = len(actions)
+    if len(qpos) != k or len(qvel) != k or k == 0:
+        raise InputError(
+            f"qpos/qvel: expected {k} (>= 1) rows like actions, got {len(qpos)}/{len(qvel)}"
+        )
+    for name, v in (("rollouts", rollouts), ("horizon", horizon), ("max_envs", max_envs)):
+        if v < 1:
+            raise InputError(f"{name}: must be >= 1, got {v}")
+    jobs = [(i, r) for i in range(k) for r in range(rollouts)]
+    n = min(len(jobs), max_envs)
+    envs = [make_env(env_id) for _ in range(n)]
+    try:
+        base = envs[0].unwrapped
+        if not hasattr(base, "set_state") or not hasattr(base, "_get_obs"):
+            raise InputError(f"env: {env_id} is not a MuJoCo env whose state can be restored")
+        returns = np.zeros(len(jobs))
+        for c, start in enumerate(range(0, len(jobs), n)):
+            chunk = jobs[start : start + n]
+            keys = jax.random.split(jax.random.fold_in(key, c), horizon)
+            obs = np.zeros((n, int(np.prod(envs[0].observation_space.shape or (1,)))), np.float32)
+            alive = np.zeros(n, bool)
+            act = np.zeros((n, actions.shape[1]), np.float32)
+            for j, (i, r) in enumerate(chunk):
+                envs[j].reset(seed=seed + r)
+                envs[j].unwrapped.set_state(  # type: ignore[attr-defined]
+                    np.asarray(qpos[i]), np.asarray(qvel[i])
+                )
+                act[j] = np.asarray(actions[i], np.float32)
+                alive[j] = True
+            disc = 1.0
+            for t in range(horizon):
+                if t > 0:
+                    act = np.asarray(policy(obs, keys[t]), np.float32).reshape(n, -1)
+                for j in map(int, np.flatnonzero(alive)):
+                    nxt, rew, term, _, _ = envs[j].step(act[j])
+                    returns[start + j] += disc * float(rew)
+                    obs[j] = np.asarray(nxt, np.float32)
+                    alive[j] = not term
+                disc *= gamma
+                if not alive.any():
+                    break
+    finally:
+        for e in envs:
+            e.close()
+    return returns.reshape(k, rollouts).mean(axis=1)
+
+
+def collect_batched(
+    env_id: str,
+    policy: BatchedPolicy,
+    steps: int,
+    *,
+    key: jax.Array,
+    seed: int = 0,
+    n_envs: int = 16,
+    metadata: dict[str, Any] | None = None,
+) -> OfflineDataset:
+    """Log ``steps`` transitions of ``policy`` run in ``n_envs`` environments side by side.
+
+    Each environment's transitions stay contiguous in the result (its episodes follow
+    each other; its last step is a time-out unless it is a terminal), so the dataset has
+    the layout of :func:`~frugalrl.offline.generate.collect`, MuJoCo states included.
+    Environment ``j`` resets with ``seed + j + n_envs * e`` for its ``e``-th episode.
+    App. 7.C.2 samples held-out data of the training set's size with ``beta_hat``.
+
+    Args:
+      env_id: environment id (actions in ``[-1, 1]``).
+      policy: ``(obs batch, key) -> actions``; called on all ``n_envs`` rows each step.
+      steps: transitions to log (>= 2).
+      key: PRNG key of the policy's samples.
+      seed: reset seed.
+      n_envs: environments side by side (at most ``steps``).
+      metadata: extra facts for the dataset.
+
+    Returns:
+      The dataset (``metadata`` has ``env_id``, ``seed``, ``steps``).
+
+    Raises:
+      InputError: ``steps < 2`` or ``n_envs < 1``.
+    """
+    from frugalrl.envs import make_env
+
+    if steps < 2:
+        raise InputError(f"steps: need at least 2, got {steps}")
+    if n_envs < 1:
+        raise InputError(f"n_envs: must be >= 1, got {n_envs}")
+    n = min(n_envs, steps)
+    quota = [steps // n + int(j < steps % n) for j in range(n)]
+    envs = [make_env(env_id) for _ in range(n)]
+    names = ("obs", "act", "rew", "next", "term", "tout", "qpos", "qvel")
+    logs: list[dict[str, list[Any]]] = [{m: [] for m in names} for _ in range(n)]
+    try:
+        episodes = [0] * n
+        obs = np.stack(
+            [np.asarray(e.reset(seed=seed + j)[0], np.float32) for j, e in enumerate(envs)]
+        )
+        sims: list[Any] = [getattr(e.unwrapped, "data", None) for e in envs]
+        has_state = all(s is not None and hasattr(s, "qpos") for s in sims)
+        t = 0
+        while any(len(g["rew"]) < q for g, q in zip(logs, quota, strict=True)):
+            act = np.clip(np.asarray(policy(obs, jax.random.fold_in(key, t)), np.float32), -1, 1)
+            act = act.reshape(n, -1)
+            t += 1
+            for j, (e, g) in enumerate(zip(envs, logs, strict=True)):
+                if len(g["rew"]) >= quota[j]:
+                    continue
+                if has_state:
+                    g["qpos"].append(np.array(sims[j].qpos))
+                    g["qvel"].append(np.array(sims[j].qvel))
+                nxt, r, term, trunc, _ = e.step(act[j])
+                last = len(g["rew"]) + 1 == quota[j]
+                g["obs"].append(obs[j].copy())
+                g["act"].append(act[j])
+                g["rew"].append(float(r))
+                g["next"].append(np.asarray(nxt, np.float32))
+                g["term"].append(bool(term))
+                g["tout"].append(not term and (bool(trunc) or last))
+                if term or trunc:
+                    episodes[j] += 1
+                    obs[j] = np.asarray(e.reset(seed=seed + j + n * episodes[j])[0], np.float32)
+                else:
+                    obs[j] = np.asarray(nxt, np.float32)
+    finally:
+        for e in envs:
+            e.close()
+    cat = {m: [x for g in logs for x in g[m]] for m in names}
+    extras = (
+        {"infos/qpos": np.asarray(cat["qpos"]), "infos/qvel": np.asarray(cat["qvel"])}
+        if has_state
+        else None
+    )
+    return make_dataset(
+        np.asarray(cat["obs"], np.float32),
+        np.asarray(cat["act"], np.float32),
+        np.asarray(cat["rew"], np.float32),
+        np.asarray(cat["term"]),
+        np.asarray(cat["tout"]),
+        next_observations=np.asarray(cat["next"], np.float32),
+        metadata={"env_id": env_id, "seed": seed, "steps": steps, **(metadata or {})},
+        extras=extras,
+    )
+
+
+def fit_q_pi(key: jax.Array, dataset: OfflineDataset, pi_params: Any, cfg: Any, steps: int) -> Any:
+    """An independently trained ``Q^pi``: off-policy FQE from scratch (App. 7.C.2).
+
+    A fresh Q network (``cfg.q``) and Adam (``cfg.lr``, batch ``cfg.batch_size``) are
+    trained for ``steps`` steps of eq. 7.2 with next actions sampled from ``pi`` and the
+    soft target network of :mod:`frugalrl.offline.fqe` -- the training of the drivers'
+    off-policy evaluation, but on ``dataset`` (held-out data) and not warm-started.
+
+    Args:
+      key: PRNG key (network initialisation and minibatches).
+      dataset: the data to evaluate on (held-out, e.g. from :func:`collect_batched`).
+      pi_params: parameters of the policy to evaluate (``cfg.policy``'s network).
+      cfg: the :class:`~frugalrl.offline.drivers.OfflineConfig` of the networks.
+      steps: FQE gradient steps (App. 7.C.2: 1M); chunks of ``cfg.log_every``.
+
+    Returns:
+      The Q parameters (for :func:`~frugalrl.offline.fqe.q_apply`).
+
+    Raises:
+      InputError: ``steps < 1``.
+    """
+    from frugalrl.offline.drivers import device_data, fqe_phase, step_config
+
+    if steps < 1:
+        raise InputError(f"steps: must be >= 1, got {steps}")
+    data = device_data(dataset)
+    k_init, k_train = jax.random.split(key)
+    st = new_state(q_init(k_init, dataset.obs_dim, dataset.act_dim, cfg.q), adam(cfg.lr), True)
+    static = step_config(cfg, improves=False)
+    done = 0
+    while done < steps:
+        n = min(cfg.log_every, steps - done)
+        k_train, k = jax.random.split(k_train)
+        st, _ = fqe_phase(st, data, k, pi_params, cfg=static, n=n)
+        done += n
+    return st.params
+
+
+def shared_histograms(
+    errors: dict[str, np.ndarray], bins: int = 30
+) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """Histograms of several error samples on the same bins (Fig 7.5's two panels).
+
+    Args:
+      errors: ``{name: (K_name,) errors}`` (e.g. training and independent ``Q - Q_MC``).
+      bins: number of equal-width bins spanning all samples together.
+
+    Returns:
+      ``(edges (bins + 1,), {name: counts (bins,)})``.
+
+    Raises:
+      InputError: no sample, an empty sample, a non-finite value or ``bins < 1``.
+    """
+    if bins < 1:
+        raise InputError(f"bins: must be >= 1, got {bins}")
+    arrays = {k: np.asarray(v, np.float64).ravel() for k, v in errors.items()}
+    if not arrays or any(a.size == 0 for a in arrays.values()):
+        raise InputError("errors: need at least one non-empty sample")
+    pooled = np.concatenate(list(arrays.values()))
+    if not np.all(np.isfinite(pooled)):
+        raise InputError("errors: values must be finite")
+    lo, hi = float(pooled.min()), float(pooled.max())
+    if lo == hi:
+        lo, hi = lo - 0.5, hi + 0.5
+    edges = np.linspace(lo, hi, bins + 1)
+    return edges, {k: np.histogram(a, bins=edges)[0] for k, a in arrays.items()}

@@ -412,6 +412,7 @@ class FitResult(NamedTuple):
 
 Progress = Callable[[str, int, int], None]
 Checkpoint = Callable[[int, Any], None]
+CriticCheckpoint = Callable[[int, Any, Any], None]
 
 
 def _run_phase(name, fn, carry, key, total, cfg, history, progress, *args, on_chunk=None):
@@ -437,6 +438,7 @@ def fit(
     progress: Progress | None = None,
     warm_start: FitResult | None = None,
     policy_checkpoint: Checkpoint | None = None,
+    critic_checkpoint: CriticCheckpoint | None = None,
 ) -> FitResult:
     """Train ``beta_hat``, ``Q^beta`` and the driver's policy on ``dataset`` (Alg. 3).
 
@@ -450,6 +452,12 @@ def fit(
         operators and hyperparameters). With the same ``key`` and the same BC/SARSA
         settings the result equals a fit from scratch; the history then omits the
         ``bc`` and ``q_beta`` phases.
+      policy_checkpoint: optional ``(policy steps done, policy params)`` callback after
+        each chunk of policy improvement.
+      critic_checkpoint: optional ``(policy steps done, policy params, Q params)``
+        callback at the same points, with the Q the policy is being improved against
+        there (one-step: ``Q^beta``; multi-step: the latest evaluation; iterative: the
+        co-trained Q) -- the training Q of the diagnostics of §7.6.
 
     Returns:
       The :class:`FitResult`.
@@ -488,28 +496,39 @@ def fit(
     strength = improve_strength(cfg)
     pi = new_state(jax.tree.map(jnp.array, beta.params), opt)
 
-    def chunk(offset: int, policy_of: Callable[[Any], Any]) -> Callable[[Any, int], None] | None:
-        if policy_checkpoint is None:
+    def chunk(
+        offset: int, policy_of: Callable[[Any], Any], q_of: Callable[[Any], Any] | None = None
+    ) -> Callable[[Any, int], None] | None:
+        if policy_checkpoint is None and critic_checkpoint is None:
             return None
-        return lambda carry, done: policy_checkpoint(offset + done, policy_of(carry).params)
+
+        def hook(carry: Any, done: int) -> None:
+            params = policy_of(carry).params
+            if policy_checkpoint is not None:
+                policy_checkpoint(offset + done, params)
+            if critic_checkpoint is not None and q_of is not None:
+                critic_checkpoint(offset + done, params, q_of(carry))
+
+        return hook
 
     if cfg.driver == "onestep":
         pi = _run_phase("pi", improve_phase, pi, k_pi, cfg.pi_steps, cfg, hist, progress,
                         data, q_beta, beta.params, strength,
-                        on_chunk=chunk(0, lambda c: c))  # fmt: skip
+                        on_chunk=chunk(0, lambda c: c, lambda c: q_beta))  # fmt: skip
     elif cfg.driver == "multistep":
         per = cfg.pi_steps // cfg.multi_iterations
         for i, k in enumerate(jax.random.split(k_pi, cfg.multi_iterations)):
             k1, k2 = jax.random.split(k)
+            q_now = q.params
+            hook = chunk(i * per, lambda c: c, lambda c, qp=q_now: qp)  # type: ignore[misc]
             pi = _run_phase(f"pi_{i + 1}", improve_phase, pi, k1, per, cfg, hist, progress,
-                            data, q.params, beta.params, strength,
-                            on_chunk=chunk(i * per, lambda c: c))  # fmt: skip
+                            data, q.params, beta.params, strength, on_chunk=hook)  # fmt: skip
             q = _run_phase(f"q_{i + 1}", _fqe_for(pi.params), q, k2, cfg.multi_q_steps, cfg,
                            hist, progress, data)  # fmt: skip
     else:
         pi, q = _run_phase("iterative", iterative_phase, (pi, q), k_pi, cfg.pi_steps, cfg, hist,
                            progress, data, beta.params, strength,
-                           on_chunk=chunk(0, lambda c: c[0]))  # fmt: skip
+                           on_chunk=chunk(0, lambda c: c[0], lambda c: c[1].params))  # fmt: skip
     return FitResult(beta.params, q_beta, pi.params, q.params, hist, q_beta_state)
 
 
