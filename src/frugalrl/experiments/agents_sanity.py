@@ -103,12 +103,16 @@ def make_config(scale: str) -> AgentsSanityConfig:
 
 
 def cells(config: AgentsSanityConfig) -> list[Cell]:
-    """One cell per (agent, seed)."""
+    """One cell per (agent, seed); DDQN's (the longest budget) first, so that with two
+    workers SAC and TD3 run one after the other beside it."""
+    order = sorted(TASKS, key=lambda agent: agent != "ddqn")
     return [
         Cell(
-            id=f"{agent}-{env.split('-')[0].lower()}-seed{seed}", params={"agent": agent}, seed=seed
+            id=f"{agent}-{TASKS[agent].split('-')[0].lower()}-seed{seed}",
+            params={"agent": agent},
+            seed=seed,
         )
-        for agent, env in TASKS.items()
+        for agent in order
         for seed in range(config.seeds)
     ]
 
