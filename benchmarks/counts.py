@@ -6,7 +6,10 @@ Pattern (thesis App. 3.C/3.E, SPEC §5) on a full 2^15-entry table with d_s = 24
 policy's 64 candidates at the current state. ``fast`` = :class:`KernelCounter` queries
 (factorised kernel: ``(M, T) @ (T, K)``); ``brute`` = the direct sum
 ``sum_i w_i exp(-1/2 |x - x_i|^2)`` over concatenated keys in JAX (jitted, chunked over
-queries to bound memory). Both are checked to give the same answers (allclose).
+queries to bound memory); ``keops`` = the same direct sum as a KeOps ``LazyTensor``
+reduction on the CPU, when ``pykeops`` is installed (it is not a frugalrl dependency:
+``pip install pykeops``; it compiles its kernel with the system C++ compiler on first
+use, and that first call is not timed). All are checked to give the same answers.
 
 The table is filled with random keys and weights directly (inserting 2^15 entries one by
 one would only time the insert). Last line: one JSON object.
@@ -103,10 +106,45 @@ def main() -> None:
             ts.append(time.perf_counter() - t0)
         return float(np.median(ts))
 
+    def keops_sum() -> np.ndarray | None:
+        """The direct sum as one KeOps reduction (``None`` without pykeops)."""
+        if keops_in is None:
+            return None
+        xi, yj, wj = keops_in
+        d2 = ((xi - yj) ** 2).sum(-1)
+        return np.asarray(((-0.5 * d2).exp() * wj).sum(1)).reshape(-1)
+
+    try:
+        from pykeops.numpy import LazyTensor
+
+        x = np.asarray(jnp.concatenate([counter.state_key(qs), counter.action_key(qa)], -1))
+        keys = np.asarray(jnp.concatenate([table.state_keys, table.action_keys], -1))
+        w = np.asarray(table.weights)[None, :, None]
+        keops_in = (LazyTensor(x[:, None, :]), LazyTensor(keys[None, :, :]), LazyTensor(w))
+    except ImportError:
+        keops_in = None
+
     a_fast, a_brute = np.asarray(fast(table)), np.asarray(brute(table))
     same = bool(np.allclose(a_fast, a_brute, rtol=1e-3, atol=1e-5))
     max_rel = float(np.max(np.abs(a_fast - a_brute) / np.maximum(np.abs(a_brute), 1e-6)))
     t_fast, t_brute = timed(fast), timed(brute)
+    a_keops = keops_sum()  # compiles on the first call
+    keops: dict[str, object] = {"keops": "not installed"}
+    if a_keops is not None:
+        ts = []
+        for _ in range(args.reps):
+            t0 = time.perf_counter()
+            keops_sum()
+            ts.append(time.perf_counter() - t0)
+        t_keops = float(np.median(ts))
+        keops = {
+            "keops_ms": t_keops * 1e3,
+            "speedup_vs_keops": t_keops / t_fast,
+            "brute_jax_vs_keops": t_keops / t_brute,
+            "keops_allclose": bool(np.allclose(a_keops, a_brute, rtol=1e-3, atol=1e-5)),
+        }
+        print(f"keops : {t_keops * 1e3:8.2f} ms/env-step (CPU), same answers: "
+              f"{keops['keops_allclose']}")  # fmt: skip
     n_pairs = int(qs.shape[0])
     flops_fast = (
         2.0 * args.capacity * (u * (b * (ds + da) + b * ds + k * da + b * k) + ds + k * da + k)
@@ -131,7 +169,7 @@ def main() -> None:
                 "allclose": same,
                 "max_rel_diff": max_rel,
                 "fast_gflops": flops_fast / t_fast / 1e9,
-                "keops": "not installed",
+                **keops,
             }
         )
     )
