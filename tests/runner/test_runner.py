@@ -252,3 +252,42 @@ def test_registry_lists_real_experiments_and_reports_import_errors(monkeypatch):
     rows = {r.name: r for r in reg.list_experiments()}
     assert rows["ok"].summary and rows["ok"].error is None
     assert rows["bad"].summary is None and "ModuleNotFoundError" in rows["bad"].error
+
+
+def test_workers_exit_when_the_run_is_killed(tmp_path):
+    """SIGKILL of the parent cannot stop its pool; the workers must notice and end."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    markers = tmp_path / "markers"
+    script = (
+        "from frugalrl.runner import run_experiment\n"
+        f"run_experiment('_selftest', out={str(tmp_path / 'run')!r}, workers=2, progress=False,"
+        f" overrides={{'marker_dir': {str(markers)!r}, 'sleep_s': 120.0}})\n"
+    )
+    parent = subprocess.Popen([sys.executable, "-c", script])
+    try:
+        deadline = time.monotonic() + 120
+        while len(list(markers.glob("*"))) < 2 and time.monotonic() < deadline:
+            time.sleep(0.2)
+        pids = [int(p.read_text()) for p in markers.glob("*")]
+        assert len(pids) == 2 and parent.pid not in pids
+    finally:
+        parent.send_signal(signal.SIGKILL)
+        parent.wait()
+
+    def alive(pid):
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            return False
+        return True
+
+    deadline = time.monotonic() + 30
+    while any(alive(p) for p in pids) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert not any(alive(p) for p in pids)  # well before the cells' 120 s sleep would end
+    assert not (tmp_path / "run" / "cells" / "s0-seed0" / "metrics.json").exists()

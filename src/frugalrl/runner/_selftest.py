@@ -8,6 +8,7 @@ runner's tests use to check failure handling and that reruns skip finished cells
 from __future__ import annotations
 
 import os
+import time
 import uuid
 from dataclasses import dataclass
 from pathlib import Path
@@ -33,6 +34,8 @@ class SelfTestConfig:
     """If set, cells in ``fail`` fail only while this file exists."""
     marker_dir: str = ""
     """If set, every invocation of ``run_cell`` writes one file here."""
+    sleep_s: float = 0.0
+    """Seconds every cell sleeps after writing its marker (a long-running cell)."""
 
 
 def make_config(scale: str) -> SelfTestConfig:
@@ -56,6 +59,7 @@ def run_cell(config: SelfTestConfig, cell: Cell, workdir: Path) -> Metrics:
     if config.marker_dir:
         Path(config.marker_dir).mkdir(parents=True, exist_ok=True)
         (Path(config.marker_dir) / f"{cell.id}.{uuid.uuid4().hex}").write_text(str(os.getpid()))
+    time.sleep(config.sleep_s)
     if cell.id in config.fail and (not config.fail_flag or Path(config.fail_flag).exists()):
         raise RuntimeError(f"self-test failure in {cell.id}")
     rng = np.random.default_rng(cell.seed)

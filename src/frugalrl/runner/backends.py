@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import threading
+import time
 import traceback
 from collections.abc import Callable, Sequence
 from concurrent.futures import Future, ProcessPoolExecutor, as_completed
@@ -111,6 +113,23 @@ def run_cells(
     _run_processes(module, config, cells, workdirs, on_done, max(n, 1))
 
 
+def _exit_with_parent(parent: int, poll_s: float = 1.0) -> None:
+    """Worker initialiser: end this worker soon after the process that started it is gone.
+
+    A ``frugalrl run`` killed by SIGTERM or SIGKILL cannot stop its pool itself; without
+    this its workers would go on computing cells that nobody collects (finished cells are
+    on disk already, and a rerun resumes).
+    """
+
+    def watch() -> None:
+        while True:
+            time.sleep(poll_s)
+            if os.getppid() != parent:
+                os._exit(1)
+
+    threading.Thread(target=watch, name="exit-with-parent", daemon=True).start()
+
+
 def _run_processes(
     module: str,
     config: Any,
@@ -121,7 +140,12 @@ def _run_processes(
 ) -> None:
     # JAX is not fork-safe: always spawn fresh interpreters.
     ctx = multiprocessing.get_context("spawn")
-    pool = ProcessPoolExecutor(max_workers=min(workers, len(cells)), mp_context=ctx)
+    pool = ProcessPoolExecutor(
+        max_workers=min(workers, len(cells)),
+        mp_context=ctx,
+        initializer=_exit_with_parent,
+        initargs=(os.getpid(),),
+    )
     try:
         futures: dict[Future[CellOutcome], Cell] = {
             pool.submit(execute_cell, module, config, cell, str(wd)): cell
