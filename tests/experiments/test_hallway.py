@@ -5,8 +5,10 @@ from __future__ import annotations
 from dataclasses import replace
 
 import numpy as np
+import pytest
 
 from frugalrl.agents import SACConfig
+from frugalrl.core.errors import InputError
 from frugalrl.experiments import hallway as hw
 from frugalrl.explore import DEEPConfig
 from frugalrl.runner.registry import get_experiment
@@ -24,6 +26,7 @@ TINY = replace(
     counter_capacity=64,
     buffer_size=1000,
     tasks=("small-near-goal",),
+    small_goal=hw.TaskSettings(),
 )
 
 
@@ -78,3 +81,48 @@ def test_claims_from_hand_made_metrics():
     a, b = hw.claims(cfg, bad)
     assert not a.reproduced and not b.reproduced
     assert np.isclose(a.evidence["deep_frac_at_goal"], 0.0)
+
+
+def test_small_goal_settings_reach_cells_env_and_claims(tmp_path, monkeypatch):
+    quick = hw.make_config("quick")
+    assert hw.task_config(quick, "far-goal-with-distractor") == quick  # distractor: shared
+    small = hw.task_config(quick, "small-near-goal")
+    assert (small.length, small.episode_steps, small.episodes, small.seeds) == (2.4, 200, 8, 8)
+    paper = hw.make_config("paper")
+    assert hw.task_config(paper, "small-near-goal") == paper  # paper: nothing differs
+
+    cfg = replace(
+        TINY,
+        tasks=hw.TASKS,
+        small_goal=hw.TaskSettings(length=1.5, episode_steps=5, episodes=1, seeds=3),
+    )
+    ids = [c.id for c in hw.cells(cfg)]
+    assert sum(i.startswith("small-near-goal") for i in ids) == 2 * 3
+    assert sum(i.startswith("far-goal") for i in ids) == 2 * 1
+    made = []
+    make_env = hw.make_env
+
+    def recording(config, task):
+        env = make_env(config, task)
+        made.append((task, env.unwrapped.length, env.env._max_episode_steps))
+        return env
+
+    monkeypatch.setattr(hw, "make_env", recording)
+    cell = next(
+        c for c in hw.cells(cfg) if c.params == {"task": "small-near-goal", "method": "sac"}
+    )
+    m = hw.run_cell(cfg, cell, tmp_path)
+    assert made and all(x == ("small-near-goal", 1.5, 5) for x in made)
+    assert len(m["train_return"]) == 1 and list(m["eval_episode"]) == [1.0]
+    assert 1 <= m["first_goal_episode"] <= 2  # never found counts as episodes + 1 = 2
+    ev = hw.claims(replace(cfg, tasks=("small-near-goal",)), {cell.id: m})[0].evidence
+    assert ev["never_found_counts_as"] == 2.0 and ev["length"] == 1.5
+
+
+def test_task_settings_reject_bad_values():
+    with pytest.raises(InputError, match="^episodes:"):
+        hw.TaskSettings(episodes=0)
+    with pytest.raises(InputError, match="^length:"):
+        hw.TaskSettings(length=0.5)
+    with pytest.raises(InputError, match="^task:"):
+        hw.task_config(TINY, "nope")

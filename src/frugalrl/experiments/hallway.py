@@ -19,12 +19,16 @@ Observations are rescaled from the hallway's bounds to ``[-1, 1]^2`` for every l
 (the authors normalised the exploration Q's inputs by the task's bounds); the kernel
 counter uses those bounds, the authors' hallway bandwidth (0.02 of the range) and merge
 threshold 0.9 (SPEC §5).
+
+The small-near-goal task may run with its own hallway length, episode length, frame skip,
+episode count and seed count (:class:`TaskSettings`, ``HallwayConfig.small_goal``); the
+paper config shares every setting between the tasks, as the authors did.
 """
 
 from __future__ import annotations
 
 import functools
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -34,11 +38,41 @@ import numpy as np
 from gymnasium.wrappers import RescaleObservation, TimeLimit
 
 from frugalrl.agents import SACConfig, get_agent
-from frugalrl.envs.hallway import TASKS, HallwayEnv
+from frugalrl.core.errors import InputError
+from frugalrl.envs.hallway import TASKS, HallwayEnv, task_goals
 from frugalrl.explore import DEEPConfig, KernelCounter, deep, evaluate, plain, run_online
 from frugalrl.runner.experiment import Cell, Claim, Experiment, Metrics
 
 METHODS = ("sac", "deep")
+
+
+@dataclass(frozen=True)
+class TaskSettings:
+    """Per-task replacements of :class:`HallwayConfig`'s shared settings (``None``: shared)."""
+
+    length: float | None = None
+    """Hallway length ``L``."""
+    episode_steps: int | None = None
+    """Steps per episode."""
+    frame_skip: int | None = None
+    """Physics steps per env step."""
+    episodes: int | None = None
+    """Training episodes."""
+    seeds: int | None = None
+    """Seeds per method (``frugalrl run --seeds`` sets the shared value only)."""
+
+    def __post_init__(self) -> None:
+        for name in ("episode_steps", "frame_skip", "episodes", "seeds"):
+            v = getattr(self, name)
+            if v is not None and (not isinstance(v, int) or isinstance(v, bool) or v < 1):
+                raise InputError(f"{name}: must be None or a positive integer, got {v!r}")
+        if self.length is not None and not (np.isfinite(self.length) and self.length > 0.6):
+            raise InputError(f"length: must be None or > 0.6, got {self.length!r}")
+
+    def changes(self) -> dict[str, Any]:
+        """The settings this replaces: ``{field: value}`` for every field that is not ``None``."""
+        names = ("length", "episode_steps", "frame_skip", "episodes", "seeds")
+        return {n: getattr(self, n) for n in names if getattr(self, n) is not None}
 
 
 @dataclass(frozen=True)
@@ -76,6 +110,22 @@ class HallwayConfig:
     """A step reward at least this large means the 1.0-scale goal was reached."""
     buffer_size: int = 1_000_000
     """Replay capacity."""
+    small_goal: TaskSettings = field(default_factory=TaskSettings)
+    """Settings of the ``small-near-goal`` task that differ from the shared ones (paper:
+    none)."""
+
+
+def task_config(config: HallwayConfig, task: str) -> HallwayConfig:
+    """The settings ``task`` runs with: ``config`` with the task's own replacements.
+
+    Raises:
+      InputError: unknown task.
+    """
+    if task not in TASKS:
+        raise InputError(f"task: unknown hallway task {task!r}; choose from {list(TASKS)}")
+    if task == "small-near-goal":
+        return replace(config, **config.small_goal.changes())
+    return config
 
 
 def make_config(scale: str) -> HallwayConfig:
@@ -87,7 +137,11 @@ def make_config(scale: str) -> HallwayConfig:
     update per step the task SAC has not yet learned from the few far-goal transitions
     DEEP collects) and a 2x64 exploration Q
     (1 update per step, batch 64, 16 update / 32 behaviour candidates, c = 1); a 4096-entry
-    count table; evaluation every 4 episodes.
+    count table; evaluation every 4 episodes. The small-near-goal task runs in a 2.4-long
+    hallway with 200-step episodes, 8 episodes and 8 seeds: in the 1.2-long one its goal
+    is 0.12 from the start and which method hits it first is luck. At 2.4 the goal (0.24
+    away) is about 0.7 of a tanh-Gaussian random walk's spread over an episode and the
+    hallway 0.3 of the farthest an episode can travel (thesis: about 1.0 and 0.2).
     """
     if scale == "paper":
         return HallwayConfig()
@@ -119,6 +173,7 @@ def make_config(scale: str) -> HallwayConfig:
         ),
         counter_capacity=4096,
         buffer_size=100_000,
+        small_goal=TaskSettings(length=2.4, episode_steps=200, episodes=8, seeds=8),
     )
 
 
@@ -201,12 +256,12 @@ def _method(
 
 
 def cells(config: HallwayConfig) -> list[Cell]:
-    """One cell per (task, method, seed)."""
+    """One cell per (task, method, seed) (each task with its own seed count)."""
     return [
         Cell(f"{t}-{m}-seed{s}", {"task": t, "method": m}, s)
         for t in config.tasks
         for m in METHODS
-        for s in range(config.seeds)
+        for s in range(task_config(config, t).seeds)
     ]
 
 
@@ -218,6 +273,7 @@ def _first_hit(max_reward: np.ndarray, threshold: float) -> int:
 def run_cell(config: HallwayConfig, cell: Cell, workdir: Path) -> Metrics:
     """Train one method on one task; per-episode records and the final evaluation."""
     task, name = str(cell.params["task"]), str(cell.params["method"])
+    config = task_config(config, task)
     env, eval_env = make_env(config, task), make_env(config, task)
     method = make_method(config, name)
     res = run_online(
@@ -275,6 +331,7 @@ def claims(config: HallwayConfig, metrics: dict[str, Metrics]) -> list[Claim]:
     """Fig 3.4 (a) and (b) from fractions / means over seeds."""
     out = []
     if "far-goal-with-distractor" in config.tasks:
+        tc = task_config(config, "far-goal-with-distractor")
         sac = _runs(metrics, "far-goal-with-distractor", "sac")
         dp = _runs(metrics, "far-goal-with-distractor", "deep")
         ev = {
@@ -282,11 +339,11 @@ def claims(config: HallwayConfig, metrics: dict[str, Metrics]) -> list[Claim]:
             "sac_frac_at_goal": _mean(sac, "final_reaches_goal"),
             "deep_frac_at_goal": _mean(dp, "final_reaches_goal"),
             "deep_frac_at_distractor": _mean(dp, "final_at_distractor"),
-            "sac_frac_goal_hit_in_training": _found(sac, config.episodes),
-            "deep_frac_goal_hit_in_training": _found(dp, config.episodes),
+            "sac_frac_goal_hit_in_training": _found(sac, tc.episodes),
+            "deep_frac_goal_hit_in_training": _found(dp, tc.episodes),
             "sac_max_x": _mean(sac, "max_x_reached"),
             "deep_max_x": _mean(dp, "max_x_reached"),
-            "goal_x": config.length / 2 - 0.2,
+            "goal_x": tc.length / 2 - 0.2,
         }
         ok = (
             ev["sac_frac_at_distractor"] >= 0.5
@@ -304,14 +361,18 @@ def claims(config: HallwayConfig, metrics: dict[str, Metrics]) -> list[Claim]:
             )
         )
     if "small-near-goal" in config.tasks:
+        tc = task_config(config, "small-near-goal")
         sac = _runs(metrics, "small-near-goal", "sac")
         dp = _runs(metrics, "small-near-goal", "deep")
         ev = {
             "sac_mean_first_hit_episode": _mean(sac, "first_goal_episode"),
             "deep_mean_first_hit_episode": _mean(dp, "first_goal_episode"),
-            "sac_frac_found": _found(sac, config.episodes),
-            "deep_frac_found": _found(dp, config.episodes),
-            "never_found_counts_as": float(config.episodes + 1),
+            "sac_frac_found": _found(sac, tc.episodes),
+            "deep_frac_found": _found(dp, tc.episodes),
+            "never_found_counts_as": float(tc.episodes + 1),
+            "seeds": float(len(sac)),
+            "length": tc.length,
+            "goal_distance_from_start": 0.1 * tc.length,
         }
         ok = (
             ev["sac_mean_first_hit_episode"] < ev["deep_mean_first_hit_episode"]
@@ -355,7 +416,8 @@ def plots(config: HallwayConfig, metrics: dict[str, Metrics], outdir: Path) -> l
         top.set_title(task)
         top.set_xlabel("episode")
         top.set_ylabel("evaluation return")
-        bottom.axhline(config.length / 2 - 0.2, color="gray", ls="--", lw=0.8)
+        goal_x = task_goals(task, task_config(config, task).length)[0].x
+        bottom.axhline(goal_x, color="gray", ls="--", lw=0.8)
         bottom.set_xlabel("episode")
         bottom.set_ylabel("farthest x (training episode)")
         top.legend()
