@@ -23,6 +23,7 @@ from frugalrl.experiments.dyne_state_value import (
     cells,
     claims,
     collect_states,
+    final_distance,
     knn_value_variance,
     linear_r2,
     make_config,
@@ -111,6 +112,16 @@ def test_neighbours_exclude_the_point_even_with_duplicates():
     assert set(idx[0]) == {1, 2} and set(idx[3]) <= {0, 1, 2}
 
 
+def test_final_distance_of_the_policy_rollouts():
+    obs = np.zeros((6, 10))
+    obs[:, 8:10] = [[3, 4], [0, 1], [6, 8], [1, 0], [0, 2], [9, 9]]
+    data = {"obs": obs, "t": np.array([0, 1, 2, 0, 1, 2]), "policy": np.array([1, 1, 1, 1, 1, 0])}
+    assert final_distance(data) == pytest.approx(10.0)  # last policy states only: (6, 8)
+    data["t"] = np.array([0, 1, 0, 1, 2, 3])  # episodes of 2 and 4 states
+    assert final_distance(data) == pytest.approx(1.0)  # (0, 1); (9, 9) is a random one
+    assert np.isnan(final_distance(data | {"policy": np.zeros(6)}))
+
+
 def test_active_dims_and_linear_r2():
     z = np.stack([np.linspace(-2, 2, 50), 1e-3 * np.arange(50), np.cos(np.arange(50))], 1)
     np.testing.assert_array_equal(active_dims(z, 0.01), [0, 2])
@@ -128,6 +139,9 @@ def _metrics(dyne, state, pixels, pixel_dyne=None, available=1.0):
         "pixels_available": available,
         "value_critic_mc_spearman": 0.9,
         "td3_final_eval_return": -10.0,
+        "dyne_target_r2": 0.1,
+        "knn_var_ratio_dyne_with_target": 0.05,
+        "policy_final_distance": 0.2,
     }
     if pixel_dyne is not None:
         m["knn_var_ratio_pixel_dyne"] = pixel_dyne
@@ -138,6 +152,11 @@ def test_claims_follow_the_numbers():
     (good,) = claims(TINY, {"a": _metrics(0.1, 0.2, 0.5), "b": _metrics(0.15, 0.3, 0.4)})
     assert good.reproduced and good.evidence["knn_var_ratio_dyne"] == pytest.approx(0.125)
     assert good.evidence["seeds_lowest"] == 2 and good.evidence["chance_ratio"] == 0.8
+    # the diagnostics that explain a verdict travel with it
+    assert good.evidence["dyne_target_r2"] == pytest.approx(0.1)
+    assert good.evidence["knn_var_ratio_dyne_with_target"] == pytest.approx(0.05)
+    assert good.evidence["policy_final_distance"] == pytest.approx(0.2)
+    assert "stand-in" in good.statement and "Fig 5.4a" in good.statement
     (beaten,) = claims(TINY, {"a": _metrics(0.25, 0.2, 0.5)})
     assert not beaten.reproduced and beaten.evidence["seeds_lowest"] == 0
     (tie,) = claims(TINY, {"a": _metrics(0.2, 0.2, 0.5)})
@@ -148,6 +167,7 @@ def test_claims_follow_the_numbers():
     with_pix = replace(TINY, pixel_dyne=True)
     state_claim, pixel_claim = claims(with_pix, {"a": _metrics(0.3, 0.2, 0.5, pixel_dyne=0.1)})
     assert pixel_claim.id == "pixel-dyne-smoothest-value" and pixel_claim.reproduced
+    assert "knn_var_ratio_dyne_with_target" not in pixel_claim.evidence
     assert not state_claim.reproduced
 
 
@@ -207,6 +227,8 @@ def test_tiny_cell_in_a_fresh_interpreter(tmp_path):
         assert m[f"knn_var_ratio_other_value_{name}"] >= 0.0
     assert 1 <= m["dims_dyne"] <= 4 and m["dims_state"] == 10
     assert -1.0 <= m["value_critic_mc_spearman"] <= 1.0
+    assert 0.0 <= m["knn_var_ratio_dyne_with_target"] < 2.0
+    assert m["policy_final_distance"] > 0.0
     assert m["claims"][0][0] == "state-dyne-smoothest-value"
     assert [c[0] for c in m["claims"]][1:] == ["pixel-dyne-smoothest-value"]
     if m["pixels_available"] == 0.0:

@@ -38,7 +38,10 @@ Per seed (one cell):
    ``(knn - 1) / knn`` for random neighbours. The ratio without standardisation is
    reported too (``knn_var_ratio_unscaled_*``), and, as a diagnostic, how much of the
    target position and of ``tip - target`` a linear map recovers from the low-d DynE
-   embedding (``dyne_target_r2``, ``dyne_tip_to_target_r2``).
+   embedding (``dyne_target_r2``, ``dyne_tip_to_target_r2``; ``pixel_dyne_target_r2``),
+   the ratio of that embedding with the target position appended
+   (``knn_var_ratio_dyne_with_target``: a control for what the embedding lacks) and how
+   far the policy's rollouts end from the target (``policy_final_distance``).
 
 Claims (means over seeds): ``state-dyne-smoothest-value`` — the low-d DynE state
 embedding's ratio is lower than both the low-d state's and the pixels'; and, where
@@ -47,7 +50,10 @@ embedding. Without rendering the pixel representations are skipped (``pixels_ava
 = 0`` in the evidence) and the claims, which need them, are NOT REPRODUCED. Plot:
 ``dyne_state_value_tsne.png``, t-SNE of each representation coloured by value (Fig 5.4).
 
-Departures: the low-d DynE model is trained on the task's 10-D observation (which includes
+Departures: Fig 5.4 shows the DynE embedding of state images (Fig 5.4a), the low-d states
+and pixels; a DynE embedding of low-d states is not in it, so the quick claim
+``state-dyne-smoothest-value`` is a stand-in for the thesis's ``pixel-dyne-smoothest-value``.
+The low-d DynE model is trained on the task's 10-D observation (which includes
 the target), not on "all the joint angles and velocities" (App. 5.B), so that it could
 carry what the value depends on; its predictor's target ``s_{t+k} - s_t`` does not depend
 on the target position, though, so nothing in the objective asks it to keep it. The quick
@@ -457,6 +463,16 @@ def linear_r2(x: np.ndarray, y: np.ndarray) -> float:
     return float(1.0 - resid / total) if total > 0 else float("nan")
 
 
+def final_distance(data: dict[str, np.ndarray]) -> float:
+    """Mean ``||tip - target||`` in the last state of the policy's rollouts (``nan`` without
+    any): how far the trained policy is from reaching (a near-optimal one ends near 0)."""
+    t = np.asarray(data["t"])
+    last = (np.asarray(data["policy"]) == 1) & np.append(t[1:] == 0, True)
+    if not last.any():
+        return float("nan")
+    return float(np.linalg.norm(data["obs"][last, 8:10], axis=1).mean())
+
+
 def run_cell(config: DynEStateValueConfig, cell: Cell, workdir: Path) -> Metrics:
     """Train TD3, collect states, embed them every way, measure each one's value smoothness."""
     seed = cell.seed
@@ -488,6 +504,10 @@ def run_cell(config: DynEStateValueConfig, cell: Cell, workdir: Path) -> Metrics
         "dyne_active_dims": float(len(keep)),
         "dyne_target_r2": linear_r2(z_dyne[:, keep], data["target"]),
         "dyne_tip_to_target_r2": linear_r2(z_dyne[:, keep], obs[:, 8:10]),
+        "knn_var_ratio_dyne_with_target": knn_value_variance(
+            np.concatenate([z_dyne[:, keep], data["target"]], axis=1), values, config.knn
+        ),
+        "policy_final_distance": final_distance(data),
         "pixels_available": float(pixels),
         "pixels_error": pixels_error,
     }
@@ -500,6 +520,7 @@ def run_cell(config: DynEStateValueConfig, cell: Cell, workdir: Path) -> Metrics
             reps["pixel_dyne"] = z_pix[:, keep_pix]
             metrics["pixel_dyne_loss_final"] = pix_loss
             metrics["pixel_dyne_active_dims"] = float(len(keep_pix))
+            metrics["pixel_dyne_target_r2"] = linear_r2(z_pix[:, keep_pix], data["target"])
     rng = np.random.default_rng(seed + 99)
     sub = np.sort(rng.permutation(len(obs))[: config.tsne_points])
     metrics["tsne_value"] = values[sub]
@@ -560,8 +581,13 @@ def _smoothest_claim(
         "pixels_available": pixels,
         "value_critic_mc_spearman": _mean(metrics, "value_critic_mc_spearman"),
         "td3_final_eval_return": _mean(metrics, "td3_final_eval_return"),
+        "policy_final_distance": _mean(metrics, "policy_final_distance"),
+        f"{rep}_target_r2": _mean(metrics, f"{rep}_target_r2"),
         "cells": float(len(done)),
-    }  # fmt: skip
+    } | ({
+        "knn_var_ratio_dyne_with_target": _mean(metrics, "knn_var_ratio_dyne_with_target"),
+        "dyne_tip_to_target_r2": _mean(metrics, "dyne_tip_to_target_r2"),
+    } if rep == "dyne" else {})  # fmt: skip
     return Claim(
         id=claim_id,
         statement=(
@@ -580,7 +606,8 @@ def claims(config: DynEStateValueConfig, metrics: dict[str, Metrics]) -> list[Cl
     out = [
         _smoothest_claim(
             config, metrics, "dyne", "state-dyne-smoothest-value",
-            "The DynE state embedding (trained on low-d states)",
+            "The DynE state embedding trained on low-d states (a stand-in: Fig 5.4a shows "
+            "the DynE embedding of state images)",
         )
     ]  # fmt: skip
     if config.pixel_dyne:
