@@ -16,7 +16,13 @@ Each gradient step is the TD3 step (Fujimoto et al. 2018; official ``TD3.py``): 
 critics every step; every ``policy_delay`` steps the actor on eq. 5.6 and Polyak updates
 of all targets. Exploration: ``clip(π(s) + N(0, σ²), -1, 1)`` once per plan; the first
 ``warmup_steps`` environment steps use uniform random embedded actions (random DynE
-plans). Hyperparameters are a :class:`~frugalrl.agents.td3.TD3Config`;
+plans). Both noise scales are in ``u`` units: exploration ``σ`` is the authors'
+``expl_noise · max_embedding`` in z units; the target smoothing ``target_noise`` (clip
+``target_noise_clip``) is TD3's value in ``u`` units, where the authors' code uses
+``policy_noise · max_embedding / k`` clipped at ``noise_clip`` in z units (``0.2 / k``
+and ``0.5 / max_embedding`` in ``u`` units); the two gave the same quick-scale learning
+curves within seed noise (docs/experiments.md, ``dyne-td3``). Hyperparameters are a
+:class:`~frugalrl.agents.td3.TD3Config`;
 ``DYNE_TD3_PRESETS["paper"]`` is the TD3 code's defaults that App. 5.B uses (400-300
 actor and critics, Adam 1e-3, batch 100, 10k random steps).
 """

@@ -34,8 +34,15 @@ The decoder's action-norm weight follows the authors' code rather than the liter
 a batch of 128 plans while the reconstruction term is averaged over batch and
 dimensions, i.e. λ = 1e-4 · 128 · z_a in frugalrl's per-plan units (0.0256 on the
 Reacher family). With the literal 1e-4 the decoded plans of every z keep about
-random-action norm, and the Reacher tasks' action penalty then costs DynE-TD3 about 55
-reward per episode whatever it does (``norm_weight`` sets it).
+random-action norm (``||a||^2`` about 0.7 per step, so ReacherVertical's action penalty
+alone costs about 70 per 100-step episode whatever DynE-TD3 does; ``norm_weight`` sets
+it).
+
+At quick scale both claims fail from a budget effect (docs/experiments.md): right after
+the random steps the actor drives ``π(s)`` to the corners of the embedded box, beyond
+the embedding's data, where decoded plans are large and the action penalty dominates;
+the policy recovers by about 2.4k steps and from there does as well as TD3 or better,
+but the area under a 2k-step curve is decided by that transient.
 
 Departures: App. 5.B uses k = 8 for Thrower (the Pusher embedding is then trained with
 k = 8 too: ``k_overrides``). The text does not give Fig 5.5's training length; paper
