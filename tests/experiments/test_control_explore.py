@@ -18,6 +18,7 @@ TINY_DEEP = dict(ce.QUICK_DEEP, hidden=(16,), batch_size=16, warmup_steps=16)
 def _tiny(**kw):
     base = replace(
         ce.make_config("quick"),
+        seeds=1,
         tasks=("walker-walk", "walker-walk_explore"),
         methods=("sac", "sac_deep"),
         episodes=2,
@@ -42,11 +43,30 @@ def test_configs_and_registration():
     assert sc.actor_hidden == (1024, 1024) and sc.batch_size == 1024 and sc.init_temperature == 0.1
     assert ("sac_2q" in paper.methods) == ce.sac2q_available()
     quick = ce.make_config("quick")
-    assert set(quick.tasks) == {"ball_in_cup-catch", "ball_in_cup-catch_explore"}
+    assert set(quick.tasks) == {"walker-walk", "walker-walk_explore"}
+    assert quick.seeds == 2 and quick.methods == ce.BASE_METHODS
+    # the table holds every quick step, so no visit is ever evicted
+    assert quick.count_capacity >= quick.episodes * quick.episode_steps
     with pytest.raises(InputError, match="^tasks:"):
         replace(quick, tasks=("cheetah-run",))
     with pytest.raises(InputError, match="^episode_steps:"):
         replace(quick, episode_steps=2000)
+
+
+def test_quick_tasks_give_a_signal():
+    """Each quick task pays a nonzero reward at every one of a few random-action steps,
+    so the quick run can decide the claims (a sparse task gives exactly 0 nearly always)."""
+    quick = ce.make_config("quick")
+    for task in quick.tasks:
+        env = ce.make_task_env(task, quick.episode_steps)
+        rng = np.random.default_rng(0)
+        env.reset(seed=0)
+        rewards = [
+            env.step(rng.uniform(-1, 1, env.action_space.shape).astype(np.float32))[1]
+            for _ in range(10)
+        ]
+        env.close()
+        assert min(rewards) > 0.0, task
 
 
 def test_tiny_run_claims_and_plots(tmp_path):

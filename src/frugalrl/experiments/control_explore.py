@@ -29,10 +29,17 @@ with ``tasks_tested = 0`` and says why.
 
 Scales. ``paper``: the 4 originals and 4 explore variants, 8 seeds (Fig 3.5), 100
 episodes of 1000 steps, SAC's ``deep-paper`` preset (SPEC §5 "DEEP task SAC") and
-DEEP's ``paper`` preset, table of 2^15 entries. ``quick`` (about 100 s on two cores):
-``ball_in_cup-catch`` and its explore variant only, SAC / SAC + BBE / SAC + DEEP (no SAC
-2Q), one seed, 6 episodes of 200 steps, 2x64 networks; it can only test the first two
-claims, on that one pair of tasks, and one seed decides nothing statistically.
+DEEP's ``paper`` preset, table of 2^15 entries. ``quick`` (about 35 s on two cores):
+``walker-walk`` and its explore variant only, SAC / SAC + BBE / SAC + DEEP (no SAC 2Q),
+two seeds, 8 episodes of 100 steps, 2x64 networks, table of 1024 entries. The walker is
+the one domain whose reward is never exactly 0 (its ``stand`` term is dense on both
+variants), so both claims are decided there. On the sparse tasks a barely trained policy
+scores exactly 0 in most episodes (uniform random actions, 8 episodes of 200 steps: a
+nonzero return in 1 on ball_in_cup-catch, 2 on reacher-hard, none on finger-turn_hard
+and on the three sparse explore variants), so a quick run on them decides nothing (a
+ball_in_cup quick run gave 0 everywhere). The quick scale thus tests the first
+two claims on that one pair of tasks, after 800 steps, where neither agent has learned
+yet: its verdicts compare barely trained policies over two seeds, not the thesis's result.
 """
 
 from __future__ import annotations
@@ -154,20 +161,21 @@ QUICK_DEEP = {
 
 
 def make_config(scale: str) -> ControlExploreConfig:
-    """Paper: 8 tasks x 8 seeds, 100 x 1000 steps, the authors' SAC; quick: one task pair."""
+    """Paper: 8 tasks x 8 seeds, 100 x 1000 steps, the authors' SAC; quick: the walker pair
+    (dense reward, so the claims are decided), 2 seeds, 8 x 100 steps, small networks."""
     if scale == "paper":
         return ControlExploreConfig()
     return ControlExploreConfig(
-        seeds=1,
-        tasks=("ball_in_cup-catch", "ball_in_cup-catch_explore"),
+        seeds=2,
+        tasks=("walker-walk", "walker-walk_explore"),
         methods=BASE_METHODS,  # SAC 2Q does not fit the quick budget; paper runs it
-        episodes=6,
-        episode_steps=200,
+        episodes=8,
+        episode_steps=100,
         eval_every=2,
         final_eval_episodes=5,
         sac_overrides=dict(QUICK_SAC),
         deep_overrides=dict(QUICK_DEEP),
-        count_capacity=2048,  # more than the 1200 quick steps: never evicts
+        count_capacity=1024,  # more than the 800 quick steps: never evicts
         buffer_size=100_000,
     )
 
