@@ -39,7 +39,6 @@ from typing import Any
 
 import jax
 import numpy as np
-import optax
 from gymnasium.wrappers import TimeLimit
 
 import frugalrl.dyne.pixels  # noqa: F401  (sets MUJOCO_GL=egl before mujoco is imported)
@@ -50,7 +49,7 @@ from frugalrl.dyne import (
     train_decoder,
     train_dyne,
 )
-from frugalrl.dyne.model import _whiten_dataset, _whitened, dyne_loss, init_dyne_params
+from frugalrl.dyne.model import _train_scan, _whiten_dataset, _whitened, init_dyne_params
 from frugalrl.dyne.pixel_model import PIXEL_PRESETS, train_pixel_model
 from frugalrl.dyne.pixels import PixelStack, PixelWindowDataset, collect_pixel_windows
 from frugalrl.envs.pointmass import PointMassEnv
@@ -75,34 +74,14 @@ def median_time(fn: Callable[[], Any], repeats: int) -> float:
 def lowd_samples_per_s(data: Any, steps: int, repeats: int) -> float:
     """Training samples/s of the low-d DynE model (2x400 SELU, batch 128).
 
-    The same update as :func:`frugalrl.dyne.train_dyne` (its loss, Adam, uniform
-    minibatches, one ``lax.scan``), compiled once and then timed: ``train_dyne`` itself
-    compiles inside every call.
+    :func:`frugalrl.dyne.train_dyne`'s own jitted scan (its loss, Adam, uniform
+    minibatches), compiled once and then timed without the host-side whitening.
     """
     cfg = DynEConfig(steps=steps)
-    stats = _whiten_dataset(data)
-    batch_all = _whitened(stats, data)
+    batch_all = _whitened(_whiten_dataset(data), data)
     params = init_dyne_params(jax.random.key(0), data.state_dim, data.action_dim, data.k, cfg)
-    opt = optax.adam(cfg.learning_rate)
-    n = len(data)
-
-    @jax.jit
-    def run(params: Any, key: jax.Array) -> Any:
-        def step(carry: Any, key: jax.Array) -> tuple[Any, jax.Array]:
-            params, opt_state = carry
-            k_idx, k_noise = jax.random.split(key)
-            idx = jax.random.randint(k_idx, (cfg.batch_size,), 0, n)
-            batch = tuple(x[idx] for x in batch_all)
-            (loss, _), grads = jax.value_and_grad(dyne_loss, has_aux=True)(
-                params, batch, k_noise, cfg
-            )
-            updates, opt_state = opt.update(grads, opt_state, params)
-            return (optax.apply_updates(params, updates), opt_state), loss
-
-        return jax.lax.scan(step, (params, opt.init(params)), jax.random.split(key, steps))
-
-    jax.block_until_ready(run(params, jax.random.key(1)))  # compile
-    elapsed = median_time(lambda: run(params, jax.random.key(2)), repeats)
+    jax.block_until_ready(_train_scan(params, batch_all, jax.random.key(1), cfg))  # compile
+    elapsed = median_time(lambda: _train_scan(params, batch_all, jax.random.key(2), cfg), repeats)
     return cfg.batch_size * steps / elapsed
 
 

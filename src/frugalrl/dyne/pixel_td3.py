@@ -31,13 +31,12 @@ import gymnasium
 import jax
 import jax.numpy as jnp
 import numpy as np
-import optax
 from flax import struct
 from gymnasium import spaces
 
-from frugalrl.agents._common import Info, copy_tree, make_update_fns
+from frugalrl.agents._common import Info, make_update_fns
 from frugalrl.agents.td3.config import TD3Config
-from frugalrl.agents.td3.learner import delayed_actor_update, optimizers
+from frugalrl.agents.td3.learner import fresh_learned_fields, td3_gradient_step
 from frugalrl.agents.td3.losses import clipped_double_q_target, smoothed_target_action
 from frugalrl.core.errors import InputError
 from frugalrl.core.networks import mlp_apply, mlp_init
@@ -205,15 +204,8 @@ def _init(
     critic = jax.vmap(
         lambda k: _net_init(k, obs_shape, encoder, (f + action_dim, *config.critic_hidden, 1))
     )(jax.random.split(k_critic, 2))
-    actor_opt, critic_opt = optimizers(config)
     return PixelTD3State(
-        actor=actor,
-        target_actor=copy_tree(actor),
-        critic=critic,
-        target_critic=copy_tree(critic),
-        actor_opt_state=actor_opt.init(actor),
-        critic_opt_state=critic_opt.init(critic),
-        step=jnp.zeros((), jnp.int32),
+        **fresh_learned_fields(actor, critic, config),
         config=config,
         encoder=encoder,
         obs_shape=obs_shape,
@@ -228,23 +220,8 @@ def pixel_update_step(
 
     ``jax.random.normal(key, (B, |A|))`` is the target smoothing noise.
     """
-    config = state.config
-    actor_opt, critic_opt = optimizers(config)
-    noise = jax.random.normal(key, (*jnp.shape(batch.reward), state.action_dim), jnp.float32)
-    grads, info = jax.grad(pixel_critic_loss, has_aux=True)(
-        state.critic, state.target_critic, state.target_actor, batch, noise, config
-    )
-    updates, critic_opt_state = critic_opt.update(grads, state.critic_opt_state, state.critic)
-    critic = optax.apply_updates(state.critic, updates)
-    step = state.step + 1
-
-    def actor_grads(actor: Any) -> Any:
-        return jax.grad(pixel_actor_loss, has_aux=True)(actor, critic, batch.obs, config)
-
-    new_state, a_loss, do_actor = delayed_actor_update(
-        state, critic, critic_opt_state, step, actor_grads, actor_opt, config
-    )
-    return new_state, {**info, "actor_loss": a_loss, "actor_updated": do_actor.astype(jnp.float32)}
+    noise_shape = (*jnp.shape(batch.reward), state.action_dim)
+    return td3_gradient_step(state, batch, key, noise_shape, pixel_critic_loss, pixel_actor_loss)
 
 
 pixel_update, pixel_update_many = make_update_fns(pixel_update_step)

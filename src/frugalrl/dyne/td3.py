@@ -37,12 +37,11 @@ import gymnasium
 import jax
 import jax.numpy as jnp
 import numpy as np
-import optax
 from flax import struct
 
-from frugalrl.agents._common import Info, check_config, copy_tree, init_ensemble
+from frugalrl.agents._common import Info, check_config, init_ensemble
 from frugalrl.agents.td3.config import TD3_PRESETS, TD3Config
-from frugalrl.agents.td3.learner import delayed_actor_update, optimizers
+from frugalrl.agents.td3.learner import fresh_learned_fields, td3_gradient_step
 from frugalrl.agents.td3.losses import policy
 from frugalrl.core.errors import InputError
 from frugalrl.core.networks import MLPParams, mlp_apply, mlp_init
@@ -125,15 +124,8 @@ def _init(key: jax.Array, obs_dim: int, embed_dim: int, k: int, config: TD3Confi
     actor_key, critic_key = jax.random.split(key)
     actor = mlp_init(actor_key, (obs_dim, *config.actor_hidden, embed_dim))
     critic = init_ensemble(critic_key, (obs_dim + embed_dim + k, *config.critic_hidden, 1), 2)
-    actor_opt, critic_opt = optimizers(config)
     return DynETD3State(
-        actor=actor,
-        target_actor=copy_tree(actor),
-        critic=critic,
-        target_critic=copy_tree(critic),
-        actor_opt_state=actor_opt.init(actor),
-        critic_opt_state=critic_opt.init(critic),
-        step=jnp.zeros((), jnp.int32),
+        **fresh_learned_fields(actor, critic, config),
         config=config,
         obs_dim=obs_dim,
         embed_dim=embed_dim,
@@ -153,27 +145,8 @@ def update_step(state: DynETD3State, batch: PlanBatch, key: jax.Array) -> tuple[
       ``(new_state, info)``: ``critic_loss``, ``q_mean``, ``target_mean``, ``actor_loss``
       (0 on steps without an actor update), ``actor_updated`` (0/1).
     """
-    config, k = state.config, state.k
-    actor_opt, critic_opt = optimizers(config)
-    noise = jax.random.normal(key, (*jnp.shape(batch.ret), state.embed_dim), jnp.float32)
-    grads, info = jax.grad(critic_loss, has_aux=True)(
-        state.critic, state.target_critic, state.target_actor, batch, noise, config, k
-    )
-    updates, critic_opt_state = critic_opt.update(grads, state.critic_opt_state, state.critic)
-    critic = optax.apply_updates(state.critic, updates)
-    step = state.step + 1
-
-    def actor_grads(actor: Any) -> Any:
-        return jax.grad(actor_loss, has_aux=True)(actor, critic, batch.obs, config, k)
-
-    new_state, a_loss, do_actor = delayed_actor_update(
-        state, critic, critic_opt_state, step, actor_grads, actor_opt, config
-    )
-    return new_state, {
-        **info,
-        "actor_loss": a_loss,
-        "actor_updated": do_actor.astype(jnp.float32),
-    }
+    noise_shape = (*jnp.shape(batch.ret), state.embed_dim)
+    return td3_gradient_step(state, batch, key, noise_shape, critic_loss, actor_loss, state.k)
 
 
 def _many(state: DynETD3State, batch: PlanBatch, key: jax.Array) -> tuple[DynETD3State, Info]:

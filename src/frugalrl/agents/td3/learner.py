@@ -14,6 +14,7 @@ Behaviour actions: ``clip(pi(s) + N(0, exploration_noise^2), -1, 1)``; evaluatio
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from functools import partial
 from typing import Any
 
@@ -95,18 +96,22 @@ def _init(key: jax.Array, spec: EnvSpec, config: TD3Config) -> TD3State:
     critic = init_ensemble(
         critic_key, (spec.obs_dim + spec.action_dim, *config.critic_hidden, 1), 2
     )
+    return TD3State(**fresh_learned_fields(actor, critic, config), config=config, spec=spec)
+
+
+def fresh_learned_fields(actor: Any, critic: Any, config: TD3Config) -> dict[str, Any]:
+    """The learned fields of a new TD3-shaped state (TD3, DynE-TD3, pixel TD3): targets
+    copied from the networks, fresh Adam states, ``step`` 0."""
     actor_opt, critic_opt = optimizers(config)
-    return TD3State(
-        actor=actor,
-        target_actor=copy_tree(actor),
-        critic=critic,
-        target_critic=copy_tree(critic),
-        actor_opt_state=actor_opt.init(actor),
-        critic_opt_state=critic_opt.init(critic),
-        step=jnp.zeros((), jnp.int32),
-        config=config,
-        spec=spec,
-    )
+    return {
+        "actor": actor,
+        "target_actor": copy_tree(actor),
+        "critic": critic,
+        "target_critic": copy_tree(critic),
+        "actor_opt_state": actor_opt.init(actor),
+        "critic_opt_state": critic_opt.init(critic),
+        "step": jnp.zeros((), jnp.int32),
+    }
 
 
 def delayed_actor_update(
@@ -180,28 +185,52 @@ def update_step(state: TD3State, batch: Transition, key: jax.Array) -> tuple[TD3
       ``(new_state, info)``: ``critic_loss``, ``q_mean``, ``target_mean``, ``actor_loss``
       (0 on steps without an actor update) and ``actor_updated`` (0/1).
     """
-    config = state.config
     check_batch(batch, state.spec, "TD3")
     batch = Transition(*(jnp.asarray(x) for x in batch))
-    actor_opt, critic_opt = optimizers(config)
-
     assert state.spec.action_dim is not None
-    noise = jax.random.normal(key, (*jnp.shape(batch.reward), state.spec.action_dim), jnp.float32)
-    grads, info = jax.grad(critic_loss, has_aux=True)(
-        state.critic, state.target_critic, state.target_actor, batch, noise, config
+    noise_shape = (*jnp.shape(batch.reward), state.spec.action_dim)
+    return td3_gradient_step(state, batch, key, noise_shape, critic_loss, actor_loss)
+
+
+def td3_gradient_step(
+    state: Any,
+    batch: Any,
+    key: jax.Array,
+    noise_shape: tuple[int, ...],
+    critic_loss_fn: Callable[..., Any],
+    actor_loss_fn: Callable[..., Any],
+    *loss_args: Any,
+) -> tuple[Any, Info]:
+    """The TD3 gradient step that TD3, DynE-TD3 and pixel TD3 share; pure, not jitted.
+
+    One critic step on ``critic_loss_fn(critic, target_critic, target_actor, batch, noise,
+    config, *loss_args)`` with ``noise = jax.random.normal(key, noise_shape)`` (the target
+    smoothing noise), then the delayed actor and target update of
+    :func:`delayed_actor_update` on ``actor_loss_fn(actor, critic, batch.obs, config,
+    *loss_args)``. ``state`` is any TD3-shaped state (``actor``, ``critic``, their targets
+    and optimiser states, ``step``, ``config``).
+
+    Returns:
+      ``(new_state, info)``: the critic loss's info plus ``actor_loss`` (0 on steps
+      without an actor update) and ``actor_updated`` (0/1).
+    """
+    config = state.config
+    actor_opt, critic_opt = optimizers(config)
+    noise = jax.random.normal(key, noise_shape, jnp.float32)
+    grads, info = jax.grad(critic_loss_fn, has_aux=True)(
+        state.critic, state.target_critic, state.target_actor, batch, noise, config, *loss_args
     )
     updates, critic_opt_state = critic_opt.update(grads, state.critic_opt_state, state.critic)
     critic = optax.apply_updates(state.critic, updates)
     step = state.step + 1
 
     def actor_grads(actor: Any) -> Any:
-        return jax.grad(actor_loss, has_aux=True)(actor, critic, batch.obs, config)
+        return jax.grad(actor_loss_fn, has_aux=True)(actor, critic, batch.obs, config, *loss_args)
 
     new_state, a_loss, do_actor = delayed_actor_update(
         state, critic, critic_opt_state, step, actor_grads, actor_opt, config
     )
-    info = {**info, "actor_loss": a_loss, "actor_updated": do_actor.astype(jnp.float32)}
-    return new_state, info
+    return new_state, {**info, "actor_loss": a_loss, "actor_updated": do_actor.astype(jnp.float32)}
 
 
 update, update_many = make_update_fns(update_step)
