@@ -4,10 +4,6 @@ unavailable)."""
 
 from __future__ import annotations
 
-import json
-import os
-import subprocess
-import sys
 import textwrap
 from dataclasses import replace
 
@@ -169,19 +165,10 @@ CELL_SCRIPT = textwrap.dedent(
 )
 
 
-def test_tiny_cells_in_a_fresh_interpreter(tmp_path):
+def test_tiny_cells_in_a_fresh_interpreter(tmp_path, fresh_interpreter):
     """Pixel TD3, the VAE (TD3 on its embedding) and SA-DynE (DynE-TD3) end to end on 8x8
     frames; MUJOCO_GL is read once by mujoco, hence the fresh interpreter."""
-    env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "DISPLAY")}
-    out = subprocess.run(
-        [sys.executable, "-c", CELL_SCRIPT, str(tmp_path)],
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
-    assert out.returncode == 0, out.stderr[-3000:]
-    m = json.loads(out.stdout.split("RESULT ", 1)[1])
+    m = fresh_interpreter(CELL_SCRIPT, tmp_path)
     cells = {k: v for k, v in m.items() if k != "claims"}
     assert len(cells) == 3
     if any(c["rendering_available"] == 0.0 for c in cells.values()):

@@ -4,10 +4,6 @@ pixel S-DynE model, is skipped when EGL rendering is unavailable)."""
 
 from __future__ import annotations
 
-import json
-import os
-import subprocess
-import sys
 import textwrap
 from dataclasses import replace
 
@@ -207,20 +203,11 @@ CELL_SCRIPT = textwrap.dedent(
 )
 
 
-def test_tiny_cell_in_a_fresh_interpreter(tmp_path):
+def test_tiny_cell_in_a_fresh_interpreter(tmp_path, fresh_interpreter):
     """Low-d part always; pixels and pixel S-DynE where EGL renders (MUJOCO_GL is read
     once, when mujoco is first imported, hence the fresh interpreter). MUJOCO_GL is left
     unset, as for a user: importing the experiment picks EGL where it exists."""
-    env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "DISPLAY")}
-    out = subprocess.run(
-        [sys.executable, "-c", CELL_SCRIPT, str(tmp_path)],
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
-    assert out.returncode == 0, out.stderr[-3000:]
-    m = json.loads(out.stdout.split("RESULT ", 1)[1])
+    m = fresh_interpreter(CELL_SCRIPT, tmp_path)
     assert m["states"] == 200 and m["policy_states"] == 100
     for name in ("state", "dyne"):
         assert 0.0 <= m[f"knn_var_ratio_{name}"] < 2.0
