@@ -1,5 +1,5 @@
 """``deep-presets``: DEEP's ``fast`` preset keeps the coverage result of the ``paper`` preset
-(issue #5; thesis §3.4.3, §3.5.1, Fig 3.3, App. 3.C/3.E).
+(thesis §3.4.3, §3.5.1, Fig 3.3, App. 3.C/3.E).
 
 Per (method, seed) one cell trains online with :func:`frugalrl.explore.run_online` on a
 **reward-free Hallway** (:class:`frugalrl.envs.hallway.HallwayEnv`, the
@@ -376,7 +376,7 @@ def claims(config: DeepPresetsConfig, metrics: dict[str, Metrics]) -> list[Claim
     return [
         Claim(
             "fast-keeps-coverage",
-            "Issue #5 (DEEP presets, App. 3.E): the `fast` preset keeps the `paper` preset's "
+            "DEEP presets (App. 3.E): the `fast` preset keeps the `paper` preset's "
             "coverage: its mean coverage is >= the low end of `paper`'s 95% bootstrap CI." + where,
             bool(ok_a),
             a_ev,
@@ -424,7 +424,7 @@ def plots(config: DeepPresetsConfig, metrics: dict[str, Metrics], outdir: Path) 
 
 EXPERIMENT = Experiment(
     name="deep-presets",
-    summary="Issue #5: DEEP's fast preset keeps the paper preset's coverage (reward-free "
+    summary="DEEP's CPU-friendly fast preset keeps the paper preset's coverage (reward-free "
     "Hallway); both beat plain SAC.",
     make_config=make_config,
     cells=cells,

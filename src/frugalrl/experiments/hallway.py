@@ -5,7 +5,7 @@ evaluate the task policy (deterministic; DEEP: the task policy alone) every
 ``eval_every`` episodes and after the last one. Every episode records its return, the
 largest single-step reward and the farthest ``x`` reached. A step reward of at least
 ``hit_reward`` (0.5) is only possible next to the 1.0-scale goal (the other goal gives at
-most 0.1), so it marks "reached the goal". Claims, as issue #5 states them:
+most 0.1), so it marks "reached the goal". Claims (Fig 3.4):
 
 - (a) ``far-goal-with-distractor``: SAC settles for the 0.1 distractor while SAC+DEEP
   reaches the far goal — at least half of SAC's seeds end (final evaluation) at the
