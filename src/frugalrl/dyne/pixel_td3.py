@@ -43,6 +43,7 @@ from frugalrl.core.networks import mlp_apply, mlp_init
 from frugalrl.core.types import Transition
 from frugalrl.dyne.pixel_model import check_size, conv_encoder_apply, init_conv_encoder
 from frugalrl.loop.evaluate import EVAL, TRAIN, episode_seed
+from frugalrl.loop.train import StepKeys
 
 Params = dict[str, Any]
 
@@ -289,14 +290,6 @@ def flat_learner(obs_dim: int, action_dim: int, config: TD3Config) -> TD3Learner
     )
 
 
-_KEY_CHUNK = 1024
-
-
-@jax.jit
-def _key_table(base: jax.Array, steps: jax.Array) -> jax.Array:
-    return jax.vmap(lambda t: jax.random.split(jax.random.fold_in(base, t), 3))(steps)
-
-
 @partial(jax.jit, static_argnums=1)
 def _draw(key: jax.Array, shape: tuple[int, ...], size: jax.Array) -> jax.Array:
     return jax.random.randint(key, shape, 0, size, dtype=jnp.int32)
@@ -419,19 +412,14 @@ def train_td3_env(
     obs, _ = env.reset(seed=episode_seed(seed, TRAIN, 0))
     obs = np.asarray(obs)
     replay = _Replay(min(config.buffer_size, int(steps)), obs, action_dim)
-    table, table_start = np.zeros((0, 3, 2), np.uint32), 0
+    keys = StepKeys(step_keys)
     ev_steps: list[int] = []
     ev_returns: list[float] = []
     ep_returns: list[float] = []
     episode, ep_ret = 0, 0.0
     upd = int(config.updates_per_step)
     for t in range(int(steps)):
-        if t - table_start >= len(table):
-            table_start = t
-            table = np.asarray(
-                _key_table(step_keys, jnp.arange(t, t + _KEY_CHUNK, dtype=jnp.uint32))
-            )
-        k_act, k_sample, k_update = table[t - table_start]
+        k_act, k_sample, k_update = keys(t)
         if t < config.warmup_steps:
             a = np.asarray(jax.random.uniform(k_act, (action_dim,), minval=-1.0, maxval=1.0))
         else:

@@ -50,8 +50,7 @@ from frugalrl.dyne.storage import check_compatible
 from frugalrl.dyne.td3_losses import PlanBatch, actor_loss, critic_loss, plan_targets
 from frugalrl.loop.evaluate import EVAL, TRAIN, episode_seed
 from frugalrl.loop.outputs import ProgressBar
-
-_KEY_CHUNK = 1024
+from frugalrl.loop.train import StepKeys
 
 DYNE_TD3_PRESETS: dict[str, TD3Config] = {
     "paper": TD3_PRESETS["paper"],
@@ -232,11 +231,6 @@ def _draw(key: jax.Array, shape: tuple[int, ...], size: jax.Array) -> jax.Array:
     return jax.random.randint(key, shape, 0, size, dtype=jnp.int32)
 
 
-@jax.jit
-def _key_table(base: jax.Array, plans: jax.Array) -> jax.Array:
-    return jax.vmap(lambda p: jax.random.split(jax.random.fold_in(base, p), 3))(plans)
-
-
 @partial(jax.jit, static_argnames=("embed_dim",))
 def _behaviour(
     state: DynETD3State, obs: jax.Array, key: jax.Array, warm: jax.Array, embed_dim: int
@@ -393,7 +387,7 @@ def train_dyne_td3(
     base = jax.random.PRNGKey(seed)
     state = init_dyne_td3(jax.random.fold_in(base, 0), obs_dim, za, k, config)
     plan_keys = jax.random.fold_in(base, 1)
-    table, table_start = np.zeros((0, 3, 2), np.uint32), 0
+    keys = StepKeys(plan_keys)
     planner = _Planner(embedding)
     replay = _PlanReplay(min(config.buffer_size, steps), obs_dim, za)
     gamma = config.gamma
@@ -416,11 +410,7 @@ def train_dyne_td3(
 
     try:
         while t < steps:
-            if plan_no - table_start >= len(table):
-                table_start = plan_no
-                plans = np.arange(plan_no, plan_no + _KEY_CHUNK, dtype=np.uint32)
-                table = np.asarray(_key_table(plan_keys, plans))
-            k_act, k_sample, k_update = table[plan_no - table_start]
+            k_act, k_sample, k_update = keys(plan_no)
             plan_no += 1
             warm = np.bool_(t < config.warmup_steps)
             u = np.asarray(_behaviour(state, obs, k_act, warm, embed_dim=za))

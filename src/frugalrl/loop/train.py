@@ -173,8 +173,10 @@ def _key_table(base: jax.Array, steps: jax.Array) -> jax.Array:
     return jax.vmap(lambda t: jax.random.split(jax.random.fold_in(base, t), 3))(steps)
 
 
-class _Keys:
-    """Per-step keys ``split(fold_in(base, t), 3)``, computed a chunk at a time (numpy)."""
+class StepKeys:
+    """``keys(t)``: the three keys ``split(fold_in(base, t), 3)`` of step ``t`` (act, sample,
+    update), computed ``KEY_CHUNK`` steps at a time as one numpy table; shared by every
+    online loop (TD3/SAC/DDQN here, DynE-TD3 per plan, pixel TD3)."""
 
     def __init__(self, base: jax.Array) -> None:
         self._base = base
@@ -304,7 +306,7 @@ class TrainLoop:
         self.checkpoint_every = checkpoint_every
         self.on_evaluate = on_evaluate  # called after each evaluation with (loop, row)
         base = jax.random.PRNGKey(self.seed)
-        self.keys = _Keys(jax.random.fold_in(base, 1))
+        self.keys = StepKeys(jax.random.fold_in(base, 1))
         self.eval_key = jax.random.fold_in(base, 2)
         self.state = agent.init(jax.random.fold_in(base, 0), spec, config)
         capacity = max(1, min(int(config.buffer_size), self.steps))
