@@ -74,3 +74,23 @@ def test_exclusive_lock_excludes_other_holders_until_released(tmp_path):
     with exclusive_lock(path):
         assert not try_lock()
     assert try_lock()
+
+
+def test_arrays_computed_once_computes_then_reads_back(tmp_path):
+    import numpy as np
+
+    from frugalrl.core.io import arrays_computed_once
+
+    calls = []
+
+    def compute():
+        calls.append(1)
+        return {"x": np.arange(3.0), "loss": 0.5}
+
+    path = tmp_path / "a.npz"
+    first = arrays_computed_once(path, compute)
+    second = arrays_computed_once(path, compute)
+    assert len(calls) == 1 and path.is_file()
+    for got in (first, second):
+        np.testing.assert_array_equal(got["x"], [0.0, 1.0, 2.0])
+        assert float(got["loss"]) == 0.5

@@ -7,11 +7,12 @@ interrupted run leaves the previous version (or nothing), never a torn file.
 from __future__ import annotations
 
 import dataclasses
+import io
 import json
 import os
 import stat
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
@@ -148,3 +149,30 @@ def exclusive_lock(path: str | os.PathLike[str]) -> Iterator[None]:
             yield
         finally:
             fcntl.flock(handle.fileno(), fcntl.LOCK_UN)
+
+
+def arrays_computed_once(
+    path: str | os.PathLike[str], compute: Callable[[], Mapping[str, Any]]
+) -> dict[str, np.ndarray]:
+    """The arrays stored at ``path`` (an ``.npz``), computing and storing them first if absent.
+
+    Processes that share ``path`` take turns through :func:`exclusive_lock` on a sibling
+    ``.lock`` file, so the first one computes and the others read its result; the file is
+    written atomically, so an interrupted computation leaves nothing behind. Key ``path``
+    by everything the result depends on.
+
+    Args:
+      path: the ``.npz`` file.
+      compute: returns name -> array (scalars allowed) when the file does not exist yet.
+
+    Returns:
+      name -> array, as read back (the same whether computed now or earlier).
+    """
+    path = Path(path)
+    with exclusive_lock(path.with_suffix(".lock")):
+        if not path.is_file():
+            buffer = io.BytesIO()
+            np.savez(buffer, **{k: np.asarray(v) for k, v in compute().items()})  # type: ignore[arg-type]
+            atomic_write_bytes(path, buffer.getvalue())
+        with np.load(path) as saved:
+            return {k: saved[k] for k in saved.files}

@@ -66,7 +66,7 @@ import numpy as np
 
 import frugalrl.dyne.pixels  # noqa: F401  (chooses EGL before MuJoCo loads, so cells can render)
 from frugalrl.core.errors import InputError
-from frugalrl.core.io import exclusive_lock
+from frugalrl.core.io import arrays_computed_once
 from frugalrl.dyne.pixel_td3 import PixelEncoderConfig
 from frugalrl.experiments.dyne_td3 import TD3Settings, curve_metrics, td3_config
 from frugalrl.runner.experiment import SCALES, Cell, Claim, Experiment, Metrics
@@ -269,11 +269,8 @@ def random_data(config: DynEPixelsConfig, task: str, seed: int, cache_root: Path
 
     folder = Path(cache_root) / f"{task}-seed{seed}-{_data_hash(config, task, seed)}"
     folder.mkdir(parents=True, exist_ok=True)
-    path = folder / "windows.npz"
-    with exclusive_lock(folder / ".lock"):
-        if path.is_file():
-            with np.load(path) as f:
-                return PixelWindowDataset(**{name: f[name] for name in f.files})
+
+    def collect() -> dict[str, np.ndarray]:
         env = pixel_env(config, task)
         try:
             data = collect_pixel_windows(
@@ -285,18 +282,10 @@ def random_data(config: DynEPixelsConfig, task: str, seed: int, cache_root: Path
             )
         finally:
             env.close()
-        tmp = folder / "windows.tmp.npz"
-        np.savez(
-            tmp,
-            frames=data.frames,
-            obs_index=data.obs_index,
-            target_index=data.target_index,
-            actions=data.actions,
-            action_low=data.action_low,
-            action_high=data.action_high,
-        )
-        tmp.replace(path)
-        return data
+        names = ("frames", "obs_index", "target_index", "actions", "action_low", "action_high")
+        return {name: getattr(data, name) for name in names}
+
+    return PixelWindowDataset(**arrays_computed_once(folder / "windows.npz", collect))
 
 
 def model_config(settings: PixelModelSettings, method: str) -> Any:

@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import functools
 import hashlib
-import io
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -29,7 +28,7 @@ import numpy as np
 
 from frugalrl._version import __version__
 from frugalrl.core.errors import InputError
-from frugalrl.core.io import atomic_write_bytes, atomic_write_text, exclusive_lock
+from frugalrl.core.io import arrays_computed_once, atomic_write_text
 from frugalrl.experiments._common import (
     aggregate_curves,
     comparison,
@@ -182,20 +181,13 @@ def _shared_features(
     args = (representation, train, config.representation_seed, config.n_val, config.split_seed)
     key = hashlib.sha256(repr((__version__, *args)).encode()).hexdigest()[:16]
     path = shared_dir(workdir) / f"mnist-{representation}-{key}.npz"
-    with exclusive_lock(path.with_suffix(".lock")):
-        if path.is_file():
-            with np.load(path) as saved:
-                feats = saved["features"]
-                info = {k: float(saved[k]) for k in saved.files if k != "features"}
-            return feats, info
+
+    def compute() -> dict[str, object]:
         feats, items = _trained_features(*args)
-        info = dict(items)
-        buffer = io.BytesIO()
-        arrays: dict[str, np.ndarray] = {"features": feats}
-        arrays.update({k: np.asarray(v, np.float64) for k, v in info.items()})
-        np.savez(buffer, **arrays)  # type: ignore[arg-type]
-        atomic_write_bytes(path, buffer.getvalue())
-        return feats, info
+        return {"features": feats, **dict(items)}
+
+    saved = arrays_computed_once(path, compute)
+    return saved.pop("features"), {k: float(v) for k, v in saved.items()}
 
 
 def representation_features(
