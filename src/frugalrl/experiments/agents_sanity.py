@@ -130,6 +130,10 @@ def agent_config(config: AgentsSanityConfig, agent: str) -> Any:
     return base
 
 
+def _threshold(config: AgentsSanityConfig, agent: str) -> float:
+    return config.cartpole_threshold if agent == "ddqn" else config.pendulum_threshold
+
+
 def _budget(config: AgentsSanityConfig, agent: str) -> tuple[int, int]:
     steps = {"sac": config.sac_steps, "td3": config.td3_steps, "ddqn": config.ddqn_steps}[agent]
     every = config.cartpole_eval_every if agent == "ddqn" else config.pendulum_eval_every
@@ -143,7 +147,7 @@ def run_cell(config: AgentsSanityConfig, cell: Cell, workdir: Path) -> Metrics:
     agent = str(cell.params["agent"])
     steps, every = _budget(config, agent)
     out = workdir / "run"
-    threshold = config.cartpole_threshold if agent == "ddqn" else config.pendulum_threshold
+    threshold = _threshold(config, agent)
     metrics = train(
         agent,
         agent_config(config, agent),
@@ -170,7 +174,7 @@ def claims(config: AgentsSanityConfig, metrics: dict[str, Metrics]) -> list[Clai
     for agent, env in TASKS.items():
         done = _cells_of(metrics, agent)
         steps, _ = _budget(config, agent)
-        threshold = config.cartpole_threshold if agent == "ddqn" else config.pendulum_threshold
+        threshold = _threshold(config, agent)
         best = [float(m["best_eval_return"]) for m in done]
         final = [float(m["final_eval_return"]) for m in done]
         evidence: dict[str, float] = {
@@ -213,7 +217,7 @@ def plots(config: AgentsSanityConfig, metrics: dict[str, Metrics], outdir: Path)
         for cid, m in metrics.items():
             if cid.startswith(f"{agent}-"):
                 ax.plot(m["eval_step"], m["eval_return"], "o-", ms=3, label=cid.split("-")[-1])
-        threshold = config.cartpole_threshold if agent == "ddqn" else config.pendulum_threshold
+        threshold = _threshold(config, agent)
         ax.axhline(threshold, ls="--", color="k", lw=1)
         ax.set_title(f"{agent.upper()} on {env}")
         ax.set_xlabel("environment steps")
