@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import jax
 import numpy as np
 import pytest
 from gymnasium.wrappers import TimeLimit
 
 from frugalrl.core.errors import InputError
+from frugalrl.core.networks import mlp_apply
 from frugalrl.dyne import (
     DynEConfig,
     collect_random_windows,
@@ -108,3 +111,72 @@ def test_bad_input(data, trained):
         predict_delta(model, np.zeros((3, 5)), np.zeros((3, 4, 2)))
     with pytest.raises(InputError, match="kl_action"):
         train_dyne(data, jax.random.key(0), DynEConfig(kl_action=-1.0))
+
+
+@pytest.fixture(scope="module")
+def conditioned_models(data):
+    """Briefly trained models with and without the state as a predictor input."""
+    cfg = DynEConfig(hidden=(16,), steps=50, learning_rate=1e-3, batch_size=32)
+    on, _ = train_dyne(data, jax.random.key(3), cfg)
+    off, _ = train_dyne(data, jax.random.key(3), replace(cfg, condition_on_state=False))
+    return on, off
+
+
+def _two_states(data):
+    rng = np.random.default_rng(5)
+    s1 = np.asarray(data.states[:16])
+    s2 = s1 + rng.normal(scale=3.0, size=s1.shape).astype(np.float32)
+    return s1, s2, np.asarray(data.actions[:16])
+
+
+def test_action_only_predictor_ignores_the_state(data, conditioned_models):
+    _, off = conditioned_models
+    s1, s2, a = _two_states(data)
+    np.testing.assert_array_equal(predict_delta(off, s1, a), predict_delta(off, s2, a))
+    # the training loss too: same actions and targets, two different states
+    cfg = replace(off.config, deterministic=True)
+    d = np.zeros((16, 4), np.float32)
+    l1, _ = dyne_loss(off.params, (s1, a, d), jax.random.key(0), cfg)
+    l2, _ = dyne_loss(off.params, (s2, a, d), jax.random.key(0), cfg)
+    assert float(l1) == float(l2)
+
+
+def test_conditioned_predictor_depends_on_the_state(data, conditioned_models):
+    on, _ = conditioned_models
+    s1, s2, a = _two_states(data)
+    assert np.abs(predict_delta(on, s1, a) - predict_delta(on, s2, a)).max() > 1e-3
+    cfg = replace(on.config, deterministic=True)
+    d = np.zeros((16, 4), np.float32)
+    l1, _ = dyne_loss(on.params, (s1, a, d), jax.random.key(0), cfg)
+    l2, _ = dyne_loss(on.params, (s2, a, d), jax.random.key(0), cfg)
+    assert float(l1) != float(l2)
+
+
+def test_default_conditions_on_the_whitened_state(data, conditioned_models):
+    on, _ = conditioned_models
+    assert DynEConfig().condition_on_state is True
+    assert on.config.condition_on_state is True
+    # the default predictor is f([whitened s, mu_a]), as before the option existed
+    s, _, a = _two_states(data)
+    mu_a, _ = encode_actions(on, a)
+    sw = (s - on.state_mean) / on.state_std
+    x = np.concatenate([sw, mu_a], axis=-1)
+    out = np.asarray(mlp_apply(on.params["predictor"], x, on.config.activation))
+    np.testing.assert_allclose(
+        predict_delta(on, s, a), out * on.delta_std + on.delta_mean, rtol=1e-5, atol=1e-6
+    )
+    # same input widths either way: the action-only predictor sees a zero state
+    p_on = init_dyne_params(jax.random.key(0), 4, 2, 4, DynEConfig(hidden=(8,)))
+    p_off = init_dyne_params(
+        jax.random.key(0), 4, 2, 4, DynEConfig(hidden=(8,), condition_on_state=False)
+    )
+    assert p_on["predictor"][0]["w"].shape == p_off["predictor"][0]["w"].shape == (4 + 2, 8)
+
+
+def test_condition_on_state_is_validated(data):
+    with pytest.raises(InputError, match="condition_on_state"):
+        train_dyne(data, jax.random.key(0), DynEConfig(condition_on_state="no"))  # type: ignore[arg-type]
+    with pytest.raises(InputError, match="condition_on_state"):
+        init_dyne_params(
+            jax.random.key(0), 4, 2, 4, DynEConfig(condition_on_state=False, state_embed_dim=3)
+        )

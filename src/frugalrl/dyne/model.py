@@ -10,9 +10,13 @@ with ``z ~ e(.)`` by reparameterisation. The prediction density is an isotropic 
 with fixed variance ``prediction_variance``; the default ½ makes the term equal to the
 squared error divided by the state dimension (plus a constant), the authors' scaling, so
 their KL weights carry over. Without a state encoder the predictor sees the whitened
-state itself (the authors' action-only model). ``deterministic=True`` is the ablation of
-§5.6.2: no noise and no KL. Actions enter the encoder rescaled from the action space's
-bounds to ``[-1, 1]``.
+state itself, ``f(s, z_a)``: the conditional predictor ``p(s' | s, a^k)`` of eq. 5.1
+(the default, ``condition_on_state=True``). The authors' released code instead sets the
+first state of every window to the zero delta before whitening and feeds that constant
+to the predictor, so their flat-state model is action-only; ``condition_on_state=False``
+reproduces it with a zero state input (the same widths; a constant input differs from
+theirs only by a bias). ``deterministic=True`` is the ablation of §5.6.2: no noise and
+no KL. Actions enter the encoder rescaled from the action space's bounds to ``[-1, 1]``.
 
 Training (:func:`train_dyne`) is one jitted ``lax.scan`` over Adam steps on minibatches
 drawn uniformly with replacement from a :class:`~frugalrl.dyne.collect.WindowDataset`.
@@ -55,6 +59,10 @@ class DynEConfig:
     """Fixed variance of the Gaussian p(Δs | z_s, z_a) in whitened units."""
     deterministic: bool = False
     """Ablation: latents are the encoder means, no KL terms."""
+    condition_on_state: bool = True
+    """``True``: the predictor sees the state, ``f(s, z_a)`` (eq. 5.1, the thesis); ``False``:
+    it sees a zero state, ``f(0, z_a)``, the authors' code's action-only predictor (needs
+    ``state_embed_dim=None``)."""
     learning_rate: float = 1e-4
     """Adam step size."""
     batch_size: int = 128
@@ -150,6 +158,21 @@ def _check_config(config: DynEConfig) -> None:
         raise InputError(f"config.learning_rate: must be > 0, got {config.learning_rate}")
     if config.batch_size < 1 or config.steps < 1:
         raise InputError("config.batch_size, config.steps: must be >= 1")
+    if not isinstance(config.condition_on_state, bool | np.bool_):
+        raise InputError(
+            f"config.condition_on_state: must be True or False, got {config.condition_on_state!r}"
+        )
+    if not config.condition_on_state and config.state_embed_dim is not None:
+        raise InputError(
+            "config.condition_on_state: False (an action-only predictor) leaves no input for "
+            f"the state encoder of state_embed_dim={config.state_embed_dim}; use "
+            "state_embed_dim=None"
+        )
+
+
+def _predictor_state(z_s: jax.Array, config: DynEConfig) -> jax.Array:
+    """What the predictor sees of the state: ``z_s`` itself, or zeros when action-only."""
+    return z_s if config.condition_on_state else jnp.zeros_like(z_s)
 
 
 def init_dyne_params(
@@ -237,6 +260,7 @@ def dyne_loss(
         kl_s = kl_diag_gaussian_std_normal(mu_s, lv_s)
     else:
         z_s = s
+    z_s = _predictor_state(z_s, config)
     pred = mlp_apply(params["predictor"], jnp.concatenate([z_s, z_a], axis=-1), act)
     nll = gaussian_nll_per_dim(pred, target, config.prediction_variance)
     parts = {"nll": nll.mean(), "kl_action": kl_a.mean(), "kl_state": kl_s.mean()}
@@ -388,5 +412,6 @@ def predict_delta(model: DynEModel, states: Any, actions: Any) -> np.ndarray:
         z_s, _ = _gaussian_head(mlp_apply(model.params["state_encoder"], jnp.asarray(sw), act))
     else:
         z_s = jnp.asarray(sw)
+    z_s = _predictor_state(z_s, model.config)
     out = mlp_apply(model.params["predictor"], jnp.concatenate([z_s, mu_a], axis=-1), act)
     return np.asarray(out) * model.delta_std + model.delta_mean

@@ -32,6 +32,12 @@ summed likelihood, i.e. a variational lower bound on p(s'|s, a); the authors' co
 divides the likelihood by the pixel count and uses β = γ = 5e-7 (set ``nll_per_dim=True``
 to follow it). Departures: no batch normalisation (the authors' DCGAN nets have it), one
 predictor emitting both frames (theirs has one per frame).
+
+The S-/SA-DynE predictor always sees the state, ``f(z_s, ·)`` with ``z_s ~ e_s`` of the
+real frame stack at ``t``: that encoder is what the pixel experiments keep. The authors'
+pixel code feeds the real stack too (their pixel data are neither deltas nor whitened),
+so the action-only question of the flat-state model (``DynEConfig.condition_on_state``)
+does not arise here and the pixel config has no such option.
 """
 
 from __future__ import annotations
