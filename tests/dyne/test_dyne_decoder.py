@@ -90,3 +90,45 @@ def test_wrapper_runs_k_raw_steps_and_sums_rewards(trained):
     assert trunc and not term and info["steps"] == 2
     with pytest.raises(InputError, match="action"):
         env.step(np.zeros(3, np.float32))
+
+
+def _norm_setup():
+    from frugalrl.core.networks import mlp_init
+
+    k, adim, za = 4, 2, 2
+    decoder = mlp_init(jax.random.key(0), (za, 8, k * adim))
+    encoder = mlp_init(jax.random.key(1), (k * adim, 8, 2 * za))
+    z = jax.random.normal(jax.random.key(2), (16, za))
+    return decoder, encoder, z, k
+
+
+def test_decoder_norm_penalty_forms_match_numpy():
+    from frugalrl.dyne.decoder import _decode_unit, decoder_loss
+
+    decoder, encoder, z, k = _norm_setup()
+    a = np.asarray(_decode_unit(decoder, z, "selu", k))  # (16, k, |A|)
+    args = (decoder, z, encoder, np.zeros(2), np.ones(2), k, "selu", 0.5)
+    loss_d, parts_d = decoder_loss(*args)
+    loss_p, parts_p = decoder_loss(*args, "per_step")
+    loss_s, parts_s = decoder_loss(*args, "squared")
+    per_step = np.linalg.norm(a, axis=-1).sum(-1).mean()  # the authors' Σ_i ||a_i||
+    squared = (a**2).sum(axis=(-2, -1)).mean()  # eq. 5.4's ||a||²
+    np.testing.assert_allclose(parts_p["norm"], per_step, rtol=1e-5)
+    np.testing.assert_allclose(parts_s["norm"], squared, rtol=1e-5)
+    assert float(parts_d["norm"]) == float(parts_p["norm"])  # default = per step
+    assert float(loss_d) == float(loss_p)
+    np.testing.assert_allclose(loss_s, parts_s["recon"] + 0.5 * squared, rtol=1e-5)
+    assert DecoderConfig().norm_penalty == "per_step"
+    with pytest.raises(InputError, match="norm_penalty"):
+        decoder_loss(*args, "l1")
+
+
+def test_decoder_trains_with_the_squared_penalty_and_refuses_unknown_forms():
+    env = TimeLimit(PointMassEnv(), 100)
+    data = collect_random_windows(env, num_steps=300, k=4, seed=0)
+    model, _ = train_dyne(data, jax.random.key(0), DynEConfig(hidden=(8,), steps=10))
+    cfg = DecoderConfig(hidden=(8,), steps=20, norm_penalty="squared")
+    emb, losses = train_decoder(model, data, jax.random.key(1), cfg)
+    assert losses.shape == (20,) and np.all(np.isfinite(losses))
+    with pytest.raises(InputError, match="norm_penalty"):
+        train_decoder(model, data, jax.random.key(1), DecoderConfig(norm_penalty="l1"))

@@ -7,7 +7,10 @@ With the encoder fixed, ``d_a`` minimises
 where ``z`` are encoder means of the random-policy action sequences (the encoder's
 marginal, as in the authors' code), whitened per dimension with their mean and std, and
 ``e_a`` is also read in those whitened units; the norm penalty sums the Euclidean norm
-of each of the k decoded actions. ``d_a`` is an MLP whose outputs go through ``tanh``,
+of each of the k decoded actions, unsquared, as the authors' code does
+(``norm_penalty="per_step"``, the default). Eq. 5.4 as printed penalises the squared
+norm of the whole sequence, ``λ ||d_a(z)||² = λ Σ_i ||d_a(z)_i||²``
+(``norm_penalty="squared"``). ``d_a`` is an MLP whose outputs go through ``tanh``,
 so decoded actions lie in ``[-1, 1]`` and are mapped linearly onto the action space's
 bounds. The embedded action space an agent sees is the box
 ``[-max_embedding, max_embedding]^{z_a}`` of whitened z (``max_embedding`` = the
@@ -35,6 +38,9 @@ from frugalrl.dyne.model import (
     normalise_actions,
 )
 
+NORM_PENALTIES = ("per_step", "squared")
+"""Forms of eq. 5.4's action-norm penalty (:attr:`DecoderConfig.norm_penalty`)."""
+
 
 @dataclass(frozen=True)
 class DecoderConfig:
@@ -46,6 +52,9 @@ class DecoderConfig:
     """Hidden activation."""
     norm_weight: float = 1e-4
     """λ, weight of the action-norm penalty."""
+    norm_penalty: str = "per_step"
+    """``"per_step"``: ``Σ_i ||a_i||``, the authors' code (unsquared norm of each decoded
+    action); ``"squared"``: ``||a||² = Σ_i ||a_i||²``, eq. 5.4 as printed."""
     learning_rate: float = 1e-4
     """Adam step size."""
     batch_size: int = 128
@@ -120,18 +129,25 @@ def decoder_loss(
     k: int,
     activation: str,
     norm_weight: float,
+    norm_penalty: str = "per_step",
 ) -> tuple[jax.Array, dict[str, jax.Array]]:
     """Eq. 5.4 on a batch of whitened z ``(B, z_a)``, averaged over the batch.
 
     Returns:
       ``(loss, {"recon", "norm"})``: recon = ``||white(e_a(d(z))) - z||²``, norm =
-      ``Σ_i ||d(z)_i||`` (decoded actions in ``[-1, 1]`` units).
+      ``Σ_i ||d(z)_i||`` (``norm_penalty="per_step"``) or ``Σ_i ||d(z)_i||²``
+      (``"squared"``), decoded actions in ``[-1, 1]`` units.
     """
+    if norm_penalty not in NORM_PENALTIES:
+        raise InputError(f"norm_penalty: must be one of {NORM_PENALTIES}, got {norm_penalty!r}")
     a = _decode_unit(params, z, activation, k)
     mu, _ = encode_actions_raw(encoder, a, activation)
     z_hat = (mu - z_mean) / z_std
     recon = jnp.sum((z_hat - z) ** 2, axis=-1).mean()
-    norm = jnp.sum(jnp.linalg.norm(a, axis=-1), axis=-1).mean()
+    if norm_penalty == "squared":
+        norm = jnp.sum(a**2, axis=(-2, -1)).mean()
+    else:
+        norm = jnp.sum(jnp.linalg.norm(a, axis=-1), axis=-1).mean()
     return recon + norm_weight * norm, {"recon": recon, "norm": norm}
 
 
@@ -158,7 +174,15 @@ def _train_scan(
         params, opt_state = carry
         z = z_all[jax.random.randint(key, (config.batch_size,), 0, n)]
         (loss, _), grads = jax.value_and_grad(decoder_loss, has_aux=True)(
-            params, z, encoder, z_mean, z_std, k, config.activation, config.norm_weight
+            params,
+            z,
+            encoder,
+            z_mean,
+            z_std,
+            k,
+            config.activation,
+            config.norm_weight,
+            config.norm_penalty,
         )
         updates, opt_state = opt.update(grads, opt_state, params)
         return (optax.apply_updates(params, updates), opt_state), loss
@@ -192,6 +216,10 @@ def train_decoder(
         raise InputError("config.norm_weight, config.learning_rate: must be >= 0 and > 0")
     if config.batch_size < 1 or config.steps < 1:
         raise InputError("config.batch_size, config.steps: must be >= 1")
+    if config.norm_penalty not in NORM_PENALTIES:
+        raise InputError(
+            f"config.norm_penalty: must be one of {NORM_PENALTIES}, got {config.norm_penalty!r}"
+        )
     if data.k != model.k or data.action_dim != model.action_dim:
         raise InputError(
             f"data: windows of k={data.k}, |A|={data.action_dim} for a model of "
