@@ -33,7 +33,7 @@ from frugalrl.bandits import (
 from frugalrl.core.errors import InputError
 from frugalrl.core.io import atomic_write_text
 from frugalrl.experiments._bandit_common import curve_metrics, learner_config, unflatten_curves
-from frugalrl.runner.experiment import Cell, Claim, Experiment, Metrics
+from frugalrl.runner.experiment import SCALES, Cell, Claim, Experiment, Metrics
 
 LEARNERS: dict[str, dict[str, Any]] = {
     "full": {"objective": "full"},
@@ -86,12 +86,18 @@ def make_config(scale: str) -> ClassificationConfig:
 
     ``quick``: 2,000 digits, 40 epochs (lr ÷10 at 20 and 30) with batch 32, so that the
     short run still makes ~2,500 updates.
+
+    ``standard``: all 4,000 digits and batch 128 as ``paper``, 5 seeds (the thesis shows
+    one; the claims compare learners), 200 epochs (not 1000) with the lr ÷10 at the same
+    fractions of training (epochs 40 and 80, as 200 and 400 of 1000): 6,250 updates.
     """
     if scale == "paper":
         return ClassificationConfig()
+    if scale == "standard":
+        return ClassificationConfig(seeds=5, learner=_image_learner(200, (40, 80), 128))
     if scale == "quick":
         return ClassificationConfig(num_train=2000, learner=_image_learner(40, (20, 30), 32))
-    raise InputError(f"scale: expected 'quick' or 'paper', got {scale!r}")
+    raise InputError(f"scale: must be one of {SCALES}, got {scale!r}")
 
 
 def cells(config: ClassificationConfig) -> list[Cell]:
@@ -247,4 +253,5 @@ EXPERIMENT = Experiment(
     run_cell=run_cell,
     claims=claims,
     plots=plots,
+    scales=SCALES,
 )

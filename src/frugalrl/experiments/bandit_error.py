@@ -27,7 +27,7 @@ from frugalrl.bandits import (
 )
 from frugalrl.core.errors import InputError
 from frugalrl.experiments._bandit_common import SYNTHETIC_LEARNERS, curve_metrics, learner_config
-from frugalrl.runner.experiment import Cell, Claim, Experiment, Metrics
+from frugalrl.runner.experiment import SCALES, Cell, Claim, Experiment, Metrics
 
 
 @dataclass(frozen=True)
@@ -51,12 +51,15 @@ class ErrorConfig:
 
 
 def make_config(scale: str) -> ErrorConfig:
-    """``paper``: 50 datasets, 1000 epochs (App. 6.E.1); ``quick``: 20 datasets, 300 epochs."""
-    if scale == "paper":
+    """``paper``: 50 datasets, 1000 epochs (App. 6.E.1); ``quick``: 20 datasets, 300 epochs.
+
+    ``standard`` is ``paper``: the thesis's own 50 datasets and 1000 epochs fit minutes here.
+    """
+    if scale in ("paper", "standard"):
         return ErrorConfig()
     if scale == "quick":
         return ErrorConfig(seeds=20, learner=LearnerConfig(epochs=300, curve_points=10))
-    raise InputError(f"scale: expected 'quick' or 'paper', got {scale!r}")
+    raise InputError(f"scale: must be one of {SCALES}, got {scale!r}")
 
 
 def cells(config: ErrorConfig) -> list[Cell]:
@@ -153,4 +156,5 @@ EXPERIMENT = Experiment(
     run_cell=run_cell,
     claims=claims,
     plots=plots,
+    scales=SCALES,
 )

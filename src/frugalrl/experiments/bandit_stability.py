@@ -32,7 +32,7 @@ from frugalrl.experiments._bandit_common import (
     unflatten_curves,
     unflatten_matrix,
 )
-from frugalrl.runner.experiment import Cell, Claim, Experiment, Metrics
+from frugalrl.runner.experiment import SCALES, Cell, Claim, Experiment, Metrics
 
 
 @dataclass(frozen=True)
@@ -58,12 +58,18 @@ class StabilityConfig:
 
 
 def make_config(scale: str) -> StabilityConfig:
-    """``paper``: 1000 epochs, lr ÷10 after 200 (App. 6.E.1); ``quick``: 300 epochs."""
+    """``paper``: 1000 epochs, lr ÷10 after 200 (App. 6.E.1); ``quick``: 300 epochs.
+
+    ``standard`` is ``paper`` on 5 independent problems (the thesis shows one): the claim
+    compares learners, and 5 problems give a bootstrap interval of each mean TV.
+    """
     if scale == "paper":
         return StabilityConfig()
+    if scale == "standard":
+        return StabilityConfig(seeds=5)
     if scale == "quick":
         return StabilityConfig(learner=LearnerConfig(epochs=300, curve_points=10))
-    raise InputError(f"scale: expected 'quick' or 'paper', got {scale!r}")
+    raise InputError(f"scale: must be one of {SCALES}, got {scale!r}")
 
 
 def cells(config: StabilityConfig) -> list[Cell]:
@@ -155,4 +161,5 @@ EXPERIMENT = Experiment(
     run_cell=run_cell,
     claims=claims,
     plots=plots,
+    scales=SCALES,
 )

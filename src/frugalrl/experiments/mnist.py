@@ -101,6 +101,11 @@ def make_config(scale: str) -> MnistConfig:
     (not 8), 8 sizes (not 20), 2x256 probes (not 2x512) with Adam 1e-3 for 500 steps of batch
     128 (not 1e-4 for 4000 of 256), VAE 1000 and CNN 300 Adam-1e-3 steps, and the auto eps
     from one seed.
+    Standard keeps the App. 4.A.1 probe width (2x512) and takes 5 seeds (not 8) and 12
+    log-uniform sizes (not 16); to fit about half an hour on 2 cores its probes train
+    with Adam 1e-3 for 1000 steps of batch 128 (not 1e-4 for 4000 of 256; the quick runs
+    show the 1e-3 probe reaching its floor well within 1000 steps), the VAE 4000 and the
+    CNN 1000 Adam-1e-3 steps, and the auto eps averages 3 seeds.
     """
     if scale == "quick":
         return MnistConfig(
@@ -118,6 +123,24 @@ def make_config(scale: str) -> MnistConfig:
             representation_seed=0,
             vae=TrainConfig(steps=1000, batch_size=128, learning_rate=1e-3),
             cnn=TrainConfig(steps=300, batch_size=64, learning_rate=1e-3),
+        )
+    if scale == "standard":
+        sizes = np.unique(np.round(np.geomspace(10, 4000, 12)).astype(int))
+        return MnistConfig(
+            seeds=5,
+            n_val=1000,
+            split_seed=0,
+            sizes=tuple(int(s) for s in sizes),
+            small_n=int(sizes[np.argmin(np.abs(sizes - 60))]),
+            hidden=(512, 512),
+            learning_rate=1e-3,
+            steps=1000,
+            batch_size=128,
+            eps=(0.1,),
+            auto_eps_seeds=3,
+            representation_seed=0,
+            vae=TrainConfig(steps=4000, batch_size=128, learning_rate=1e-3),
+            cnn=TrainConfig(steps=1000, batch_size=64, learning_rate=1e-3),
         )
     if scale == "paper":
         sizes = np.unique(np.round(np.geomspace(10, 4000, 16)).astype(int))
@@ -396,4 +419,5 @@ EXPERIMENT = Experiment(
     run_cell=run_cell,
     claims=claims,
     plots=plots,
+    scales=SCALES,
 )

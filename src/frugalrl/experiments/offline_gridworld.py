@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from frugalrl.core.errors import InputError
 from frugalrl.offline.tabular import (
     NUM_ACTIONS,
     GridWorld,
@@ -29,7 +30,7 @@ from frugalrl.offline.tabular import (
     offline_policy_iteration,
     policy_return,
 )
-from frugalrl.runner.experiment import Cell, Claim, Experiment, Metrics
+from frugalrl.runner.experiment import SCALES, Cell, Claim, Experiment, Metrics
 
 BEHAVIOURS = ("optimal", "worst")
 
@@ -59,8 +60,15 @@ class GridStudyConfig:
 
 
 def make_config(scale: str) -> GridStudyConfig:
-    """Quick: 20 datasets per behaviour; paper: 100 (the thesis shows one run)."""
-    return GridStudyConfig(seeds=100) if scale == "paper" else GridStudyConfig()
+    """Quick: 20 datasets per behaviour; standard and paper: 100 (the thesis shows one run).
+
+    Standard is paper: the whole study is tabular dynamic programming, seconds per dataset.
+    """
+    if scale in ("standard", "paper"):
+        return GridStudyConfig(seeds=100)
+    if scale == "quick":
+        return GridStudyConfig()
+    raise InputError(f"scale: must be one of {SCALES}, got {scale!r}")
 
 
 def cells(config: GridStudyConfig) -> list[Cell]:
@@ -231,4 +239,5 @@ EXPERIMENT = Experiment(
     run_cell=run_cell,
     claims=claims,
     plots=plots,
+    scales=SCALES,
 )

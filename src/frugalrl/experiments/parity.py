@@ -79,11 +79,15 @@ class ParityConfig:
 
 
 def make_config(scale: str) -> ParityConfig:
-    """The ``quick`` (CPU minutes) or ``paper`` (thesis-like probe) configuration.
+    """The ``quick`` (CPU minutes), ``standard`` (about an hour) or ``paper`` configuration.
 
     Quick departs from App. 4.A to fit 2 CPU cores in a few minutes: d=6 (64 inputs), a
     2x256 probe (not 2x512), Adam lr 1e-3 (not 1e-4) with 1000 steps (not 4000),
     128-example batches, sizes up to 4096, 3 seeds (not 8).
+    Standard uses the App. 4.A probe (2x512, Adam 1e-4, 4000 steps, batch 256) and d=8
+    (256 inputs), with 5 seeds (not 8) and sizes up to 2^14 (not 2^15): raw bits have seen
+    every input many times over by 2^14, so the large-n end of the curve is already at
+    its floor, and 5 seeds give per-seed measures for a bootstrap interval.
     Paper uses the App. 4.A probe (2x512, Adam 1e-4, 4000 steps, batch 256) with 8 seeds
     and d=8 (256 inputs). Both grids are powers of two from 4 and reach far past the point
     where raw bits are learned, so that MDL -- which keeps paying for the early, confidently
@@ -104,6 +108,23 @@ def make_config(scale: str) -> ParityConfig:
             learning_rate=1e-3,
             steps=1000,
             batch_size=128,
+            eps=(0.1, 0.5),
+        )
+    if scale == "standard":
+        return ParityConfig(
+            seeds=5,
+            bits=8,
+            weight=8,
+            noise=0.1,
+            n_train=16384,
+            n_val=4000,
+            sizes=tuple(2**k for k in range(2, 15)),
+            small_n=16,
+            probe_seeds=1,
+            hidden=(512, 512),
+            learning_rate=1e-4,
+            steps=4000,
+            batch_size=256,
             eps=(0.1, 0.5),
         )
     if scale == "paper":
@@ -317,4 +338,5 @@ EXPERIMENT = Experiment(
     run_cell=run_cell,
     claims=claims,
     plots=plots,
+    scales=SCALES,
 )

@@ -13,7 +13,17 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-SCALES = ("quick", "paper")
+SCALES = ("quick", "standard", "paper")
+"""Preset sizes: ``quick`` (a smoke test in minutes), ``standard`` (the smallest settings
+under which the thesis's effect should be visible, sized to hours on 2 CPU cores) and
+``paper`` (the thesis's own budget)."""
+
+SCALE_DECISIVE_DEFAULT = {
+    "quick": (False, "quick scale is a smoke test: budgets and seeds too small to decide it"),
+    "standard": (False, "the experiment did not assess whether this run can decide it"),
+    "paper": (False, "the experiment did not assess whether this run can decide it"),
+}
+"""What ``decisive`` and ``why`` a claim gets when its experiment leaves them unset."""
 
 Metrics = dict[str, Any]
 """A cell's result: a flat dict of numbers and 1-D lists/arrays of numbers."""
@@ -43,12 +53,21 @@ class Claim:
       statement: the claim in one sentence, citing the thesis section or figure.
       reproduced: whether this run's numbers support it.
       evidence: the numbers the verdict was based on.
+      decisive: whether this run is large enough to decide the claim (enough seeds for
+        an interval that separates the methods, a budget at which the baseline learns);
+        ``None`` leaves it to the scale's default (:data:`SCALE_DECISIVE_DEFAULT`).
+      why: one line saying why the run can or cannot decide the claim.
+      thesis: the thesis's own numbers for this claim, in a few words (shown beside
+        this run's evidence in the results summary).
     """
 
     id: str
     statement: str
     reproduced: bool
     evidence: dict[str, float] = field(default_factory=dict)
+    decisive: bool | None = None
+    why: str = ""
+    thesis: str = ""
 
 
 @dataclass(frozen=True)
@@ -64,6 +83,7 @@ class Experiment:
         folder for any artifacts.
       claims: ``(config, {cell_id: Metrics}) -> [Claim]``; reads numbers only.
       plots: ``(config, {cell_id: Metrics}, outdir) -> [paths of PNGs written]``.
+      scales: the scales ``make_config`` defines (``frugalrl run`` refuses the others).
     """
 
     name: str
@@ -73,3 +93,4 @@ class Experiment:
     run_cell: Callable[[Any, Cell, Path], Metrics]
     claims: Callable[[Any, dict[str, Metrics]], list[Claim]]
     plots: Callable[[Any, dict[str, Metrics], Path], list[Path]]
+    scales: tuple[str, ...] = ("quick", "paper")

@@ -18,15 +18,29 @@ from pathlib import Path
 from typing import Any
 
 from frugalrl.core.io import atomic_write_bytes, atomic_write_text, to_jsonable
-from frugalrl.runner.experiment import Claim, Experiment, Metrics
+from frugalrl.runner.experiment import SCALE_DECISIVE_DEFAULT, Claim, Experiment, Metrics
 
 
-def claim_dict(claim: Claim) -> dict[str, Any]:
-    """The ``result.json`` form of a claim: ``{"id", "statement", "reproduced", "evidence"}``."""
+def claim_dict(claim: Claim, scale: str = "quick") -> dict[str, Any]:
+    """The ``result.json`` form of a claim.
+
+    ``{"id", "statement", "reproduced", "decisive", "why", "thesis", "evidence"}``; a
+    claim that leaves ``decisive`` unset gets the scale's default (quick: not decisive).
+    """
+    default_decisive, default_why = SCALE_DECISIVE_DEFAULT.get(
+        scale, (False, "the experiment did not assess whether this run can decide it")
+    )
+    decisive = default_decisive if claim.decisive is None else bool(claim.decisive)
+    why = str(claim.why) if claim.why else default_why
+    if scale == "quick":  # a smoke test decides nothing, whatever its intervals say
+        decisive, why = default_decisive, default_why
     return {
         "id": str(claim.id),
         "statement": str(claim.statement),
         "reproduced": bool(claim.reproduced),
+        "decisive": decisive,
+        "why": why,
+        "thesis": str(claim.thesis),
         "evidence": {str(k): to_jsonable(v) for k, v in dict(claim.evidence).items()},
     }
 
@@ -93,7 +107,7 @@ def result_dict(
     return {
         "experiment": header["experiment"],
         "scale": header["scale"],
-        "claims": [claim_dict(c) for c in claims],
+        "claims": [claim_dict(c, str(header["scale"])) for c in claims],
         "version": header.get("version"),
         "cells_total": len(header["cells"]),
         "cells_finished": finished,
@@ -120,6 +134,35 @@ def _last_line(text: str) -> str:
 
 def _verdict(reproduced: bool) -> str:
     return "REPRODUCED" if reproduced else "NOT REPRODUCED"
+
+
+def _decisive(claim: Mapping[str, Any]) -> str:
+    """``"Decisive: yes -- why"`` (results written before the flag existed read "unknown")."""
+    flag = claim.get("decisive")
+    word = "unknown" if flag is None else ("yes" if flag else "no")
+    why = claim.get("why") or ""
+    return f"Decisive: {word}" + (f" — {why}" if why else "")
+
+
+def _provenance_rows(prov: Mapping[str, Any]) -> list[str]:
+    if not prov.get("sessions"):
+        return []
+    libs = prov.get("libraries") or {}
+    return [
+        f"| commit | `{prov.get('commit')}` |",
+        f"| command | `{prov.get('command')}` |",
+        f"| sessions | {prov.get('sessions')} (first {prov.get('first_started')}) |",
+        f"| wall / CPU | {_duration(prov.get('wall_s'))} / {_duration(prov.get('cpu_s'))} |",
+        f"| machine | {prov.get('cpu_model')}, {prov.get('usable_cores')} usable cores |",
+        "| libraries | " + ", ".join(f"{k} {v}" for k, v in libs.items() if v) + " |",
+    ]
+
+
+def _duration(seconds: Any) -> str:
+    if not isinstance(seconds, int | float):
+        return "-"
+    s = float(seconds)
+    return f"{s / 3600:.2f} h" if s >= 3600 else f"{s / 60:.1f} min"
 
 
 def render_report(
@@ -153,6 +196,7 @@ def render_report(
         f"| cells finished | {result['cells_finished']} of {result['cells_total']} |",
         f"| backend | {header.get('backend')} |",
         f"| frugalrl | {header.get('version')} |",
+        *_provenance_rows(result.get("provenance") or {}),
         "",
         "<details><summary>Resolved config</summary>",
         "",
@@ -169,6 +213,9 @@ def render_report(
         lines += ["No claims were computed.", ""]
     for c in claims:
         lines += [f"### {c['id']}: {_verdict(c['reproduced'])}", "", c["statement"], ""]
+        lines += [f"*{_decisive(c)}*", ""]
+        if c.get("thesis"):
+            lines += [f"Thesis: {c['thesis']}", ""]
         if c["evidence"]:
             lines += ["| evidence | value |", "|---|---|"]
             lines += [f"| {k} | {_fmt(v)} |" for k, v in c["evidence"].items()]
@@ -206,33 +253,51 @@ def render_combined(
     results: Sequence[Mapping[str, Any]],
     dirs: Sequence[str],
     errors: Mapping[str, str],
+    skipped: Sequence[str] = (),
 ) -> str:
-    """The Markdown report of ``frugalrl reproduce``: one section per experiment.
+    """The Markdown report of ``frugalrl reproduce``.
+
+    One table of experiments, then the claims in two parts: the *evidence* (claims the
+    run was large enough to decide) first, the *smoke checks* (not decisive) after.
 
     Args:
       scale: the scale every experiment ran at.
       results: each experiment's ``result.json`` content.
       dirs: each experiment's run directory, relative to the combined report.
       errors: experiments that crashed before producing a result -> traceback.
+      skipped: experiments that define no config at this scale.
     """
     lines = [
         f"# frugalrl reproduce ({scale} scale)",
         "",
-        "| experiment | claims reproduced | failed cells | report |",
-        "|---|---|---|---|",
+        "| experiment | claims reproduced | decisive | failed cells | report |",
+        "|---|---|---|---|---|",
     ]
     for r, d in zip(results, dirs, strict=True):
         n_ok = sum(c["reproduced"] for c in r["claims"])
+        n_dec = sum(bool(c.get("decisive")) for c in r["claims"])
         lines.append(
-            f"| `{r['experiment']}` | {n_ok} of {len(r['claims'])} "
+            f"| `{r['experiment']}` | {n_ok} of {len(r['claims'])} | {n_dec} "
             f"| {len(r.get('failed_cells', []))} | [{d}/report.md]({d}/report.md) |"
         )
     for name in errors:
-        lines.append(f"| `{name}` | crashed | - | - |")
+        lines.append(f"| `{name}` | crashed | - | - | - |")
+    for name in skipped:
+        lines.append(f"| `{name}` | no {scale} config | - | - | - |")
     lines.append("")
-    for r in results:
-        lines += [f"## {r['experiment']}", ""]
-        lines += [f"- **{_verdict(c['reproduced'])}** {c['statement']}" for c in r["claims"]]
+    for title, want in (("Evidence (decisive claims)", True), ("Smoke checks", False)):
+        part = [
+            (r["experiment"], c)
+            for r in results
+            for c in r["claims"]
+            if bool(c.get("decisive")) == want
+        ]
+        lines += [f"## {title}: {sum(c['reproduced'] for _, c in part)} of {len(part)}", ""]
+        if not part:
+            lines += ["None.", ""]
+        lines += [
+            f"- `{name}` **{_verdict(c['reproduced'])}** {c['statement']}" for name, c in part
+        ]
         lines.append("")
     for name, tb in errors.items():
         lines += [f"## {name}: crashed", "", "```", tb.rstrip(), "```", ""]

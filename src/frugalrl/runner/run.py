@@ -20,7 +20,7 @@ from typing import Any
 from frugalrl._version import __version__
 from frugalrl.core.errors import InputError
 from frugalrl.core.io import atomic_write_json, atomic_write_text, read_json, to_jsonable
-from frugalrl.runner import report, rundir
+from frugalrl.runner import provenance, report, rundir
 from frugalrl.runner.backends import BACKENDS, CellOutcome, run_cells
 from frugalrl.runner.experiment import SCALES, Claim, Experiment
 from frugalrl.runner.registry import (
@@ -41,7 +41,7 @@ class RunResult:
     Attributes:
       path: the run directory.
       experiment: registry name.
-      scale: ``"quick"`` or ``"paper"``.
+      scale: ``"quick"``, ``"standard"`` or ``"paper"``.
       claims: claims computed from the finished cells.
       failed: ids of cells that raised (their ``error.txt`` holds the traceback).
       missing: ids of cells without metrics (failed or never run).
@@ -76,12 +76,14 @@ class ReproduceResult:
       scale: the scale every experiment ran at.
       runs: each experiment's result.
       errors: experiment name -> traceback, for experiments that crashed outright.
+      skipped: experiments that define no config at this scale.
     """
 
     path: Path
     scale: str
     runs: list[RunResult]
     errors: dict[str, str] = field(default_factory=dict)
+    skipped: list[str] = field(default_factory=list)
 
     @property
     def ok(self) -> bool:
@@ -136,6 +138,19 @@ def resolve_config(
     return dataclasses.replace(config, **changes) if changes else config
 
 
+def check_scale(experiment: Experiment, scale: str) -> None:
+    """Refuse a scale the experiment does not define.
+
+    Raises:
+      InputError: ``scale`` is not one of ``experiment.scales`` (names ``scale``).
+    """
+    if scale not in experiment.scales:
+        raise InputError(
+            f"scale: experiment {experiment.name!r} defines no {scale!r} scale "
+            f"(it has {', '.join(experiment.scales)})"
+        )
+
+
 @contextlib.contextmanager
 def _progress_bar(enabled: bool, label: str, total: int, done: int) -> Iterator[Any]:
     if not enabled:
@@ -178,7 +193,8 @@ def run_experiment(
 
     Args:
       name: registry name (see :func:`frugalrl.runner.experiment_names`).
-      scale: ``"quick"`` (minutes on a laptop) or ``"paper"`` (the thesis's budget).
+      scale: ``"quick"`` (a smoke test in minutes), ``"standard"`` (hours on 2 cores,
+        sized to decide the claims) or ``"paper"`` (the thesis's budget).
       seeds: number of seeds, replacing the preset's ``seeds`` when given.
       out: run directory; default ``runs/<name>-<scale>`` under the current directory.
         Finished cells already in ``out`` are kept and not rerun.
@@ -198,6 +214,7 @@ def run_experiment(
     _check_common(scale, backend, workers, address)
     module = module_path(name)
     experiment = load_module_experiment(module)
+    check_scale(experiment, scale)
     config = resolve_config(experiment, scale, seeds, overrides)
     cells = experiment.cells(config)
     rundir.check_cells(cells)
@@ -215,6 +232,7 @@ def run_experiment(
     rundir.prepare(root, header)
     pending = [c for c in cells if not rundir.is_done(root, c.id)]
     failed: list[str] = []
+    clock = provenance.SessionClock.start()
 
     with _progress_bar(progress, name, len(cells), len(cells) - len(pending)) as advance:
 
@@ -237,6 +255,8 @@ def run_experiment(
             workers=workers,
             address=address,
         )
+    if pending:
+        clock.record(root, backend=backend, workers=workers, cells_run=len(pending) - len(failed))
     return _finish(root, header, experiment, config)
 
 
@@ -279,6 +299,7 @@ def _finish(root: Path, header: dict[str, Any], experiment: Experiment, config: 
     )
     errors = {k: v for k, v in (("claims", claims_error), ("plots", plots_error)) if v}
     result = report.result_dict(header, claims, list(errors_by_cell), missing, errors, len(metrics))
+    result["provenance"] = provenance.summarise(provenance.read_sessions(root))
     text = report.render_report(header, experiment.summary, result, plots, errors_by_cell)
     report.write_run_outputs(root, result, text)
     return RunResult(
@@ -309,12 +330,20 @@ def render_run(path: str | Path) -> RunResult:
     return _finish(root, header, experiment, config)
 
 
-def _write_combined(root: Path, scale: str, runs: list[RunResult], errors: dict[str, str]) -> None:
+def _write_combined(
+    root: Path,
+    scale: str,
+    runs: list[RunResult],
+    errors: dict[str, str],
+    skipped: list[str] | None = None,
+) -> None:
     results = [read_json(r.path / "result.json") for r in runs]
-    payload = {"scale": scale, "experiments": results, "errors": errors}
+    skipped = list(skipped or [])
+    payload = {"scale": scale, "experiments": results, "errors": errors, "skipped": skipped}
     atomic_write_text(root / "result.json", json.dumps(to_jsonable(payload), indent=2) + "\n")
     dirs = [r.path.relative_to(root).as_posix() for r in runs]
-    atomic_write_text(root / "report.md", report.render_combined(scale, results, dirs, errors))
+    text = report.render_combined(scale, results, dirs, errors, skipped)
+    atomic_write_text(root / "report.md", text)
 
 
 def reproduce(
@@ -328,7 +357,8 @@ def reproduce(
     """Run every registered experiment into ``out/<name>/`` and write a combined report.
 
     Args:
-      scale: ``"quick"`` or ``"paper"``.
+      scale: ``"quick"``, ``"standard"`` or ``"paper"``; experiments that do not define
+        it are listed as skipped in the combined report.
       out: the folder; default ``runs/reproduce-<scale>``.
       backend, workers, address, progress: as for :func:`run_experiment`.
 
@@ -349,7 +379,11 @@ def reproduce(
     atomic_write_json(root / REPRODUCE_MARKER, {"scale": scale, "version": __version__})
     runs: list[RunResult] = []
     errors: dict[str, str] = {}
+    skipped: list[str] = []
     for name in experiment_names():
+        if scale not in get_experiment(name).scales:
+            skipped.append(name)
+            continue
         try:
             runs.append(
                 run_experiment(
@@ -366,8 +400,8 @@ def reproduce(
             raise
         except Exception:  # one broken experiment does not stop the others
             errors[name] = traceback.format_exc()
-    _write_combined(root, scale, runs, errors)
-    return ReproduceResult(root, scale, runs, errors)
+    _write_combined(root, scale, runs, errors, skipped)
+    return ReproduceResult(root, scale, runs, errors, skipped)
 
 
 def is_reproduce_dir(path: Path) -> bool:
@@ -392,9 +426,12 @@ def render(path: str | Path) -> RunResult | ReproduceResult:
     subdirs.sort(key=lambda p: (order.get(p.name, len(order)), p.name))
     runs = [render_run(p) for p in subdirs]
     old = root / "result.json"
-    errors = {}
+    errors: dict[str, str] = {}
+    skipped: list[str] = []
     if old.is_file():
-        with contextlib.suppress(ValueError, OSError, AttributeError):
-            errors = dict(read_json(old).get("errors") or {})
-    _write_combined(root, scale, runs, errors)
-    return ReproduceResult(root, scale, runs, errors)
+        with contextlib.suppress(ValueError, OSError, AttributeError, TypeError):
+            previous = read_json(old)
+            errors = dict(previous.get("errors") or {})
+            skipped = [str(n) for n in previous.get("skipped") or []]
+    _write_combined(root, scale, runs, errors, skipped)
+    return ReproduceResult(root, scale, runs, errors, skipped)

@@ -1,0 +1,196 @@
+"""Where a run's numbers came from: code version, command, machine, library versions, cost.
+
+Every invocation of ``frugalrl run`` that computes cells appends one *session* to the run
+directory's ``sessions.json``: the command, the git commit of the code, the start date,
+wall and CPU seconds, the cells it finished, the CPU model and core count, and the
+versions of the numerical libraries. A run too long for one sitting is continued by
+rerunning the same command, so a run can hold several sessions; ``result.json``
+summarises them (:func:`summarise`). Re-rendering (``frugalrl report``) adds none.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import os
+import platform
+import shlex
+import subprocess
+import sys
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+from frugalrl._version import __version__
+from frugalrl.core.io import atomic_write_json, read_json
+
+SESSIONS_FILE = "sessions.json"
+"""The per-run list of sessions, beside ``config.json``."""
+
+LIBRARIES = ("jax", "jaxlib", "numpy", "mujoco", "dm_control", "gymnasium", "flax", "optax")
+"""Libraries whose versions can change a result; recorded with every session."""
+
+
+def library_versions(names: Sequence[str] = LIBRARIES) -> dict[str, str | None]:
+    """Installed version of each distribution (``None`` when it is not installed)."""
+    out: dict[str, str | None] = {}
+    for name in names:
+        try:
+            out[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            out[name] = None
+    return out
+
+
+def git_commit(path: Path | None = None) -> str | None:
+    """The commit of the checkout holding frugalrl's source (``+dirty`` if modified).
+
+    ``None`` when frugalrl is not installed from a git checkout (e.g. from a wheel).
+    """
+    where = path or Path(__file__).resolve().parent
+    try:
+        head = subprocess.run(
+            ["git", "-C", str(where), "rev-parse", "HEAD"],
+            capture_output=True,
+            text=True,
+            timeout=10,
+            check=True,
+        ).stdout.strip()
+        dirty = subprocess.run(
+            ["git", "-C", str(where), "status", "--porcelain", "--untracked-files=no", ":(top)src"],
+            capture_output=True,
+            text=True,
+            timeout=10,
+            check=True,
+        ).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return head + ("+dirty" if dirty else "") if head else None
+
+
+def cpu_model() -> str:
+    """The CPU's model name (``/proc/cpuinfo`` on Linux, else ``platform.processor()``)."""
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8", errors="replace") as f:
+            for line in f:
+                if line.lower().startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine() or "unknown"
+
+
+def usable_cores() -> int:
+    """Cores this process may run on (its affinity mask where the OS has one)."""
+    if hasattr(os, "sched_getaffinity"):
+        return len(os.sched_getaffinity(0))
+    return os.cpu_count() or 1
+
+
+def command_line(argv: Sequence[str] | None = None) -> str:
+    """The command as a user would retype it (``frugalrl ...`` for the console script)."""
+    args = list(sys.argv if argv is None else argv)
+    if not args:
+        return "(python API)"
+    prog = Path(args[0]).name
+    if prog in ("frugalrl", "__main__.py", "-m"):
+        prog = "frugalrl"
+    elif prog.endswith(".py") or prog in ("-c", ""):
+        return "(python API: " + shlex.join([prog, *args[1:]]) + ")"
+    return shlex.join([prog, *args[1:]])
+
+
+def environment() -> dict[str, Any]:
+    """The code, machine and library facts of this process."""
+    return {
+        "frugalrl": __version__,
+        "commit": git_commit(),
+        "python": platform.python_version(),
+        "platform": platform.platform(),
+        "cpu_model": cpu_model(),
+        "cpu_count": os.cpu_count(),
+        "usable_cores": usable_cores(),
+        "libraries": library_versions(),
+    }
+
+
+def _cpu_seconds() -> float:
+    """CPU seconds of this process and of its finished children (the cell workers)."""
+    t = os.times()
+    return float(t.user + t.system + t.children_user + t.children_system)
+
+
+@dataclass
+class SessionClock:
+    """Measures one session: start it before the cells, :meth:`record` after them."""
+
+    started: str
+    wall0: float
+    cpu0: float
+
+    @classmethod
+    def start(cls) -> SessionClock:
+        """A clock started now."""
+        now = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
+        return cls(now, time.perf_counter(), _cpu_seconds())
+
+    def record(self, root: Path, *, backend: str, workers: int | None, cells_run: int) -> None:
+        """Append this session to ``root/sessions.json`` (rewritten atomically)."""
+        session = {
+            "started": self.started,
+            "command": command_line(),
+            "wall_s": round(time.perf_counter() - self.wall0, 3),
+            "cpu_s": round(_cpu_seconds() - self.cpu0, 3),
+            "cells_run": int(cells_run),
+            "backend": backend,
+            "workers": workers,
+            **environment(),
+        }
+        atomic_write_json(root / SESSIONS_FILE, [*read_sessions(root), session])
+
+
+def read_sessions(root: Path) -> list[dict[str, Any]]:
+    """The sessions recorded in ``root`` (an unreadable file reads as none)."""
+    path = root / SESSIONS_FILE
+    if not path.is_file():
+        return []
+    try:
+        data = read_json(path)
+    except (OSError, ValueError):
+        return []
+    return [s for s in data if isinstance(s, dict)] if isinstance(data, list) else []
+
+
+def summarise(sessions: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
+    """The ``provenance`` block of ``result.json``.
+
+    Totals over sessions (wall and CPU seconds, cells run), the facts of the latest
+    session, and every distinct commit and library-version set that contributed cells
+    (a result computed by two code versions says so).
+    """
+    if not sessions:
+        return {"sessions": 0}
+    last = sessions[-1]
+    contributing = [s for s in sessions if s.get("cells_run")] or list(sessions)
+    commits = sorted({str(s.get("commit")) for s in contributing})
+    versions = {str(sorted((s.get("libraries") or {}).items())) for s in contributing}
+    return {
+        "sessions": len(sessions),
+        "wall_s": round(sum(float(s.get("wall_s", 0.0)) for s in sessions), 1),
+        "cpu_s": round(sum(float(s.get("cpu_s", 0.0)) for s in sessions), 1),
+        "cells_run": sum(int(s.get("cells_run", 0)) for s in sessions),
+        "first_started": sessions[0].get("started"),
+        "last_started": last.get("started"),
+        "command": last.get("command"),
+        "frugalrl": last.get("frugalrl"),
+        "commit": last.get("commit"),
+        "commits": commits,
+        "cpu_model": last.get("cpu_model"),
+        "cpu_count": last.get("cpu_count"),
+        "usable_cores": last.get("usable_cores"),
+        "python": last.get("python"),
+        "libraries": last.get("libraries"),
+        "mixed_library_versions": len(versions) > 1,
+    }
