@@ -110,6 +110,9 @@ def test_esc_first_grid_point_at_or_below_eps():
         (lambda: sdl(SIZES, LOSSES, -0.1, 40, LOG2), "eps"),
         (lambda: esc(SIZES, LOSSES, np.nan, 40), "eps"),
         (lambda: esc(SIZES, LOSSES, 0.1, 12.5), "n"),
+        (lambda: mdl(SIZES, LOSSES, 40, LOG2, convention="center"), "convention"),
+        (lambda: sdl(SIZES, LOSSES, 0.1, 40, LOG2, convention="RIGHT"), "convention"),
+        (lambda: mdl(SIZES, LOSSES, 40, LOG2, convention=1), "convention"),
     ],
 )
 def test_bad_inputs_raise_input_error_naming_the_argument(call, arg):
@@ -201,8 +204,125 @@ def test_error_metric_gives_va_esc_mi_and_refuses_codelengths():
         ({"measures": ["AUC"]}, "measures"),
         ({"n_boot": -1}, "n_boot"),
         ({"ci": 1.5}, "ci"),
+        ({"convention": "middle"}, "convention"),
+        ({"convention": "Left"}, "convention"),
+        ({"convention": None}, "convention"),
     ],
 )
 def test_compute_measures_bad_inputs(kwargs, arg):
     with pytest.raises(InputError, match=rf"^{arg}:"):
         compute_measures(_curve(LOSSES[:, None]), **kwargs)
+
+
+# ------------------------------------------------------ left vs right summation convention
+#
+# Hand-computed reference for the two conventions (by hand from the definitions): sizes
+# [10, 100, 1000], losses [2, 1, 0.5], 10 classes (uniform cost log 10 = 2.302585 nats).
+#
+# left  (App. 4.A's text; [0, n_1) at log K, [n_j, n_{j+1}) at L(n_j)):
+#   MDL(1000)      = 10 * log 10 + 90 * 2 + 900 * 1                       = 1103.0259
+#   SDL(1000, 0.6) = 10 * (log 10 - 0.6) + 90 * (2 - 0.6) + 900 * (1 - 0.6) = 503.0259
+# right (reprieve's code; [0, n_1) at L(n_1), (n_{j-1}, n_j] at L(n_j)):
+#   MDL(1000)      = 10 * 2 + 90 * 1 + 900 * 0.5                          = 560
+#   SDL(1000, 0.6) = 10 * (2 - 0.6) + 90 * (1 - 0.6) + 900 * [0.5 - 0.6]_+  = 50
+
+R_SIZES = np.array([10, 100, 1000])
+R_LOSSES = np.array([2.0, 1.0, 0.5])
+LOG10 = math.log(10.0)
+
+
+def test_mdl_and_sdl_left_vs_right_hand_computed():
+    assert mdl(R_SIZES, R_LOSSES, 1000, LOG10) == pytest.approx(1103.0259, abs=1e-4)
+    assert mdl(R_SIZES, R_LOSSES, 1000, LOG10, convention="left") == pytest.approx(
+        10 * LOG10 + 90 * 2 + 900 * 1
+    )
+    assert mdl(R_SIZES, R_LOSSES, 1000, LOG10, convention="right") == pytest.approx(560.0)
+    left = sdl(R_SIZES, R_LOSSES, 0.6, 1000, LOG10)
+    assert left[0] == pytest.approx(503.0259, abs=1e-4) and left[1] is False
+    assert sdl(R_SIZES, R_LOSSES, 0.6, 1000, LOG10, convention="left") == left
+    right = sdl(R_SIZES, R_LOSSES, 0.6, 1000, LOG10, convention="right")
+    assert right[0] == pytest.approx(50.0) and right[1] is False  # L(1000) = 0.5 <= 0.6
+    # smaller n: right MDL(10) = 10 * 2, MDL(100) = 20 + 90; SDL(100) = 14 + 36, open.
+    assert mdl(R_SIZES, R_LOSSES, 10, LOG10, convention="right") == pytest.approx(20.0)
+    assert mdl(R_SIZES, R_LOSSES, 100, LOG10, convention="right") == pytest.approx(110.0)
+    assert sdl(R_SIZES, R_LOSSES, 0.6, 100, LOG10, convention="right") == (
+        pytest.approx(50.0),
+        True,
+    )
+
+
+def test_right_edge_ignores_the_uniform_cost():
+    for uc in (0.0, LOG2, 50.0):
+        assert mdl(SIZES, LOSSES, 40, uc, convention="right") == pytest.approx(
+            10 * 1.0 + 10 * 0.5 + 20 * 0.2
+        )
+        assert sdl(SIZES, LOSSES, 0.3, 40, uc, convention="right") == (
+            pytest.approx(10 * 0.7 + 10 * 0.2),
+            False,
+        )
+
+
+def test_right_mdl_matches_brute_force_per_example_sum():
+    rng = np.random.default_rng(0)
+    sizes = np.array([3, 7, 12, 30, 31, 64])
+    losses = np.sort(rng.uniform(0.1, 2.0, sizes.size))[::-1]
+    for n in sizes:
+        # example i (1-based) is coded at the loss of the smallest grid n_j >= i.
+        per_example = [losses[np.searchsorted(sizes, i, "left")] for i in range(1, n + 1)]
+        assert mdl(sizes, losses, int(n), 9.9, convention="right") == pytest.approx(
+            sum(per_example)
+        )
+
+
+@pytest.mark.parametrize("convention", ["left", "right"])
+def test_sdl_lower_bound_and_esc_agree_and_sdl_stops_at_esc(convention):
+    sizes = np.array([5, 10, 20, 40, 80, 160])
+    losses = np.array([2.0, 1.4, 0.9, 0.45, 0.3, 0.25])  # non-increasing
+    for eps in (0.1, 0.3, 0.5, 1.0, 3.0):
+        n_esc, esc_open = esc(sizes, losses, eps, 160)
+        for n in sizes:
+            value, lower = sdl(sizes, losses, eps, int(n), LOG2, convention=convention)
+            # lower bound exactly while eSC is also a lower bound at n
+            assert lower == esc(sizes, losses, eps, int(n))[1], (eps, n)
+            if not esc_open and n >= n_esc:  # nothing is added after eSC
+                assert value == pytest.approx(
+                    sdl(sizes, losses, eps, int(n_esc), LOG2, convention=convention)[0]
+                )
+    # with every summed loss above eps: SDL = MDL - n eps (Table 4.1's identity)
+    uc = 5.0
+    for n in sizes:
+        k = int(np.searchsorted(sizes, n))
+        used = losses[: k + 1] if convention == "right" else np.r_[uc, losses[:k]]
+        eps = float(used.min()) * 0.9
+        value = sdl(sizes, losses, eps, int(n), uc, convention=convention)[0]
+        ref = mdl(sizes, losses, int(n), uc, convention=convention) - n * eps
+        assert value == pytest.approx(ref)
+
+
+def test_right_is_below_left_for_a_decreasing_curve():
+    # first block coded at L(n_1) < log K and each chunk at its right (lower) edge
+    for n in R_SIZES:
+        assert mdl(R_SIZES, R_LOSSES, int(n), LOG10, convention="right") < mdl(
+            R_SIZES, R_LOSSES, int(n), LOG10
+        )
+
+
+def test_compute_measures_convention_matches_the_pure_functions():
+    seeds = np.stack([R_LOSSES - 0.05, R_LOSSES + 0.05], axis=1)  # mean curve == R_LOSSES
+    curve = _curve(seeds, sizes=R_SIZES, uniform_cost=LOG10)
+    default = compute_measures(curve, eps=[0.6], n_boot=50)
+    assert default == compute_measures(curve, eps=[0.6], n_boot=50, convention="left")
+    right = compute_measures(curve, eps=[0.6], n_boot=50, convention="right")
+    by_key = {(m.measure, m.n, m.eps): m for m in right}
+    assert by_key[("MDL", 1000, None)].value == pytest.approx(560.0)
+    assert by_key[("SDL", 1000, 0.6)].value == pytest.approx(50.0)
+    assert by_key[("MDL", 10, None)].value == pytest.approx(20.0)
+    assert {(m.measure, m.n, m.eps): m.value for m in default}[("MDL", 1000, None)] == (
+        pytest.approx(1103.0259, abs=1e-4)
+    )
+    for d, r in zip(default, right, strict=True):  # VA, eSC, MI and the flags do not change
+        assert (d.measure, d.n, d.eps, d.lower_bound) == (r.measure, r.n, r.eps, r.lower_bound)
+        if d.measure not in ("MDL", "SDL"):
+            assert d == r
+    for m in right:  # the bootstrap interval is recomputed with the same convention
+        assert m.ci[0] <= m.value + 1e-9 <= m.ci[1] + 2e-9, m

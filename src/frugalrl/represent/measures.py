@@ -5,12 +5,26 @@ Every measure is a simple function of the loss-data curve ``L(n)`` estimated on 
 
 - **VA** (eq. 4.2): the validation loss at a grid point ``n``.
 - **MI** (eq. 4.5): the limit ``n -> inf``, estimated by the loss at the largest ``n``.
-- **MDL** (eq. 4.7): the area under the curve on ``[0, n]``, a left-edge Riemann sum (the
-  chunked prequential code of Voita & Titov 2020): the first block ``[0, n_1)`` is sent at
-  the uniform code's cost, chunk ``[n_j, n_{j+1})`` at ``L(n_j)``.
+- **MDL** (eq. 4.7): the area under the curve on ``[0, n]``, as a Riemann sum on the grid
+  in one of two conventions (``convention=``):
+
+  - ``"left"`` (default; App. 4.A's text, "values taken from the left edge of the
+    interval", the chunked code of Voita & Titov 2020): the first block ``[0, n_1)`` is
+    sent at the uniform code's cost, chunk ``[n_j, n_{j+1})`` at ``L(n_j)``;
+  - ``"right"`` (the authors' released reprieve code, which produced Table 4.1): the first
+    block ``[0, n_1)`` is sent at ``L(n_1)``, chunk ``(n_{j-1}, n_j]`` at ``L(n_j)``; the
+    uniform cost is not used.
+
+  For a non-increasing curve the left sum over-estimates and the right sum
+  under-estimates the area between grid points.
 - **SDL** (eq. 4.11): the same sum of the surplus ``[L - eps]_+``; a lower bound while the
-  curve has not reached ``eps`` by ``n``.
-- **eSC** (eq. 4.12): the first grid ``n`` with ``L(n) <= eps``; ``> n`` otherwise.
+  curve has not reached ``eps`` by ``n``. The flag is ``L(n) > eps`` under both
+  conventions: with a non-increasing curve the next chunk costs ``[L(n) - eps]_+`` (left)
+  or at most that (right), so once ``L(n) <= eps`` nothing more is added, while
+  ``L(n) > eps`` leaves the sum open.
+- **eSC** (eq. 4.12): the first grid ``n`` with ``L(n) <= eps``; ``> n`` otherwise. It does
+  not depend on the convention (App. 4.A: "the first measured n at which the loss is less
+  than eps", reprieve likewise).
 
 The functions here are pure numpy on ``(sizes, mean_losses)``; :func:`compute_measures`
 applies them to a :class:`~frugalrl.represent.curves.LossDataCurve` and attaches
@@ -37,6 +51,8 @@ if TYPE_CHECKING:
 
 MeasureName = Literal["VA", "MI", "MDL", "SDL", "eSC"]
 MEASURE_NAMES: tuple[str, ...] = ("VA", "MI", "MDL", "SDL", "eSC")
+Convention = Literal["left", "right"]
+CONVENTIONS: tuple[str, ...] = ("left", "right")
 _CODELENGTHS = ("MDL", "SDL")
 
 
@@ -114,20 +130,57 @@ def _check_uniform_cost(uniform_cost: object) -> float:
     return u
 
 
+def check_convention(convention: object, name: str = "convention") -> Convention:
+    """Validate a Riemann-sum convention for MDL / SDL: ``"left"`` or ``"right"``.
+
+    Args:
+      convention: the value to check.
+      name: the argument name used in the error message.
+
+    Returns:
+      The convention.
+
+    Raises:
+      InputError: naming ``name`` when the value is not one of :data:`CONVENTIONS`.
+    """
+    if not isinstance(convention, str) or convention not in CONVENTIONS:
+        raise InputError(f"{name}: must be 'left' or 'right', got {convention!r}")
+    return convention  # type: ignore[return-value]
+
+
 # ------------------------------------------------- batched kernels on (B, K) loss arrays
 
 
-def _mdl_batched(sizes: np.ndarray, losses: np.ndarray, k: int, uniform_cost: float) -> np.ndarray:
+def _mdl_batched(
+    sizes: np.ndarray,
+    losses: np.ndarray,
+    k: int,
+    uniform_cost: float,
+    convention: str = "left",
+) -> np.ndarray:
+    if convention == "right":
+        # block (n_{j-1}, n_j] (n_0 = 0) at L(n_j): reprieve's right edge
+        widths = np.diff(sizes[: k + 1], prepend=0).astype(np.float64)  # (k+1,)
+        return losses[..., : k + 1] @ widths
     widths = np.diff(sizes[: k + 1]).astype(np.float64)  # (k,) chunk lengths n_{j+1} - n_j
     return sizes[0] * uniform_cost + losses[..., :k] @ widths
 
 
 def _sdl_batched(
-    sizes: np.ndarray, losses: np.ndarray, eps: float, k: int, uniform_cost: float
+    sizes: np.ndarray,
+    losses: np.ndarray,
+    eps: float,
+    k: int,
+    uniform_cost: float,
+    convention: str = "left",
 ) -> tuple[np.ndarray, np.ndarray]:
-    widths = np.diff(sizes[: k + 1]).astype(np.float64)
-    surplus = np.maximum(losses[..., :k] - eps, 0.0)
-    value = sizes[0] * max(uniform_cost - eps, 0.0) + surplus @ widths
+    if convention == "right":
+        widths = np.diff(sizes[: k + 1], prepend=0).astype(np.float64)
+        value = np.maximum(losses[..., : k + 1] - eps, 0.0) @ widths
+    else:
+        widths = np.diff(sizes[: k + 1]).astype(np.float64)
+        surplus = np.maximum(losses[..., :k] - eps, 0.0)
+        value = sizes[0] * max(uniform_cost - eps, 0.0) + surplus @ widths
     return value, losses[..., k] > eps
 
 
@@ -184,25 +237,34 @@ def mdl(
     mean_losses: Sequence[float] | np.ndarray,
     n: int,
     uniform_cost: float,
+    *,
+    convention: Convention = "left",
 ) -> float:
-    """Population MDL, eq. 4.7, as a left-edge Riemann sum (App. 4.A).
+    """Population MDL, eq. 4.7, as a Riemann sum of the loss-data curve (App. 4.A).
 
+    ``convention="left"`` (default, App. 4.A's text):
     ``MDL(n_k) = n_1 * uniform_cost + sum_{j<k} (n_{j+1} - n_j) * L(n_j)``: the first block
     is coded with the uniform code, each later chunk by the probe trained on the data
     before it (Voita & Titov 2020's chunking).
+
+    ``convention="right"`` (the authors' reprieve code, behind Table 4.1):
+    ``MDL(n_k) = n_1 * L(n_1) + sum_{2<=j<=k} (n_j - n_{j-1}) * L(n_j)``; ``uniform_cost`` is
+    validated but not used.
 
     Args:
       sizes: ``(K,)`` strictly increasing evaluation-set sizes.
       mean_losses: ``(K,)`` mean validation loss (nats per example) at each size.
       n: upper end of the integral; must be one of ``sizes``.
       uniform_cost: per-example cost (nats) of the first block, e.g. ``log(num_classes)``.
+      convention: ``"left"`` or ``"right"`` edge of each interval.
 
     Returns:
       The codelength of ``n`` labels in nats.
     """
     s, losses = _check_curve(sizes, mean_losses)
     k = _grid_index(s, n)
-    return float(_mdl_batched(s, losses, k, _check_uniform_cost(uniform_cost)))
+    conv = check_convention(convention)
+    return float(_mdl_batched(s, losses, k, _check_uniform_cost(uniform_cost), conv))
 
 
 def sdl(
@@ -211,27 +273,39 @@ def sdl(
     eps: float,
     n: int,
     uniform_cost: float,
+    *,
+    convention: Convention = "left",
 ) -> tuple[float, bool]:
-    """Surplus description length, eq. 4.11, as a left-edge Riemann sum up to ``n`` (App. 4.A).
+    """Surplus description length, eq. 4.11, as a Riemann sum up to ``n`` (App. 4.A).
 
-    ``SDL = n_1 * [uniform_cost - eps]_+ + sum_{j<k} (n_{j+1} - n_j) * [L(n_j) - eps]_+``. When
-    the curve is above ``eps`` everywhere this equals ``MDL(n) - n * eps``.
+    ``convention="left"`` (default, App. 4.A's text):
+    ``SDL = n_1 * [uniform_cost - eps]_+ + sum_{j<k} (n_{j+1} - n_j) * [L(n_j) - eps]_+``.
+
+    ``convention="right"`` (the authors' reprieve code, behind Table 4.1):
+    ``SDL = n_1 * [L(n_1) - eps]_+ + sum_{2<=j<=k} (n_j - n_{j-1}) * [L(n_j) - eps]_+``.
+
+    In either convention, when every loss the sum uses (and, for "left", the uniform cost)
+    is above ``eps``, this equals ``MDL(n) - n * eps`` (Table 4.1's identity).
 
     Args:
       sizes: ``(K,)`` strictly increasing evaluation-set sizes.
       mean_losses: ``(K,)`` mean validation loss at each size.
       eps: loss tolerance, > 0.
       n: last evaluation-set size available; must be one of ``sizes``.
-      uniform_cost: per-example cost of the first block.
+      uniform_cost: per-example cost of the first block ("left" only; validated always).
+      convention: ``"left"`` or ``"right"`` edge of each interval.
 
     Returns:
       ``(value, lower_bound)``; ``lower_bound`` is True when ``L(n) > eps`` (the curve has
       not reached ``eps``, so more data would add to the sum: the true SDL is ``> value``).
+      The flag is the same under both conventions (a non-increasing curve adds nothing
+      after the first ``n`` with ``L(n) <= eps``), so it agrees with :func:`esc`'s.
     """
     s, losses = _check_curve(sizes, mean_losses)
     e = _check_eps(eps)
     k = _grid_index(s, n)
-    value, lower = _sdl_batched(s, losses, e, k, _check_uniform_cost(uniform_cost))
+    conv = check_convention(convention)
+    value, lower = _sdl_batched(s, losses, e, k, _check_uniform_cost(uniform_cost), conv)
     return float(value), bool(lower)
 
 
@@ -335,6 +409,7 @@ def compute_measures(
     n_boot: int = 1000,
     seed: int = 0,
     ci: float = 0.95,
+    convention: Convention = "left",
 ) -> list[Measure]:
     """Every measure of one loss-data curve, with bootstrap confidence intervals.
 
@@ -354,10 +429,14 @@ def compute_measures(
       n_boot: bootstrap resamples.
       seed: numpy seed of the bootstrap.
       ci: confidence level in (0, 1).
+      convention: Riemann-sum convention of MDL and SDL (see :func:`mdl`): ``"left"``
+        (default, App. 4.A's text) or ``"right"`` (reprieve's code, Table 4.1). VA, MI and
+        eSC, and SDL's lower-bound flag, do not depend on it.
 
     Returns:
       For each ``n`` in ``at``: VA, MDL, then SDL for each eps, then eSC for each eps; then MI.
     """
+    conv = check_convention(convention)
     if metric not in curve.losses:
         raise InputError(f"metric: {metric!r} not in the curve's metrics {sorted(curve.losses)}")
     losses = np.asarray(curve.losses[metric], dtype=np.float64)
@@ -403,10 +482,10 @@ def compute_measures(
         if "VA" in wanted:
             add("VA", n, None, both[:, k], False)
         if "MDL" in wanted:
-            add("MDL", n, None, _mdl_batched(sizes, both, k, uc), False)
+            add("MDL", n, None, _mdl_batched(sizes, both, k, uc, conv), False)
         if "SDL" in wanted:
             for e in eps_list:
-                vals, lower = _sdl_batched(sizes, both, e, k, uc)
+                vals, lower = _sdl_batched(sizes, both, e, k, uc, conv)
                 add("SDL", n, e, vals, bool(lower[0]))
         if "eSC" in wanted:
             for e in eps_list:
