@@ -152,3 +152,42 @@ def test_learns_to_reach_the_origin_on_pointmass(embedding):
     learned = evaluate_dyne_td3(state, TimeLimit(PointMassEnv(), 100), embedding, episodes=5)
     # Returns are -sum ||qpos||: the learned policy must at least halve the random cost.
     assert learned.mean() > 0.5 * random_plans, (learned, random_plans)
+
+
+def test_step_encodings_hand_computed():
+    from frugalrl.dyne.td3_losses import action_repeat, critic_action, critic_action_dim
+
+    z = jnp.array([[0.5], [-0.25]])
+    index = jnp.array([0, 2], jnp.int32)
+    one_hot = np.asarray(critic_action(12, z, index, K))
+    np.testing.assert_array_equal(one_hot, [[0.5, 1, 0, 0], [-0.25, 0, 0, 1]])
+    # the authors' critic: [z, i] repeated max(1, (S/2) // (z_a + 1)) times, 3 for S = 12
+    assert action_repeat(12, 1) == 3 and action_repeat(2, 1) == 1
+    authors = np.asarray(critic_action(12, z, index, K, "authors"))
+    np.testing.assert_array_equal(
+        authors, [[0.5, 0, 0.5, 0, 0.5, 0], [-0.25, 2, -0.25, 2, -0.25, 2]]
+    )
+    assert critic_action_dim(12, 1, K) == 1 + K
+    assert critic_action_dim(12, 1, K, "authors") == 6
+
+
+def test_step_encoding_default_and_authors_critic_widths():
+    default = init_dyne_td3(jax.random.key(0), 12, 1, K, CFG)
+    assert default.step_encoding == "one_hot"
+    assert default.critic[0]["w"].shape[1] == 12 + 1 + K  # [s, z, one_hot(i)], as before
+    authors = init_dyne_td3(jax.random.key(0), 12, 1, K, CFG, step_encoding="authors")
+    assert authors.step_encoding == "authors"
+    assert authors.critic[0]["w"].shape[1] == 12 + 6
+    with pytest.raises(InputError, match="^step_encoding"):
+        init_dyne_td3(jax.random.key(0), 12, 1, K, CFG, step_encoding="scalar")
+
+
+def test_smoke_run_with_the_authors_step_encoding(embedding):
+    cfg = replace(RUN_CFG, warmup_steps=40, batch_size=16)
+    state, hist = train_dyne_td3(
+        TimeLimit(PointMassEnv(), 20), embedding, 0, cfg, 80, step_encoding="authors"
+    )
+    assert state.step_encoding == "authors" and int(state.step) > 0
+    assert np.all(np.isfinite(np.asarray(state.critic[0]["w"])))
+    with pytest.raises(InputError, match="^step_encoding"):
+        train_dyne_td3(TimeLimit(PointMassEnv(), 20), embedding, 0, cfg, 8, step_encoding="x")

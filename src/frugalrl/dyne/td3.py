@@ -9,8 +9,8 @@ plan of ``n`` steps run, fused in one jitted ``lax.scan``, once that plan's step
 the buffer (acting inside a plan never reads the networks, so this only changes which
 buffer the updates sample from). Updates run in chunks of ``k`` (one compiled shape): a
 plan cut short by the end of an episode leaves its updates owed to the next chunk.
-The critic sees ``[s, z, one_hot(i)]``
-(:mod:`frugalrl.dyne.td3_losses`).
+The critic sees ``[s, z, one_hot(i)]``, or with ``step_encoding="authors"`` the
+authors' code's ``[s, [z, i] × r]`` (:mod:`frugalrl.dyne.td3_losses`).
 
 Each gradient step is the TD3 step (Fujimoto et al. 2018; official ``TD3.py``): twin
 critics every step; every ``policy_delay`` steps the actor on eq. 5.6 and Polyak updates
@@ -47,7 +47,14 @@ from frugalrl.core.errors import InputError
 from frugalrl.core.networks import MLPParams, mlp_apply, mlp_init
 from frugalrl.dyne.decoder import ActionEmbedding
 from frugalrl.dyne.storage import check_compatible
-from frugalrl.dyne.td3_losses import PlanBatch, actor_loss, critic_loss, plan_targets
+from frugalrl.dyne.td3_losses import (
+    PlanBatch,
+    actor_loss,
+    check_step_encoding,
+    critic_action_dim,
+    critic_loss,
+    plan_targets,
+)
 from frugalrl.loop.evaluate import EVAL, TRAIN, episode_seed
 from frugalrl.loop.outputs import ProgressBar
 from frugalrl.loop.train import StepKeys
@@ -76,7 +83,8 @@ class DynETD3State(struct.PyTreeNode):
     target_actor: MLPParams
     """Polyak-averaged copy of ``actor``."""
     critic: MLPParams
-    """Twin Q MLPs on ``[s, z, one_hot(i)]``, stacked on a leading axis of size 2."""
+    """Twin Q MLPs on ``[s, z, one_hot(i)]`` (or ``[s, [z, i] × r]``), stacked on a leading
+    axis of size 2."""
     target_critic: MLPParams
     """Polyak-averaged copy of ``critic``."""
     actor_opt_state: Any
@@ -93,10 +101,18 @@ class DynETD3State(struct.PyTreeNode):
     """Embedded action dimension z_a."""
     k: int = struct.field(pytree_node=False)
     """Raw actions per plan."""
+    step_encoding: str = struct.field(pytree_node=False, default="one_hot")
+    """The critic's encoding of the plan step (:data:`~frugalrl.dyne.td3_losses.STEP_ENCODINGS`)."""
 
 
 def init_dyne_td3(
-    key: jax.Array, obs_dim: int, embed_dim: int, k: int, config: TD3Config | None = None
+    key: jax.Array,
+    obs_dim: int,
+    embed_dim: int,
+    k: int,
+    config: TD3Config | None = None,
+    *,
+    step_encoding: str = "one_hot",
 ) -> DynETD3State:
     """Initial DynE-TD3 state; targets are copies of the online networks.
 
@@ -106,6 +122,8 @@ def init_dyne_td3(
       embed_dim: z_a (the embedding's ``embed_dim``).
       k: plan length (the embedding's ``k``).
       config: TD3 hyperparameters (``DYNE_TD3_PRESETS["paper"]`` if ``None``).
+      step_encoding: the critic's plan-step input, ``"one_hot"`` (``[s, z, one_hot(i)]``)
+        or ``"authors"`` (their code's ``[s, [z, i] × r]``).
 
     Returns:
       A :class:`DynETD3State` with ``step = 0``.
@@ -115,20 +133,25 @@ def init_dyne_td3(
     for name, v in (("obs_dim", obs_dim), ("embed_dim", embed_dim), ("k", k)):
         if isinstance(v, bool) or not isinstance(v, int | np.integer) or v < 1:
             raise InputError(f"{name}: must be a positive integer, got {v!r}")
-    return _init(key, int(obs_dim), int(embed_dim), int(k), config)
+    check_step_encoding(step_encoding)
+    return _init(key, int(obs_dim), int(embed_dim), int(k), config, step_encoding)
 
 
-@partial(jax.jit, static_argnums=(1, 2, 3, 4))
-def _init(key: jax.Array, obs_dim: int, embed_dim: int, k: int, config: TD3Config) -> DynETD3State:
+@partial(jax.jit, static_argnums=(1, 2, 3, 4, 5))
+def _init(
+    key: jax.Array, obs_dim: int, embed_dim: int, k: int, config: TD3Config, step_encoding: str
+) -> DynETD3State:
     actor_key, critic_key = jax.random.split(key)
     actor = mlp_init(actor_key, (obs_dim, *config.actor_hidden, embed_dim))
-    critic = init_ensemble(critic_key, (obs_dim + embed_dim + k, *config.critic_hidden, 1), 2)
+    width = obs_dim + critic_action_dim(obs_dim, embed_dim, k, step_encoding)
+    critic = init_ensemble(critic_key, (width, *config.critic_hidden, 1), 2)
     return DynETD3State(
         **fresh_learned_fields(actor, critic, config),
         config=config,
         obs_dim=obs_dim,
         embed_dim=embed_dim,
         k=k,
+        step_encoding=step_encoding,
     )
 
 
@@ -145,7 +168,9 @@ def update_step(state: DynETD3State, batch: PlanBatch, key: jax.Array) -> tuple[
       (0 on steps without an actor update), ``actor_updated`` (0/1).
     """
     noise_shape = (*jnp.shape(batch.ret), state.embed_dim)
-    return td3_gradient_step(state, batch, key, noise_shape, critic_loss, actor_loss, state.k)
+    return td3_gradient_step(
+        state, batch, key, noise_shape, critic_loss, actor_loss, state.k, state.step_encoding
+    )
 
 
 def _many(state: DynETD3State, batch: PlanBatch, key: jax.Array) -> tuple[DynETD3State, Info]:
@@ -346,6 +371,7 @@ def train_dyne_td3(
     eval_every: int = 5_000,
     eval_episodes: int = 10,
     progress: bool = False,
+    step_encoding: str = "one_hot",
 ) -> tuple[DynETD3State, DynETD3History]:
     """Train DynE-TD3 for ``steps`` raw environment steps (§5.3.2).
 
@@ -367,6 +393,8 @@ def train_dyne_td3(
         (and at the end).
       eval_episodes: episodes per evaluation.
       progress: show a progress bar (stderr).
+      step_encoding: the critic's plan-step input, ``"one_hot"`` (default) or the authors'
+        ``"authors"`` (:func:`init_dyne_td3`).
 
     Returns:
       ``(state, history)``.
@@ -378,6 +406,7 @@ def train_dyne_td3(
     check_compatible(embedding, env.action_space)
     if eval_env is not None:
         check_compatible(embedding, eval_env.action_space)
+    check_step_encoding(step_encoding)
     for name, v in (("steps", steps), ("eval_every", eval_every), ("eval_episodes", eval_episodes)):
         if isinstance(v, bool) or not isinstance(v, int | np.integer) or v < 1:
             raise InputError(f"{name}: must be a positive integer, got {v!r}")
@@ -385,7 +414,9 @@ def train_dyne_td3(
     obs = _flat_obs(obs)
     obs_dim, k, za = obs.shape[0], embedding.k, embedding.embed_dim
     base = jax.random.PRNGKey(seed)
-    state = init_dyne_td3(jax.random.fold_in(base, 0), obs_dim, za, k, config)
+    state = init_dyne_td3(
+        jax.random.fold_in(base, 0), obs_dim, za, k, config, step_encoding=step_encoding
+    )
     plan_keys = jax.random.fold_in(base, 1)
     keys = StepKeys(plan_keys)
     planner = _Planner(embedding)

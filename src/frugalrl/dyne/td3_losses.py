@@ -2,7 +2,10 @@
 
 The critic ``Q(s, z, i)`` scores being at step ``i`` (``0 <= i < k``) of the embedded
 action ``z`` in state ``s``; ``i`` enters the critic as a one-hot vector of length k,
-concatenated to ``[s, z]``. For a stored raw step at plan step ``i`` the target is
+concatenated to ``[s, z]`` (``step_encoding="one_hot"``, the default). The authors' code
+appends ``i`` as one scalar and repeats ``[z, i]`` ``r = max(1, ⌊S/2 / (z_a + 1)⌋)`` times
+so the action is not drowned by a high-dimensional state: ``[s, [z, i] × r]``
+(``step_encoding="authors"``). For a stored raw step at plan step ``i`` the target is
 eq. 5.5:
 
     y = r_i + γ r_{i+1} + ... + γ^(n-i-1) r_{n-1}  +  γ^(n-i) (1 - d) min_j Q'_j(s_n, z', i')
@@ -94,18 +97,57 @@ def plan_targets(
     return ret.astype(np.float32), discount.astype(np.float32), next_index
 
 
+STEP_ENCODINGS = ("one_hot", "authors")
+"""How the critic sees ``(z, i)``: ``[z, one_hot(i)]`` or the authors' ``[z, i] × r``."""
+
+
+def check_step_encoding(step_encoding: Any) -> str:
+    """``step_encoding`` if it is one of :data:`STEP_ENCODINGS`, else InputError naming it."""
+    if not isinstance(step_encoding, str) or step_encoding not in STEP_ENCODINGS:
+        raise InputError(f"step_encoding: must be one of {STEP_ENCODINGS}, got {step_encoding!r}")
+    return step_encoding
+
+
+def action_repeat(obs_dim: int, embed_dim: int) -> int:
+    """The authors' critic repeats ``[z, i]`` ``max(1, ⌊S/2 / (z_a + 1)⌋)`` times."""
+    return max(1, int(0.5 * obs_dim // (embed_dim + 1)))
+
+
+def critic_action_dim(obs_dim: int, embed_dim: int, k: int, step_encoding: str = "one_hot") -> int:
+    """Width of the critic's non-state input (what :func:`critic_action` returns)."""
+    if check_step_encoding(step_encoding) == "authors":
+        return (embed_dim + 1) * action_repeat(obs_dim, embed_dim)
+    return embed_dim + k
+
+
 def step_features(index: jax.Array, k: int) -> jax.Array:
-    """The critic's encoding of the plan step: ``one_hot(i, k)``, shape ``(..., k)``."""
+    """The critic's default encoding of the plan step: ``one_hot(i, k)``, shape ``(..., k)``."""
     return jax.nn.one_hot(index, k, dtype=jnp.float32)
 
 
-def q_values(
-    critic: MLPParams, obs: jax.Array, z: jax.Array, index: jax.Array, k: int, activation: str
+def critic_action(
+    obs_dim: int, z: jax.Array, index: jax.Array, k: int, step_encoding: str = "one_hot"
 ) -> jax.Array:
-    """Twin critics ``Q_j(s, z, i)`` on ``[s, z, one_hot(i)]``: shape ``(2, ...)``."""
-    return critic_values(
-        critic, obs, jnp.concatenate([z, step_features(index, k)], axis=-1), activation
-    )
+    """The critic's action input: ``[z, one_hot(i)]`` or the authors' ``[z, i] × r``."""
+    if check_step_encoding(step_encoding) == "authors":
+        zi = jnp.concatenate([z, jnp.asarray(index, z.dtype)[..., None]], axis=-1)
+        reps = action_repeat(obs_dim, z.shape[-1])
+        return jnp.tile(zi, (*([1] * (zi.ndim - 1)), reps))
+    return jnp.concatenate([z, step_features(index, k)], axis=-1)
+
+
+def q_values(
+    critic: MLPParams,
+    obs: jax.Array,
+    z: jax.Array,
+    index: jax.Array,
+    k: int,
+    activation: str,
+    step_encoding: str = "one_hot",
+) -> jax.Array:
+    """Twin critics ``Q_j(s, z, i)`` on ``[s, critic_action(z, i)]``: shape ``(2, ...)``."""
+    u = critic_action(obs.shape[-1], z, index, k, step_encoding)
+    return critic_values(critic, obs, u, activation)
 
 
 def critic_target(
@@ -115,6 +157,7 @@ def critic_target(
     noise: jax.Array,
     config: TD3Config,
     k: int,
+    step_encoding: str = "one_hot",
 ) -> jax.Array:
     """Stop-gradiented eq. 5.5 target ``ret + discount * min_j Q'_j(s_n, z', i')``.
 
@@ -125,6 +168,7 @@ def critic_target(
       noise: ``(B, z_a)`` standard normal draws (scaled by ``config.target_noise``).
       config: TD3 hyperparameters.
       k: plan length.
+      step_encoding: the critic's encoding of ``(z, i)`` (:data:`STEP_ENCODINGS`).
 
     Returns:
       ``(B,)`` targets.
@@ -133,7 +177,15 @@ def critic_target(
     next_z = smoothed_target_action(next_z, config.target_noise * noise, config.target_noise_clip)
     replan = (batch.next_index == 0)[..., None]
     next_z = jnp.where(replan, next_z, batch.z)
-    next_q = q_values(target_critic, batch.next_obs, next_z, batch.next_index, k, config.activation)
+    next_q = q_values(
+        target_critic,
+        batch.next_obs,
+        next_z,
+        batch.next_index,
+        k,
+        config.activation,
+        step_encoding,
+    )
     return jax.lax.stop_gradient(batch.ret + batch.discount * jnp.min(next_q, axis=0))
 
 
@@ -145,20 +197,26 @@ def critic_loss(
     noise: jax.Array,
     config: TD3Config,
     k: int,
+    step_encoding: str = "one_hot",
 ) -> tuple[jax.Array, Info]:
     """Twin critic loss ``Σ_j mean_B (Q_j(s, z, i) - y)²`` with ``y`` from :func:`critic_target`.
 
     Returns:
       ``(loss, {"critic_loss", "q_mean", "target_mean"})``.
     """
-    target = critic_target(target_critic, target_actor, batch, noise, config, k)
-    q = q_values(critic, batch.obs, batch.z, batch.index, k, config.activation)
+    target = critic_target(target_critic, target_actor, batch, noise, config, k, step_encoding)
+    q = q_values(critic, batch.obs, batch.z, batch.index, k, config.activation, step_encoding)
     loss = jnp.sum(jnp.mean((q - target[None]) ** 2, axis=-1))
     return loss, {"critic_loss": loss, "q_mean": jnp.mean(q), "target_mean": jnp.mean(target)}
 
 
 def actor_loss(
-    actor: MLPParams, critic: MLPParams, obs: jax.Array, config: TD3Config, k: int
+    actor: MLPParams,
+    critic: MLPParams,
+    obs: jax.Array,
+    config: TD3Config,
+    k: int,
+    step_encoding: str = "one_hot",
 ) -> tuple[jax.Array, Info]:
     """Eq. 5.6: ``-mean_B Q_1(s, π(s), 0)`` (a new plan starts at step 0).
 
@@ -167,6 +225,7 @@ def actor_loss(
     """
     q1 = jax.tree.map(lambda x: x[:1], jax.lax.stop_gradient(critic))
     index = jnp.zeros(obs.shape[:-1], jnp.int32)
-    q = q_values(q1, obs, policy(actor, obs, config), index, k, config.activation)[0]
+    z = policy(actor, obs, config)
+    q = q_values(q1, obs, z, index, k, config.activation, step_encoding)[0]
     loss = -jnp.mean(q)
     return loss, {"actor_loss": loss}
