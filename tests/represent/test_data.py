@@ -52,6 +52,10 @@ def _bad_cases():
         (dict(features=x, labels=np.full(50, np.nan), task="regression"), "labels", "NaN"),
         (dict(features=x, labels=np.zeros((50, 2, 2)), task="regression"), "labels", "(N, T)"),
         (dict(features=lambda b: b[:, 0], labels=y, inputs=x), "features", "callable"),
+        (dict(features=x, labels=y, whiten="pca"), "whiten", "pca"),
+        (dict(features=x, labels=y, whiten="Global"), "whiten", "per_feature"),
+        (dict(features=x, labels=y, whiten=None), "whiten", "None"),
+        (dict(features=x, labels=y, whiten=True), "whiten", "True"),
     ]
 
 
@@ -175,3 +179,97 @@ def test_regression_targets_are_standardised_with_training_statistics():
     assert data.uniform_cost() == pytest.approx(expected, rel=1e-5)
     one_d = prepare_probe_data(x, y[:, 0], task="regression")
     assert one_d.y_train.shape == (64, 1)
+
+
+# ------------------------------------------------------------------- whitening modes
+
+
+def _pixels(n=60, seed=0):
+    """Image-like features: a near-constant "border" column and two varying columns."""
+    rng = np.random.default_rng(seed)
+    x = np.stack(
+        [
+            rng.uniform(0.0, 1.0, n),  # a digit pixel
+            0.3 * rng.uniform(0.0, 1.0, n) + 0.5,  # another one
+            np.where(rng.uniform(size=n) < 0.05, 1e-3, 0.0),  # a border pixel, almost 0
+        ],
+        axis=1,
+    )
+    return x, (x[:, 0] > 0.5).astype(int)
+
+
+def _numpy_reference(x_tr, x_va, whiten):
+    """Reference whitening, fitted on the training split only (float64, then float32)."""
+    if whiten == "per_feature":
+        mean, std = x_tr.mean(axis=0), x_tr.std(axis=0)
+        std = np.where(std <= 1e-8 * np.maximum(1.0, np.abs(mean)), 1.0, std)
+    elif whiten == "global":
+        mean, std = x_tr.mean(), x_tr.std()  # one scalar each, over all N * D entries
+    else:
+        mean, std = 0.0, 1.0
+    return ((x_tr - mean) / std).astype(np.float32), ((x_va - mean) / std).astype(np.float32)
+
+
+@pytest.mark.parametrize("whiten", ["per_feature", "global", "none"])
+def test_whiten_modes_match_numpy_reference_fitted_on_training_split(whiten):
+    x, y = _pixels()
+    xv = x[:25] * 2.0 + 0.7  # validation statistics differ from the training ones
+    data = prepare_probe_data(x, y, val_features=xv, val_labels=y[:25], whiten=whiten)
+    ref_tr, ref_va = _numpy_reference(x, xv, whiten)
+    assert data.whiten == whiten
+    assert data.x_train.dtype == np.float32 and data.x_val.dtype == np.float32
+    np.testing.assert_allclose(data.x_train, ref_tr, rtol=1e-6, atol=1e-6)
+    np.testing.assert_allclose(data.x_val, ref_va, rtol=1e-6, atol=1e-6)
+
+
+@pytest.mark.parametrize("whiten", ["per_feature", "global", "none"])
+def test_whiten_modes_on_the_random_split_use_its_training_rows_only(whiten):
+    x, y = _pixels(n=80, seed=2)
+    data = prepare_probe_data(x, y, seed=4, val_fraction=0.25, whiten=whiten)
+    # the rows of each split, recovered from the unwhitened data (same seeded split)
+    raw = prepare_probe_data(x, y, seed=4, val_fraction=0.25, whiten="none")
+    ref_tr, ref_va = _numpy_reference(
+        raw.x_train.astype(np.float64), raw.x_val.astype(np.float64), whiten
+    )
+    np.testing.assert_allclose(data.x_train, ref_tr, rtol=1e-5, atol=1e-5)
+    np.testing.assert_allclose(data.x_val, ref_va, rtol=1e-5, atol=1e-5)
+    np.testing.assert_array_equal(data.y_train, raw.y_train)
+    np.testing.assert_array_equal(data.y_val, raw.y_val)
+
+
+def test_default_whitening_is_per_feature_bit_for_bit():
+    x, y = _pixels()
+    default = prepare_probe_data(x, y, seed=0)
+    explicit = prepare_probe_data(x, y, seed=0, whiten="per_feature")
+    assert default.whiten == "per_feature"
+    np.testing.assert_array_equal(default.x_train, explicit.x_train)
+    np.testing.assert_array_equal(default.x_val, explicit.x_val)
+
+
+def test_global_whitening_does_not_amplify_a_near_constant_pixel():
+    x, y = _pixels()
+    per = prepare_probe_data(x, y, seed=0, whiten="per_feature")
+    glo = prepare_probe_data(x, y, seed=0, whiten="global")
+    assert float(np.abs(per.x_train[:, 2]).max()) > 3.0  # 1e-3 blown up to many stds
+    assert float(np.ptp(glo.x_train[:, 2])) < 0.01  # stays (almost) flat
+    np.testing.assert_allclose(glo.x_train.mean(), 0.0, atol=1e-6)
+    np.testing.assert_allclose(glo.x_train.std(), 1.0, atol=1e-5)
+
+
+def test_global_whitening_of_constant_features_uses_std_one():
+    x = np.full((30, 4), 2.5)
+    y = np.arange(30) % 2
+    data = prepare_probe_data(x, y, seed=0, whiten="global")
+    np.testing.assert_array_equal(data.x_train, 0.0)
+    np.testing.assert_array_equal(data.x_val, 0.0)
+
+
+def test_whitening_leaves_regression_targets_standardised_per_dimension():
+    x, _ = _pixels(n=50)
+    y = np.stack([x[:, 0] * 10 + 5, x[:, 1] - 3], axis=1)
+    ref = prepare_probe_data(x, y, task="regression", seed=0)
+    for whiten in ("global", "none"):
+        data = prepare_probe_data(x, y, task="regression", seed=0, whiten=whiten)
+        np.testing.assert_array_equal(data.y_train, ref.y_train)
+        np.testing.assert_array_equal(data.target_std, ref.target_std)
+        assert data.uniform_cost() == ref.uniform_cost()

@@ -16,8 +16,12 @@ from frugalrl.core.errors import InputError
 from frugalrl.represent import (
     Comparison,
     ProbeConfig,
+    auto_epsilon,
     compute_measures,
     evaluate_representations,
+    loss_data_curve,
+    mdl,
+    prepare_probe_data,
 )
 
 CONFIG = ProbeConfig(hidden=(16,), steps=50, learning_rate=1e-2)
@@ -119,7 +123,8 @@ def test_auto_eps_from_first_representation_is_noted():
 def test_to_json_schema(comparison):
     out = comparison.to_json()
     json.dumps(out, allow_nan=False)  # strict JSON
-    assert set(out) == {"representations"}
+    assert set(out) == {"convention", "whiten", "representations"}
+    assert (out["convention"], out["whiten"]) == ("left", "per_feature")  # the defaults
     assert [r["name"] for r in out["representations"]] == ["good", "noise"]
     for rep in out["representations"]:
         assert set(rep) == {"name", "curve", "measures"}
@@ -184,6 +189,10 @@ def test_markdown_table_layout(comparison):
          "val_representations"),
         ({"labels": np.arange(79)}, "labels"),
         ({"labels": np.full(80, 0.5)}, "labels"),
+        ({"convention": "centre"}, "convention"),
+        ({"convention": None}, "convention"),
+        ({"whiten": "pca"}, "whiten"),
+        ({"whiten": False}, "whiten"),
     ],
 )  # fmt: skip
 def test_bad_inputs_name_the_argument(kwargs, arg):
@@ -201,3 +210,56 @@ def test_nan_features_name_the_representation():
     bad[5, 1] = np.nan
     with pytest.raises(InputError, match=r"^features: contains NaN at row 5.*'bad'"):
         evaluate_representations({"good": good, "bad": bad}, y, eps=[0.5], **KW)
+
+
+def test_defaults_are_the_left_convention_and_per_feature_whitening(comparison):
+    assert (comparison.convention, comparison.whiten) == ("left", "per_feature")
+    good, noise, y = _data()
+    for name, x in (("good", good), ("noise", noise)):
+        data = prepare_probe_data(x, y, seed=0, whiten="per_feature")
+        curve = loss_data_curve(
+            data, name=name, sizes=SIZES, seeds=2, config=CONFIG, seed=0, progress=False
+        )
+        np.testing.assert_array_equal(curve.losses["nll"], comparison.curves[name].losses["nll"])
+    assert "Note:" not in comparison.markdown_table()
+
+
+def test_right_convention_and_global_whitening_are_passed_through():
+    good, _, y = _data()
+    cmp = evaluate_representations(
+        {"good": good}, y, eps=[0.3], convention="right", whiten="global", **KW
+    )
+    assert (cmp.convention, cmp.whiten) == ("right", "global")
+    # the curve is the one of globally whitened probe data ...
+    data = prepare_probe_data(good, y, seed=0, whiten="global")
+    assert data.whiten == "global"
+    curve = loss_data_curve(
+        data, name="good", sizes=SIZES, seeds=2, config=CONFIG, seed=0, progress=False
+    )
+    np.testing.assert_array_equal(curve.losses["nll"], cmp.curves["good"].losses["nll"])
+    # ... and its measures are right-edge sums
+    ref = compute_measures(curve, eps=[0.3], n_boot=200, seed=0, convention="right")
+    assert cmp.measures["good"] == ref
+    mean = curve.mean("nll")
+    mdl40 = next(m for m in cmp.measures["good"] if (m.measure, m.n) == ("MDL", 40))
+    assert mdl40.value == pytest.approx(10 * mean[0] + 10 * mean[1] + 20 * mean[2])
+    out = cmp.to_json()
+    assert (out["convention"], out["whiten"]) == ("right", "global")
+    table = cmp.markdown_table(small_n=20)  # n = 20 is recomputed with the same convention
+    row = next(line for line in table.splitlines() if line.startswith("|  | MDL |"))
+    assert float(row.split("|")[3]) == pytest.approx(
+        mdl(SIZES, mean, 20, math.log(3), convention="right"), abs=0.01
+    )
+    assert "right-edge" in table and "whiten='global'" in table
+
+
+def test_auto_eps_uses_the_same_whitening_as_the_curves():
+    good, noise, y = _data()
+    tiny = ProbeConfig(hidden=(16,), steps=50, learning_rate=1e-2)
+    raw = good * np.array([1.0, 10.0, 0.1]) + 5.0  # scales differ, so the modes differ
+    cmp = evaluate_representations(
+        {"noise": noise}, y, eps="auto", raw=raw, eps_config=tiny, whiten="global", **KW
+    )
+    ref = auto_epsilon(raw, y, config=tiny, seed=0, whiten="global")
+    assert cmp.eps == [pytest.approx(ref)]
+    assert ref != pytest.approx(auto_epsilon(raw, y, config=tiny, seed=0))

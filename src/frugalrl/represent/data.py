@@ -2,10 +2,19 @@
 
 :func:`prepare_probe_data` turns features (an array, or a callable applied to raw inputs)
 and labels into a :class:`ProbeData`: a training split that probes learn from, and a
-validation split that stands in for the population loss. Features are standardised with
+validation split that stands in for the population loss. Features are whitened with
 *training* statistics only (App. 4.A: "each representation is normalized to have zero mean
-and unit variance before probing"). Regression targets are standardised the same way, so
-regression losses are in units of the training target standard deviation.
+and unit variance before probing"), in one of three ways (``whiten=``):
+
+- ``"per_feature"`` (default): each feature dimension gets its own mean and std;
+- ``"global"``: one scalar mean and one scalar std over all training entries, as the
+  authors' reprieve code does (its ``whiten=True``). On raw pixels this keeps near-constant
+  border pixels near zero instead of amplifying their tiny variations to unit variance;
+- ``"none"``: the features as given.
+
+App. 4.A's sentence does not say which of the first two it means. Regression targets are
+always standardised per dimension, so regression losses are in units of the training
+target standard deviation.
 """
 
 from __future__ import annotations
@@ -22,6 +31,8 @@ from frugalrl.core.errors import InputError
 
 Task = Literal["classification", "regression"]
 TASKS: tuple[str, ...] = ("classification", "regression")
+Whiten = Literal["per_feature", "global", "none"]
+WHITEN_MODES: tuple[str, ...] = ("per_feature", "global", "none")
 
 FeatureFn = Callable[[Any], Any]
 
@@ -31,11 +42,11 @@ class ProbeData:
     """Standardised training and validation splits for probing one representation."""
 
     x_train: np.ndarray
-    """(N, D) float32 features standardised with training statistics (constant dims: std 1)."""
+    """(N, D) float32 features whitened with training statistics (constant dims: std 1)."""
     y_train: np.ndarray
     """Classification: (N,) int32 in [0, num_classes). Regression: (N, T) float32, standardised."""
     x_val: np.ndarray
-    """(M, D) float32 validation features, standardised with the training statistics."""
+    """(M, D) float32 validation features, whitened with the training statistics."""
     y_val: np.ndarray
     """Validation labels, same encoding as ``y_train``."""
     task: Task
@@ -48,6 +59,8 @@ class ProbeData:
     """(T,) training mean of the raw regression targets (regression only)."""
     target_std: np.ndarray | None = None
     """(T,) training std of the raw regression targets, 1 where constant (regression only)."""
+    whiten: Whiten = "per_feature"
+    """How the features were whitened: "per_feature", "global" or "none"."""
 
     @property
     def n_train(self) -> int:
@@ -162,6 +175,40 @@ def _standardiser(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return mean, np.where(constant, 1.0, std)
 
 
+def check_whiten(whiten: object, name: str = "whiten") -> Whiten:
+    """Validate a feature-whitening mode: one of :data:`WHITEN_MODES`.
+
+    Raises:
+      InputError: naming ``name`` for any other value.
+    """
+    if not isinstance(whiten, str) or whiten not in WHITEN_MODES:
+        raise InputError(f"{name}: must be one of {WHITEN_MODES}, got {whiten!r}")
+    return whiten  # type: ignore[return-value]
+
+
+def _whiten_features(
+    x_tr: np.ndarray, x_va: np.ndarray, whiten: str
+) -> tuple[np.ndarray, np.ndarray]:
+    """Whiten both splits with statistics of the training split ``x_tr`` (App. 4.A).
+
+    "per_feature": column means and stds (:func:`_standardiser`). "global": the scalar mean
+    and (population) std of every entry of ``x_tr``, reprieve's ``compute_stats``; std 1 if
+    (near-)constant. "none": unchanged. Returns float32 arrays.
+    """
+    if whiten == "none":
+        return x_tr.astype(np.float32), x_va.astype(np.float32)
+    if whiten == "global":
+        g_mean, g_std = float(x_tr.mean()), float(x_tr.std())
+        if g_std <= 1e-8 * max(1.0, abs(g_mean)):
+            g_std = 1.0
+        return (
+            ((x_tr - g_mean) / g_std).astype(np.float32),
+            ((x_va - g_mean) / g_std).astype(np.float32),
+        )
+    mean, std = _standardiser(x_tr)
+    return ((x_tr - mean) / std).astype(np.float32), ((x_va - mean) / std).astype(np.float32)
+
+
 def prepare_probe_data(
     features: np.ndarray | FeatureFn,
     labels: Any,
@@ -174,8 +221,9 @@ def prepare_probe_data(
     inputs: Any = None,
     val_inputs: Any = None,
     batch_size: int = 1024,
+    whiten: Whiten = "per_feature",
 ) -> ProbeData:
-    """Build standardised probe data from features and labels (thesis App. 4.A).
+    """Build whitened probe data from features and labels (thesis App. 4.A).
 
     Args:
       features: (N, D) array, or a callable mapping a batch of raw ``inputs`` to a
@@ -192,6 +240,10 @@ def prepare_probe_data(
       inputs: raw training inputs for a callable ``features``.
       val_inputs: raw validation inputs for a callable ``features`` / ``val_features``.
       batch_size: batch size used when calling a feature callable.
+      whiten: how features are normalised to "zero mean and unit variance" (App. 4.A),
+        always with statistics of the training split, applied unchanged to the validation
+        split: "per_feature" (default; one mean/std per dimension), "global" (one scalar
+        mean and std over all entries, as in the authors' reprieve code) or "none".
 
     Returns:
       A :class:`ProbeData`; the arrays passed in are never modified. Class labels are
@@ -200,10 +252,12 @@ def prepare_probe_data(
     Raises:
       InputError: naming the argument, for mismatched lengths, NaN/inf, non-integer class
         labels, validation classes absent from training, empty data, a ``val_fraction``
-        outside (0, 1), or arrays of the wrong number of dimensions.
+        outside (0, 1), an unknown ``whiten`` mode, or arrays of the wrong number of
+        dimensions.
     """
     if task not in TASKS:
         raise InputError(f"task: must be one of {TASKS}, got {task!r}")
+    mode = check_whiten(whiten)
     if not isinstance(batch_size, int | np.integer) or batch_size < 1:
         raise InputError(f"batch_size: must be a positive integer, got {batch_size!r}")
 
@@ -269,9 +323,7 @@ def prepare_probe_data(
         x_tr, y_tr, x_va, y_va = x[tr], y[tr], x[va], y[va]
         val_name = "labels"
 
-    mean, std = _standardiser(x_tr)
-    x_train = ((x_tr - mean) / std).astype(np.float32)
-    x_val = ((x_va - mean) / std).astype(np.float32)
+    x_train, x_val = _whiten_features(x_tr, x_va, mode)
 
     if task == "classification":
         classes = np.unique(y_tr)
@@ -289,6 +341,7 @@ def prepare_probe_data(
             task="classification",
             num_classes=int(classes.size),
             classes=classes,
+            whiten=mode,
         )
     t_mean, t_std = _standardiser(y_tr)
     return ProbeData(
@@ -300,4 +353,5 @@ def prepare_probe_data(
         num_classes=None,
         target_mean=t_mean,
         target_std=t_std,
+        whiten=mode,
     )

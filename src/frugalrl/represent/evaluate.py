@@ -6,6 +6,11 @@ sizes, the same seeds, hence the same training subsets and probe keys), optional
 ``eps`` from a large probe on the raw data (§4.4.3, :func:`auto_epsilon`), and computes VA,
 MI, MDL, SDL and eSC with bootstrap intervals. The result is a
 :class:`~frugalrl.represent.report.Comparison` (JSON, plot, Table 4.1).
+
+Two choices where App. 4.A's text and the authors' reprieve code differ are arguments:
+``convention`` (the Riemann sum of MDL/SDL: "left", the text's, default; "right", the code's,
+which produced Table 4.1) and ``whiten`` (feature normalisation: "per_feature", default;
+"global", the code's one scalar mean/std; "none").
 """
 
 from __future__ import annotations
@@ -19,8 +24,8 @@ import numpy as np
 
 from frugalrl.core.errors import InputError
 from frugalrl.represent.curves import LossDataCurve, check_sizes, default_sizes, loss_data_curve
-from frugalrl.represent.data import Task, prepare_probe_data
-from frugalrl.represent.measures import Measure, compute_measures
+from frugalrl.represent.data import Task, Whiten, check_whiten, prepare_probe_data
+from frugalrl.represent.measures import Convention, Measure, check_convention, compute_measures
 from frugalrl.represent.probes import ProbeConfig, per_example_losses, train_probes
 from frugalrl.represent.report import Comparison
 
@@ -43,6 +48,7 @@ def auto_epsilon(
     val_labels: Any = None,
     inputs: Any = None,
     val_inputs: Any = None,
+    whiten: Whiten = "per_feature",
 ) -> float:
     """Loss tolerance from a large probe trained on all the raw training data (§4.4.3).
 
@@ -62,6 +68,8 @@ def auto_epsilon(
       val_labels: explicit validation labels.
       inputs: raw inputs for a callable ``raw_features``.
       val_inputs: raw validation inputs for a callable.
+      whiten: feature whitening of the raw data (:func:`prepare_probe_data`); use the same
+        mode as the curves whose measures the tolerance is for.
 
     Returns:
       The mean validation loss of the probe, floored at ``1e-12`` so that it is a valid
@@ -77,6 +85,7 @@ def auto_epsilon(
         seed=seed,
         inputs=inputs,
         val_inputs=val_inputs,
+        whiten=whiten,
     )
     cfg = config if config is not None else ProbeConfig(hidden=AUTO_EPS_HIDDEN)
     key = jax.random.fold_in(jax.random.key(seed), 0x5E75)  # distinct from the curves' keys
@@ -135,6 +144,8 @@ def evaluate_representations(
     n_boot: int = 1000,
     ci: float = 0.95,
     progress: bool = True,
+    convention: Convention = "left",
+    whiten: Whiten = "per_feature",
 ) -> Comparison:
     """Loss-data curves and every measure for several representations of one task (§4.5).
 
@@ -170,9 +181,17 @@ def evaluate_representations(
       n_boot: bootstrap resamples for the intervals.
       ci: confidence level of the intervals.
       progress: show a progress bar while probes train.
+      convention: Riemann-sum convention of MDL and SDL (:func:`~frugalrl.represent.mdl`):
+        "left" (default; App. 4.A's text: left edges, first block at the uniform code) or
+        "right" (the authors' reprieve code, from which Table 4.1's numbers come).
+      whiten: feature normalisation with training statistics
+        (:func:`~frugalrl.represent.prepare_probe_data`): "per_feature" (default),
+        "global" (reprieve's one scalar mean and std) or "none"; also used for the raw
+        data of ``eps="auto"``.
 
     Returns:
-      A :class:`~frugalrl.represent.report.Comparison`.
+      A :class:`~frugalrl.represent.report.Comparison` recording ``convention`` and
+      ``whiten``.
     """
     if not isinstance(representations, Mapping) or len(representations) == 0:
         raise InputError("representations: expected a non-empty mapping name -> features")
@@ -180,6 +199,8 @@ def evaluate_representations(
         if not isinstance(name, str) or not name:
             raise InputError(f"representations: names must be non-empty strings, got {name!r}")
     n_seeds = _check_seeds(seeds)
+    conv = check_convention(convention)
+    mode = check_whiten(whiten)
     allowed = ("nll", "error") if task == "classification" else ("nll", "mse")
     if task in ("classification", "regression") and metric not in allowed:
         raise InputError(f"metric: must be one of {allowed} for task {task!r}, got {metric!r}")
@@ -204,6 +225,7 @@ def evaluate_representations(
                 seed=seed,
                 inputs=inputs if callable(rep) else None,
                 val_inputs=val_inputs if callable(rep) or callable(val_reps.get(name)) else None,
+                whiten=mode,
             )
         except InputError as err:
             raise InputError(f"{err} (representation {name!r})") from None
@@ -243,6 +265,7 @@ def evaluate_representations(
                 val_labels=val_labels,
                 inputs=inputs if callable(raw_rep) else None,
                 val_inputs=val_inputs if callable(raw_rep) or callable(raw_val) else None,
+                whiten=mode,
             )
         except InputError as err:
             raise InputError(f"{err} (raw data for eps='auto')") from None
@@ -260,7 +283,14 @@ def evaluate_representations(
         )
         curves[name] = curve
         measures[name] = compute_measures(
-            curve, eps=eps_values, at=at, metric=metric, n_boot=n_boot, seed=seed, ci=ci
+            curve,
+            eps=eps_values,
+            at=at,
+            metric=metric,
+            n_boot=n_boot,
+            seed=seed,
+            ci=ci,
+            convention=conv,
         )
     return Comparison(
         curves=curves,
@@ -271,4 +301,6 @@ def evaluate_representations(
         n_boot=n_boot,
         ci=ci,
         seed=seed,
+        convention=conv,
+        whiten=mode,
     )

@@ -10,8 +10,14 @@ Keys: ``order_key, probe_root = split(jax.random.key(seed))``; the order is
 ``permutation(order_key, N)`` and the probe trained on the first e examples uses key
 ``fold_in(probe_root, e)``.
 
-Note: the features were standardised with statistics of the whole training split, so the
-code is online in the labels, not in the standardisation.
+Note: the features were whitened (``ProbeData.whiten``) with statistics of the whole
+training split, so the code is online in the labels, not in the whitening.
+
+There is no left/right ``convention`` here (unlike :func:`~frugalrl.represent.mdl`): this
+is an actual code, and a decoder can only use a probe trained on labels it has already
+decoded, so block ``j + 1`` is always coded by the probe trained on the first
+``block_ends[j]`` examples and the first block by the uniform code: the left edge. The
+right edge exists only as an estimate of the area under the loss-data curve.
 """
 
 from __future__ import annotations

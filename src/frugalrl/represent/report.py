@@ -11,7 +11,8 @@
 
 JSON schema::
 
-    {"representations": [{"name": str,
+    {"convention": "left"|"right", "whiten": "per_feature"|"global"|"none",
+     "representations": [{"name": str,
         "curve": [{"n": int, "loss_mean": float, "loss_ci": [lo, hi], "losses": [per seed]}],
         "measures": [{"measure": "VA"|"MI"|"MDL"|"SDL"|"eSC", "n": int|null,
                       "eps": float|null, "value": float, "lower_bound": bool, "ci": [lo, hi]}]}]}
@@ -28,7 +29,8 @@ import numpy as np
 
 from frugalrl.core.errors import InputError
 from frugalrl.core.io import atomic_write_bytes
-from frugalrl.represent.measures import Measure, compute_measures, mean_curve_ci
+from frugalrl.represent.data import Whiten
+from frugalrl.represent.measures import Convention, Measure, compute_measures, mean_curve_ci
 
 if TYPE_CHECKING:
     from frugalrl.represent.curves import LossDataCurve
@@ -46,6 +48,8 @@ class Comparison:
     n_boot: int = 1000  # bootstrap resamples for the curve bands (same as the measures')
     ci: float = 0.95  # confidence level of every interval
     seed: int = 0  # numpy seed of the bootstrap
+    convention: Convention = "left"  # Riemann sum of MDL/SDL: "left" (App. 4.A's text) or "right"
+    whiten: Whiten = "per_feature"  # feature whitening: "per_feature", "global" or "none"
 
     def curve_band(self, name: str) -> np.ndarray:
         """``(K, 2)`` bootstrap interval of the mean loss of representation ``name``."""
@@ -79,7 +83,8 @@ def comparison_to_json(comparison: Comparison) -> dict[str, Any]:
       comparison: the comparison.
 
     Returns:
-      ``{"representations": [...]}`` with plain Python numbers only.
+      ``{"convention": ..., "whiten": ..., "representations": [...]}`` with plain Python
+      numbers only.
     """
     reps = []
     for name, curve in comparison.curves.items():
@@ -106,7 +111,11 @@ def comparison_to_json(comparison: Comparison) -> dict[str, Any]:
             for m in comparison.measures.get(name, [])
         ]
         reps.append({"name": name, "curve": points, "measures": measures})
-    return {"representations": reps}
+    return {
+        "convention": comparison.convention,
+        "whiten": comparison.whiten,
+        "representations": reps,
+    }
 
 
 def plot_comparison(comparison: Comparison, path: str | os.PathLike[str]) -> None:
@@ -173,7 +182,14 @@ def _measures_at(comparison: Comparison, name: str, n: int) -> list[Measure]:
         raise InputError(
             f"n: {n} is not on the grid of {name!r} ({np.asarray(curve.sizes).tolist()})"
         )
-    return compute_measures(curve, eps=comparison.eps, at=[n], metric=comparison.metric, n_boot=0)
+    return compute_measures(
+        curve,
+        eps=comparison.eps,
+        at=[n],
+        metric=comparison.metric,
+        n_boot=0,
+        convention=comparison.convention,
+    )
 
 
 def markdown_table(
@@ -242,5 +258,14 @@ def markdown_table(
         f"VA and MI are validation losses ({comparison.metric}); MDL and SDL in {unit}; "
         'eSC in examples; "> x" is a lower bound (the curve did not reach eps).'
     )
+    if comparison.convention != "left":
+        lines.append(
+            "Note: MDL and SDL are right-edge Riemann sums (reprieve's code, Table 4.1): "
+            "block (n_{j-1}, n_j] at L(n_j), the first block at L(n_1)."
+        )
+    if comparison.whiten != "per_feature":
+        lines.append(
+            f"Note: features whitened with whiten={comparison.whiten!r} (default 'per_feature')."
+        )
     lines.extend(f"Note: {note}" for note in comparison.notes)
     return "\n".join(lines) + "\n"
