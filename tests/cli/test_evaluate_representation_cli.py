@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import subprocess
 import sys
 
@@ -68,7 +69,8 @@ def test_writes_outputs_and_prints_table(files, tmp_path, capsys):
     assert (out / "loss_data.png").read_bytes()[:4] == b"\x89PNG"
     data = json.loads((out / "comparison.json").read_text())
     assert json.loads(extra.read_text()) == data
-    assert set(data) == {"representations"}
+    assert set(data) == {"convention", "whiten", "representations"}
+    assert (data["convention"], data["whiten"]) == ("left", "per_feature")  # the defaults
     assert [r["name"] for r in data["representations"]] == ["good", "noise"]
     for rep in data["representations"]:
         assert set(rep) == {"name", "curve", "measures"}
@@ -158,6 +160,8 @@ def _bad_files(tmp_path):
         ({"--names": "a,b"}, "--names"),
         ({"--task": "ranking"}, "--task"),
         ({"--steps": "0"}, "--steps"),
+        ({"--convention": "middle"}, "--convention"),
+        ({"--whiten": "pca"}, "--whiten"),
     ],
 )
 def test_bad_input_exits_2_with_one_line_naming_the_argument(
@@ -226,3 +230,41 @@ def test_explicit_validation_set(files, tmp_path, capsys):
     capsys.readouterr()
     assert _exit_code([*base, "--val-features", str(val_x), *tiny]) == 2
     assert "--val-features/--val-labels" in capsys.readouterr().err
+
+
+def test_convention_and_whiten_flags(files, tmp_path, capsys):
+    """--convention right gives reprieve's right-edge MDL/SDL; --whiten reaches the probes."""
+    base = [
+        "evaluate-representation",
+        "--features",
+        files["good"],
+        "--labels",
+        files["y"],
+        "--eps",
+        "0.5",
+        *TINY,
+    ]
+    paths = {k: tmp_path / f"{k}.json" for k in ("left", "right", "none")}
+    assert main([*base, "--json", str(paths["left"])]) == 0
+    assert main([*base, "--json", str(paths["right"]), "--convention", "right"]) == 0
+    assert main([*base, "--json", str(paths["none"]), "--whiten", "none"]) == 0
+    printed = capsys.readouterr().out
+    assert "right-edge" in printed and "whiten='none'" in printed
+    left, right, none = (json.loads(p.read_text()) for p in paths.values())
+    assert (right["convention"], right["whiten"]) == ("right", "per_feature")
+    assert (none["convention"], none["whiten"]) == ("left", "none")
+    rep_l, rep_r = left["representations"][0], right["representations"][0]
+    assert rep_l["curve"] == rep_r["curve"]  # same probes: only the sums differ
+    mean = [p["loss_mean"] for p in rep_r["curve"]]  # sizes 10, 20, 40
+
+    def value(rep, measure, n):
+        return next(m["value"] for m in rep["measures"] if (m["measure"], m["n"]) == (measure, n))
+
+    assert value(rep_r, "MDL", 40) == pytest.approx(10 * mean[0] + 10 * mean[1] + 20 * mean[2])
+    assert value(rep_l, "MDL", 40) == pytest.approx(10 * math.log(3) + 10 * mean[0] + 20 * mean[1])
+    surplus = [max(v - 0.5, 0.0) for v in mean]
+    assert value(rep_r, "SDL", 40) == pytest.approx(
+        10 * surplus[0] + 10 * surplus[1] + 20 * surplus[2]
+    )
+    # unwhitened features give other probes, hence another curve
+    assert none["representations"][0]["curve"] != rep_l["curve"]

@@ -145,6 +145,8 @@ def _handler(args: argparse.Namespace) -> int:
         val_raw=val_raw,
         n_boot=args.n_boot,
         progress=not args.quiet,
+        convention=args.convention,
+        whiten=args.whiten,
     )
     table = comparison.markdown_table()
     if args.out is not None:
@@ -251,6 +253,20 @@ def register(sub: argparse._SubParsersAction[Any]) -> None:
         "--val-fraction", type=float, default=0.2, help="held-out fraction (default 0.2)"
     )
     p.add_argument("--n-boot", type=int, default=1000, help="bootstrap resamples (default 1000)")
+    p.add_argument(
+        "--convention",
+        choices=("left", "right"),
+        default="left",
+        help="Riemann sum of MDL/SDL: left (App. 4.A's text, first block at the uniform "
+        "code; default) or right (the authors' reprieve code, behind Table 4.1)",
+    )
+    p.add_argument(
+        "--whiten",
+        choices=("per_feature", "global", "none"),
+        default="per_feature",
+        help="feature normalisation with training statistics: per_feature (default), "
+        "global (one scalar mean/std, as reprieve) or none",
+    )
     p.add_argument(
         "--out",
         default=None,
