@@ -72,6 +72,9 @@ SWEEPS: dict[str, tuple[str, tuple[float, ...]]] = {
 }
 """Table 7.3: the hyperparameter each operator is tuned over, and its set."""
 
+REVKL_Q = ("shared", "single")
+"""Estimates of reverse KL's ``E_pi Q`` (:attr:`OfflineConfig.revkl_q`)."""
+
 
 @dataclass(frozen=True)
 class OfflineConfig:
@@ -89,6 +92,9 @@ class OfflineConfig:
     """Exp-weighted imitation tau (eq. 7.5; Table 7.3 sweeps 0.1..30)."""
     n_samples: int = 10
     """Samples per state for the KL estimate and for V_hat."""
+    revkl_q: str = "shared"
+    """Reverse KL's ``E_pi Q`` term: ``"shared"`` averages Q over the same ``n_samples``
+    samples as the KL estimate; ``"single"`` uses one separate sample (the authors' code)."""
     weight_clip: float = 100.0
     """Upper clip of the exp-weights."""
     policy: PolicyConfig = field(default_factory=PolicyConfig)
@@ -113,6 +119,10 @@ class OfflineConfig:
     """Iterative: Q steps per policy step."""
     normalize_obs: bool = False
     """Standardise observations with the dataset's statistics."""
+    drop_timeouts: bool = False
+    """Leave time-out steps out of every phase (BC, policy improvement, Q^pi evaluation), as
+    the authors' replay buffer does; ``False`` keeps them wherever they are usable (SARSA
+    never uses them: they have no logged next action)."""
     log_every: int = 1000
     """Gradient steps per jitted chunk (and per history row)."""
 
@@ -134,6 +144,10 @@ class OfflineConfig:
         for name in ("alpha", "temperature", "lr", "weight_clip"):
             if not getattr(self, name) > 0:
                 raise InputError(f"{name}: must be positive, got {getattr(self, name)}")
+        if self.revkl_q not in REVKL_Q:
+            raise InputError(f"revkl_q: expected one of {REVKL_Q}, got {self.revkl_q!r}")
+        if not isinstance(self.drop_timeouts, bool | np.bool_):
+            raise InputError(f"drop_timeouts: must be True or False, got {self.drop_timeouts!r}")
 
 
 @dataclass(frozen=True)
@@ -162,6 +176,8 @@ class StepConfig:
     """Minibatch size."""
     iterative_q_per_pi: int
     """Q steps per policy step (iterative driver)."""
+    revkl_q: str = "shared"
+    """Samples of reverse KL's Q term (:attr:`OfflineConfig.revkl_q`)."""
 
 
 def step_config(cfg: OfflineConfig, improves: bool = True) -> StepConfig:
@@ -184,6 +200,7 @@ def step_config(cfg: OfflineConfig, improves: bool = True) -> StepConfig:
         lr=cfg.lr,
         batch_size=cfg.batch_size,
         iterative_q_per_pi=cfg.iterative_q_per_pi,
+        revkl_q=cfg.revkl_q,
     )
 
 
@@ -233,16 +250,21 @@ def make_config(algo: str, preset: str = "quick", **overrides: Any) -> OfflineCo
     return cfg
 
 
-def device_data(ds: OfflineDataset) -> dict[str, jax.Array]:
+def device_data(ds: OfflineDataset, drop_timeouts: bool = False) -> dict[str, jax.Array]:
     """The dataset as device arrays plus the index sets each phase samples from.
 
-    ``bc_idx``: every step; ``sarsa_idx``: steps with a logged next action or a terminal;
-    ``pi_idx``: steps with a known next state or a terminal (see
-    :class:`~frugalrl.offline.dataset.OfflineDataset`).
+    ``bc_idx`` (BC and policy improvement): every step; ``sarsa_idx``: steps with a logged
+    next action or a terminal; ``pi_idx``: steps with a known next state or a terminal
+    (see :class:`~frugalrl.offline.dataset.OfflineDataset`). ``drop_timeouts=True`` removes
+    the time-out steps from all three (the authors' replay buffer holds none).
     """
     next_act, _ = ds.next_actions()
-    sarsa = np.flatnonzero(ds.td_mask(sarsa=True))
-    pi = np.flatnonzero(ds.td_mask(sarsa=False))
+    keep = ~ds.timeouts if drop_timeouts else np.ones(ds.size, bool)
+    bc = np.flatnonzero(keep)
+    sarsa = np.flatnonzero(ds.td_mask(sarsa=True) & keep)
+    pi = np.flatnonzero(ds.td_mask(sarsa=False) & keep)
+    if bc.size == 0:
+        raise InputError("data: every step is a time-out, nothing is left with drop_timeouts")
     if sarsa.size == 0 or pi.size == 0:
         raise InputError("data: no transition usable for a TD target (every step a time-out?)")
     return {
@@ -252,7 +274,7 @@ def device_data(ds: OfflineDataset) -> dict[str, jax.Array]:
         "next_obs": jnp.asarray(ds.next_observations),
         "next_act": jnp.asarray(next_act),
         "terminal": jnp.asarray(ds.terminals, jnp.float32),
-        "bc_idx": jnp.arange(ds.size),
+        "bc_idx": jnp.asarray(bc),
         "sarsa_idx": jnp.asarray(sarsa),
         "pi_idx": jnp.asarray(pi),
     }
@@ -303,8 +325,11 @@ def policy_loss(params, batch, key, cfg: StepConfig, q_params, beta_params, stre
     or expweight eq. 7.5 with ``temperature = strength``)."""
     obs = batch["obs"]
     if cfg.operator == "revkl":
-        a = policy_sample(key, params, obs, cfg.policy, n=cfg.n_samples)
-        q = q_apply(q_params, obs, a)
+        single = cfg.revkl_q == "single"  # the authors' code: Q of one separate sample
+        k_kl, k_q = jax.random.split(key) if single else (key, key)
+        a = policy_sample(k_kl, params, obs, cfg.policy, n=cfg.n_samples)
+        a_q = policy_sample(k_q, params, obs, cfg.policy, n=1) if single else a
+        q = q_apply(q_params, obs, a_q)
         lp = policy_log_prob(params, obs, a, cfg.policy)
         lb = policy_log_prob(beta_params, obs, a, cfg.policy)
         return reverse_kl_loss(q, lp, lb, strength)
@@ -466,7 +491,7 @@ def fit(
       InputError: ``warm_start`` lacks ``Q^beta`` (a BC result) where the driver needs
         it, or its networks do not have this config's shapes.
     """
-    data = device_data(dataset)
+    data = device_data(dataset, drop_timeouts=cfg.drop_timeouts)
     k_bi, k_qi, k_b, k_q, k_pi = jax.random.split(key, 5)
     opt = adam(cfg.lr)
     hist: list[dict[str, Any]] = []

@@ -5,7 +5,8 @@
   highest ``Q``; no network is trained.
 - Reverse-KL regularisation (eq. 7.4): maximise
   ``E_{a ~ pi}[Q(s, a)] - alpha KL(pi(.|s) || beta_hat(.|s))``, both terms estimated with
-  ``n = 10`` reparameterised samples from ``pi``.
+  the same ``n = 10`` reparameterised samples from ``pi`` (the authors' code estimates the
+  Q term from one separate sample: ``OfflineConfig(revkl_q="single")``).
 - Exponentially weighted imitation (eq. 7.5): maximise
   ``sum_i w_i log pi(a_i | s_i)`` with ``w_i = min(exp(tau (Q(s_i, a_i) - V_hat(s_i))), 100)``
   and ``V_hat(s) = mean Q(s, a_j)`` over 10 samples ``a_j ~ beta_hat(.|s)``.
