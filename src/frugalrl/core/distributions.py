@@ -1,4 +1,5 @@
-"""Policy distributions: the tanh-squashed diagonal Gaussian and Boltzmann (softmax) policies.
+"""Policy distributions: the tanh-squashed diagonal Gaussian and Boltzmann (softmax) policies,
+and the uniform warm-up action.
 
 Tanh-Gaussian (Haarnoja et al. 2018, "Soft Actor-Critic", App. C): ``u ~ N(mean, diag(std^2))``
 and ``a = tanh(u)`` so actions lie in ``(-1, 1)^d``. By the change of variables (eq. 21)
@@ -16,9 +17,13 @@ approximated over candidates).
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import jax
 import jax.numpy as jnp
+import numpy as np
+
+from frugalrl.core.types import EnvSpec
 
 _LOG_2PI = math.log(2.0 * math.pi)
 _LOG_2 = math.log(2.0)
@@ -229,3 +234,16 @@ def softmax_expectation(
     """
     weights = boltzmann_probs(q_select, temperature, axis=axis)
     return jnp.sum(weights * q_eval, axis=axis)
+
+
+def uniform_action(spec: EnvSpec, key: Any) -> np.ndarray:
+    """One uniformly random action: an index in ``[0, num_actions)`` or a point of
+    ``[-1, 1]^action_dim`` (the agents' normalised box), as a numpy array.
+
+    The warm-up action of every online loop (the agents' ``warmup_steps``). ``key``: a
+    JAX key, or its raw ``uint32`` data (the training loop's precomputed key table).
+    """
+    if spec.discrete:
+        return np.asarray(jax.random.randint(key, (), 0, int(spec.num_actions or 0)), np.int64)
+    shape = (int(spec.action_dim or 0),)
+    return np.asarray(jax.random.uniform(key, shape, minval=-1.0, maxval=1.0))

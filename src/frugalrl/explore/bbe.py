@@ -53,6 +53,11 @@ class Plain:
         """Whether the agent is discrete."""
         return bool(self.agent.discrete)
 
+    @property
+    def random_steps(self) -> int:
+        """Env steps acted uniformly at random at the start (the agent's ``warmup_steps``)."""
+        return int(self.config.warmup_steps)
+
     def init(self, key: Array, spec: EnvSpec) -> Any:
         """The agent's initial state."""
         return self.agent.init(key, spec, self.config)
@@ -67,7 +72,9 @@ class Plain:
         """Nothing to count; the logged reward is the task reward."""
         return state, reward
 
-    def train(self, state: Any, replay: ReplayBuffer, key: Array) -> tuple[Any, Any]:
+    def train(
+        self, state: Any, replay: ReplayBuffer, key: Array, episodes_done: int = 0
+    ) -> tuple[Any, Any]:
         """``updates_per_step`` fused agent steps once the replay holds its warm-up."""
         c = self.config
         if len(replay) < max(c.warmup_steps, c.batch_size):
@@ -106,6 +113,11 @@ class BBE:
         """Whether the agent is discrete."""
         return bool(self.agent.discrete)
 
+    @property
+    def random_steps(self) -> int:
+        """Env steps acted uniformly at random at the start (the agent's ``warmup_steps``)."""
+        return int(self.config.warmup_steps)
+
     def init(self, key: Array, spec: EnvSpec) -> BBEState:
         """Agent state and empty counts."""
         return BBEState(self.agent.init(key, spec, self.config), self.counter.init())
@@ -128,7 +140,9 @@ class BBE:
         )
         return state.replace(counts=counts), float(reward) + self.scale * float(bonus)
 
-    def train(self, state: BBEState, replay: ReplayBuffer, key: Array) -> tuple[Any, Any]:
+    def train(
+        self, state: BBEState, replay: ReplayBuffer, key: Array, episodes_done: int = 0
+    ) -> tuple[Any, Any]:
         """The agent's updates on the logged (bonus-augmented) rewards."""
         c = self.config
         if len(replay) < max(c.warmup_steps, c.batch_size):

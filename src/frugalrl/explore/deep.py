@@ -47,6 +47,10 @@ from frugalrl.explore.bonuses import OPTIMISM_FORMS, count_bonus, optimistic_val
 Array = jax.Array
 
 
+WARMUP_SCHEDULES = ("agent", "authors")
+"""DEEP's warm-up schedules (:attr:`DEEPConfig.warmup`)."""
+
+
 @dataclass(frozen=True)
 class DEEPConfig:
     """Hyperparameters of DEEP's exploration side (thesis App. 3.C, 3.E; SPEC §5)."""
@@ -64,7 +68,14 @@ class DEEPConfig:
     updates_per_step: int = 2
     """Exploration updates per env step (2 on DMC, 10 on the grid-world)."""
     warmup_steps: int = 128
-    """Env steps before exploration updates start (SPEC §5)."""
+    """Env steps before exploration updates start (the authors' code: 128)."""
+    warmup: str = "agent"
+    """Warm-up schedule. ``"agent"``: act uniformly at random for the task agent's
+    ``warmup_steps`` (the thesis's "5000 random warm-up steps" with the ``deep-paper``
+    SAC preset) and start its updates there, as every other learner does.
+    ``"authors"``: the authors' ``main.py`` -- uniform actions only while the replay holds
+    fewer than ``warmup_steps`` (128) transitions, task-agent updates from the end of
+    the first episode."""
     target_update_period: int = 1
     """Copy the exploration Q into its target every this many env steps (App. 3.E.2: 1)."""
     update_candidates: int | None = 64
@@ -103,6 +114,10 @@ class DEEPConfig:
                 raise InputError(f"config.{name}: must be a positive integer, got {v!r}")
         if not isinstance(self.warmup_steps, int) or self.warmup_steps < 0:
             raise InputError(f"config.warmup_steps: must be >= 0, got {self.warmup_steps!r}")
+        if self.warmup not in WARMUP_SCHEDULES:
+            raise InputError(
+                f"config.warmup: must be one of {WARMUP_SCHEDULES}, got {self.warmup!r}"
+            )
         if self.update_candidates is not None and (
             not isinstance(self.update_candidates, int) or self.update_candidates < 1
         ):
@@ -235,6 +250,13 @@ class DEEP:
     def discrete(self) -> bool:
         """Whether the task agent acts in a discrete space."""
         return bool(self.task_agent.discrete)
+
+    @property
+    def random_steps(self) -> int:
+        """Env steps acted uniformly at random at the start (see :attr:`DEEPConfig.warmup`)."""
+        if self.config.warmup == "authors":
+            return int(self.config.warmup_steps)
+        return int(self.task_config.warmup_steps)
 
     # ----- networks -----
     def _features(self, spec: EnvSpec, action: Array) -> Array:
@@ -484,12 +506,21 @@ class DEEP:
         return cand[idx]
 
     # ----- loop glue -----
-    def train(self, state: DEEPState, replay: ReplayBuffer, key: Array) -> tuple[Any, Any]:
-        """All updates of one env step, gated by each learner's warm-up (sampled here)."""
+    def train(
+        self, state: DEEPState, replay: ReplayBuffer, key: Array, episodes_done: int = 0
+    ) -> tuple[Any, Any]:
+        """All updates of one env step, gated by each learner's warm-up (sampled here).
+
+        ``episodes_done`` (finished episodes, from the loop) gates the task agent under
+        the authors' schedule: its updates start at the end of the first episode.
+        """
         k_t, k_e, k_u = jax.random.split(key, 3)
         n = len(replay)
         tc = self.task_config
-        task_on = n >= max(tc.warmup_steps, tc.batch_size)
+        if self.config.warmup == "authors":
+            task_on = episodes_done >= 1 and n >= tc.batch_size
+        else:
+            task_on = n >= max(tc.warmup_steps, tc.batch_size)
         explore_on = n >= max(self.config.warmup_steps, self.config.batch_size)
         if task_on and explore_on:
             batch = DEEPBatch(

@@ -1,10 +1,13 @@
 """A small online loop for the exploration methods (DEEP, BBE, plain agents).
 
-Per env step: act (the method's behaviour policy), step the env, let the method observe
-the transition (counts; BBE returns the bonus-augmented reward it logs), add it to the
-replay, then the method's updates for that step. Optional warm-start episodes act with a
-given policy (Fig 3.2's 20 skilled episodes) and are observed and logged like any other.
-Evaluation episodes act deterministically (DEEP: the task policy alone).
+Per env step: act, step the env, let the method observe the transition (counts; BBE
+returns the bonus-augmented reward it logs), add it to the replay, then the method's
+updates for that step. The action is uniformly random for the method's first
+``random_steps`` env steps (the agents' ``warmup_steps``, as in
+:mod:`frugalrl.loop.train`), then the method's behaviour policy. Optional warm-start
+episodes act with a given policy (Fig 3.2's 20 skilled episodes) and are observed and
+logged like any other; their steps count towards the random warm-up. Evaluation
+episodes act deterministically (DEEP: the task policy alone).
 
 Returns per-episode numbers: training return, cumulative distinct states visited,
 evaluation return (NaN where not evaluated).
@@ -19,6 +22,7 @@ from typing import Any
 import jax
 import numpy as np
 
+from frugalrl.core.distributions import uniform_action
 from frugalrl.core.errors import InputError
 from frugalrl.core.replay import ReplayBuffer
 from frugalrl.core.types import EnvSpec
@@ -75,7 +79,9 @@ def run_online(
     """Train ``method`` online for ``episodes`` episodes (after the warm-start ones).
 
     Args:
-      method: a DEEP, BBE or Plain method (``init / act / observe_transition / train``).
+      method: a DEEP, BBE, Plain or SAC 2Q method: ``init``, ``act``,
+        ``observe_transition``, ``train(state, replay, key, episodes_done=...)`` and
+        ``random_steps`` (env steps acted uniformly at random first; 0 if absent).
       env: a Gymnasium env (reset with ``seed + episode``).
       episodes: training episodes after the warm start.
       seed: run seed (the JAX key and the env seeds derive from it).
@@ -108,6 +114,8 @@ def run_online(
     state = method.init(k_init, spec)
     replay = ReplayBuffer.for_spec(spec, buffer_size)
     rng = np.random.default_rng(seed)
+    random_steps = int(getattr(method, "random_steps", 0))
+    t = 0  # env steps so far, warm-start episodes included
     visits: dict[Any, int] = {}
     train_ret, distinct, eval_ret = [], [], []
     last: list[Any] = []
@@ -122,6 +130,8 @@ def run_online(
             if warm:
                 assert warmstart_policy is not None
                 action = warmstart_policy(obs, rng)
+            elif t < random_steps:
+                action = uniform_action(spec, k_act)
             else:
                 action = np.asarray(method.act(state, np.asarray(obs, np.float32), k_act, False))
             env_action = int(action) if spec.discrete else action
@@ -129,8 +139,9 @@ def run_online(
             check_finite(next_obs, "observation")
             state, logged = method.observe_transition(state, obs, action, float(reward), k_obs)
             replay.add(obs, action, logged, next_obs, float(terminated), float(truncated))
+            t += 1
             if not warm or train_during_warmstart:
-                state, _ = method.train(state, replay, k_train)
+                state, _ = method.train(state, replay, k_train, episodes_done=ep)
             ret += float(reward)
             s = sid(next_obs)
             visits[s] = visits.get(s, 0) + 1

@@ -270,7 +270,14 @@ class SAC2Q:
         state, infos = jax.lax.scan(body, state, (batch, bonus, keys))
         return state, jax.tree.map(lambda x: jnp.mean(x, axis=0), infos)
 
-    def train(self, state: SAC2QState, replay: ReplayBuffer, key: Array) -> tuple[Any, Any]:
+    @property
+    def random_steps(self) -> int:
+        """Env steps acted uniformly at random at the start (the config's ``warmup_steps``)."""
+        return int(self.config.warmup_steps)
+
+    def train(
+        self, state: SAC2QState, replay: ReplayBuffer, key: Array, episodes_done: int = 0
+    ) -> tuple[Any, Any]:
         """``updates_per_step`` fused steps once the replay holds its warm-up.
 
         Raises:

@@ -42,6 +42,7 @@ import jax
 import numpy as np
 
 from frugalrl._version import __version__
+from frugalrl.core.distributions import uniform_action
 from frugalrl.core.errors import InputError
 from frugalrl.core.io import atomic_write_json, read_json, to_jsonable
 from frugalrl.core.replay import ReplayBuffer
@@ -189,12 +190,6 @@ class StepKeys:
             steps = np.arange(t, t + KEY_CHUNK, dtype=np.uint32)
             self._table = np.asarray(_key_table(self._base, steps))
         return self._table[t - self._start]
-
-
-def _random_action(spec: Any, key: np.ndarray) -> np.ndarray:
-    if spec.discrete:
-        return np.asarray(jax.random.randint(key, (), 0, spec.num_actions), np.int64)
-    return np.asarray(jax.random.uniform(key, (spec.action_dim,), minval=-1.0, maxval=1.0))
 
 
 def _env_action(action: np.ndarray, discrete: bool) -> Any:
@@ -391,7 +386,7 @@ class TrainLoop:
 
     def _act(self, key: np.ndarray) -> np.ndarray:
         if self.t < int(self.config.warmup_steps):
-            return _random_action(self.spec, key)
+            return uniform_action(self.spec, key)
         return np.asarray(self.agent.act(self.state, self.obs, key, False))
 
     def step(self) -> None:
