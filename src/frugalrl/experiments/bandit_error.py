@@ -27,6 +27,7 @@ from frugalrl.bandits import (
 )
 from frugalrl.core.errors import InputError
 from frugalrl.experiments._bandit_common import SYNTHETIC_LEARNERS, curve_metrics, learner_config
+from frugalrl.experiments._evidence import decide, part
 from frugalrl.runner.experiment import SCALES, Cell, Claim, Experiment, Metrics
 
 
@@ -137,7 +138,26 @@ def claims(config: ErrorConfig, metrics: dict[str, Metrics]) -> list[Claim]:
         pol["bandit_mean"] >= config.policy_bandit_min
         and abs(val["bandit_mean"]) <= config.value_bandit_max
     )
-    return [Claim("bandit-error-policy-large-value-zero", statement, bool(ok), evidence)]
+    ff = np.asarray(metrics["full"]["test_values"])
+    gap = {n: ff - np.asarray(metrics[n]["test_values"]) for n in ("policy", "value")}
+    decisive, why, intervals = decide(
+        [
+            part("policy_bandit_error", gap["policy"], config.policy_bandit_min, above=True),
+            part("value_bandit_error", gap["value"], config.value_bandit_max, above=False),
+            part("value_bandit_error_neg", gap["value"], -config.value_bandit_max, above=True),
+        ]
+    )
+    return [
+        Claim(
+            "bandit-error-policy-large-value-zero",
+            statement,
+            bool(ok),
+            {**evidence, **intervals},
+            decisive=decisive,
+            why=why,
+            thesis="Fig 6.2: policy-based bandit error large, value-based essentially zero",
+        )
+    ]
 
 
 def plots(config: ErrorConfig, metrics: dict[str, Metrics], outdir: Path) -> list[Path]:

@@ -32,6 +32,7 @@ from frugalrl.experiments._bandit_common import (
     unflatten_curves,
     unflatten_matrix,
 )
+from frugalrl.experiments._evidence import decide, part
 from frugalrl.runner.experiment import SCALES, Cell, Claim, Experiment, Metrics
 
 
@@ -110,12 +111,17 @@ def run_cell(config: StabilityConfig, cell: Cell, workdir: Path) -> Metrics:
     return out
 
 
-def _mean_tv(config: StabilityConfig, metrics: dict[str, Metrics], name: str) -> float | None:
-    vals = [
-        metrics[f"{name}-seed{s}"]["mean_tv"]
+def _tvs(config: StabilityConfig, metrics: dict[str, Metrics], name: str) -> list[float]:
+    """Each finished problem's mean TV distance for one learner."""
+    return [
+        float(metrics[f"{name}-seed{s}"]["mean_tv"])
         for s in range(config.seeds)
         if f"{name}-seed{s}" in metrics
     ]
+
+
+def _mean_tv(config: StabilityConfig, metrics: dict[str, Metrics], name: str) -> float | None:
+    vals = _tvs(config, metrics, name)
     return float(np.mean(vals)) if vals else None
 
 
@@ -134,7 +140,23 @@ def claims(config: StabilityConfig, metrics: dict[str, Metrics]) -> list[Claim]:
     if full is not None:
         evidence["full_feedback_mean_tv"] = full
     ok = pol >= config.policy_tv_min and val <= config.value_tv_max
-    return [Claim("tv-policy-large-value-small", statement, bool(ok), evidence)]
+    decisive, why, intervals = decide(
+        [
+            part("policy_mean_tv", _tvs(config, metrics, "policy"), config.policy_tv_min, True),
+            part("value_mean_tv", _tvs(config, metrics, "value"), config.value_tv_max, False),
+        ]
+    )
+    return [
+        Claim(
+            "tv-policy-large-value-small",
+            statement,
+            bool(ok),
+            {**evidence, **intervals},
+            decisive=decisive,
+            why=why,
+            thesis="Fig 6.1: policy-based TV large across resamples, value-based near zero",
+        )
+    ]
 
 
 def plots(config: StabilityConfig, metrics: dict[str, Metrics], outdir: Path) -> list[Path]:

@@ -18,10 +18,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from frugalrl.core.errors import InputError
+from frugalrl.experiments._evidence import compare, decide
 from frugalrl.offline.tabular import (
     NUM_ACTIONS,
     GridWorld,
@@ -130,10 +132,23 @@ def _stats(config: GridStudyConfig, metrics: dict[str, Metrics], kind: str) -> d
     return ev
 
 
+def _decision(metrics: dict[str, Metrics], kind: str, onestep_wins: bool) -> dict[str, Any]:
+    """``decisive``/``why`` and the interval of the paired per-dataset difference."""
+    rows = [m for c, m in metrics.items() if c.startswith(f"{kind}-")]
+    one = [m["return_onestep"] for m in rows]
+    multi = [m["return_multistep"] for m in rows]
+    winner, loser = (one, multi) if onestep_wins else (multi, one)
+    name = "onestep_minus_multistep" if onestep_wins else "multistep_minus_onestep"
+    decisive, why, evidence = decide([compare(name, winner, loser)])
+    return {"decisive": decisive, "why": why, "evidence": evidence}
+
+
 def claims(config: GridStudyConfig, metrics: dict[str, Metrics]) -> list[Claim]:
     """Fig 7.4: one-step > multi-step under 0.2 pi* + 0.8 u; Fig 7.7: the reverse under pi^-."""
     a = _stats(config, metrics, "optimal")
     b = _stats(config, metrics, "worst")
+    da = _decision(metrics, "optimal", onestep_wins=True)
+    db = _decision(metrics, "worst", onestep_wins=False)
     k = config.steps
     return [
         Claim(
@@ -144,7 +159,10 @@ def claims(config: GridStudyConfig, metrics: dict[str, Metrics]) -> list[Claim]:
                 f"(alpha {config.alpha}, {config.trajectories} trajectories of {config.length})."
             ),
             reproduced=bool(a) and a["mean_return_onestep"] > a["mean_return_multistep"],
-            evidence=a,
+            evidence={**a, **da["evidence"]},
+            decisive=da["decisive"],
+            why=da["why"],
+            thesis="Fig 7.4, one run: the one-step policy pi_1 has the highest value",
         ),
         Claim(
             id="multistep-beats-onestep-worst-behaviour",
@@ -154,7 +172,10 @@ def claims(config: GridStudyConfig, metrics: dict[str, Metrics]) -> list[Claim]:
                 "return than the one-step pi_1."
             ),
             reproduced=bool(b) and b["mean_return_multistep"] > b["mean_return_onestep"],
-            evidence=b,
+            evidence={**b, **db["evidence"]},
+            decisive=db["decisive"],
+            why=db["why"],
+            thesis="Fig 7.7, one run: multi-step is much better than one-step",
         ),
     ]
 
