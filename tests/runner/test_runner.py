@@ -42,7 +42,15 @@ def test_run_dir_contents_and_result_schema(tmp_path):
     res = read_json(root / "result.json")
     assert res["experiment"] == "_selftest" and res["scale"] == "quick"
     for claim in res["claims"]:
-        assert set(claim) == {"id", "statement", "reproduced", "evidence"}
+        assert set(claim) == {
+            "id",
+            "statement",
+            "reproduced",
+            "decisive",
+            "why",
+            "thesis",
+            "evidence",
+        }
         assert isinstance(claim["reproduced"], bool)
         assert all(isinstance(v, int | float) for v in claim["evidence"].values())
     assert [c["reproduced"] for c in res["claims"]] == [True, True]
@@ -131,7 +139,10 @@ def test_local_worker_processes_give_the_same_numbers_as_sequential(tmp_path):
     assert _without_pid(m_seq) == _without_pid(m_par)
     assert {m["pid"] for m in m_seq.values()} == {os.getpid()}
     assert os.getpid() not in {m["pid"] for m in m_par.values()}  # really ran in workers
-    assert read_json(seq.path / "result.json") == read_json(par.path / "result.json")
+    # Everything but the provenance (wall and CPU seconds, the command) is the same.
+    same = [{k: v for k, v in read_json(r.path / "result.json").items() if k != "provenance"}
+            for r in (seq, par)]  # fmt: skip
+    assert same[0] == same[1]
 
 
 def test_a_single_cell_runs_in_a_fresh_worker_unless_workers_1_is_asked(tmp_path):

@@ -96,6 +96,13 @@ def _reproduce(args: argparse.Namespace) -> int:
 
 
 def _report(args: argparse.Namespace) -> int:
+    if args.summary:
+        from frugalrl.runner.registry import experiment_names
+        from frugalrl.runner.summary import write_summary
+
+        out = write_summary(args.dir, order=experiment_names(include_hidden=True))
+        print(f"summary: {out}")
+        return 0
     from frugalrl.runner import render
 
     return _summarise_any(render(args.dir))
@@ -120,4 +127,9 @@ def register(sub: argparse._SubParsersAction[Any]) -> None:
 
     p = sub.add_parser("report", help="re-render a run's report without rerunning")
     p.add_argument("dir", metavar="DIR", help="a run directory or a reproduce folder")
+    p.add_argument(
+        "--summary",
+        action="store_true",
+        help="write DIR/README.md: one table of every claim of every run below DIR",
+    )
     p.set_defaults(func=_report)

@@ -27,7 +27,7 @@ from frugalrl.bandits import (
 )
 from frugalrl.core.errors import InputError
 from frugalrl.experiments._bandit_common import SYNTHETIC_LEARNERS, curve_metrics, learner_config
-from frugalrl.experiments._evidence import decide, part
+from frugalrl.runner.evidence import decide, part
 from frugalrl.runner.experiment import SCALES, Cell, Claim, Experiment, Metrics
 
 

@@ -32,7 +32,7 @@ from frugalrl.experiments._bandit_common import (
     unflatten_curves,
     unflatten_matrix,
 )
-from frugalrl.experiments._evidence import decide, part
+from frugalrl.runner.evidence import decide, part
 from frugalrl.runner.experiment import SCALES, Cell, Claim, Experiment, Metrics
 
 

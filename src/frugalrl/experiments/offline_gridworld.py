@@ -23,7 +23,6 @@ from typing import Any
 import numpy as np
 
 from frugalrl.core.errors import InputError
-from frugalrl.experiments._evidence import compare, decide
 from frugalrl.offline.tabular import (
     NUM_ACTIONS,
     GridWorld,
@@ -32,6 +31,7 @@ from frugalrl.offline.tabular import (
     offline_policy_iteration,
     policy_return,
 )
+from frugalrl.runner.evidence import compare, decide
 from frugalrl.runner.experiment import SCALES, Cell, Claim, Experiment, Metrics
 
 BEHAVIOURS = ("optimal", "worst")

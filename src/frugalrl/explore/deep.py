@@ -71,8 +71,8 @@ class DEEPConfig:
     """Env steps before exploration updates start (the authors' code: 128)."""
     warmup: str = "agent"
     """Warm-up schedule. ``"agent"``: act uniformly at random for the task agent's
-    ``warmup_steps`` (the thesis's "5000 random warm-up steps" with the ``deep-paper``
-    SAC preset) and start its updates there, as every other learner does.
+    ``warmup_steps`` (5000 with the ``deep-paper`` SAC preset, pytorch_sac's seed steps)
+    and start its updates there, as every other learner does.
     ``"authors"``: the authors' ``main.py`` -- uniform actions only while the replay holds
     fewer than ``warmup_steps`` (128) transitions, task-agent updates from the end of
     the first episode."""

@@ -15,7 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
-from frugalrl.runner.experiment import Cell, Claim, Experiment, Metrics
+from frugalrl.runner.evidence import decide, part
+from frugalrl.runner.experiment import SCALES, Cell, Claim, Experiment, Metrics
 
 
 @dataclass(frozen=True)
@@ -39,9 +40,11 @@ class SelfTestConfig:
 
 
 def make_config(scale: str) -> SelfTestConfig:
-    """Quick: 2 seeds x 2 points; paper: 3 seeds x 3 points."""
+    """Quick: 2 seeds x 2 points; standard: 5 seeds x 2 points; paper: 3 seeds x 3 points."""
     if scale == "paper":
         return SelfTestConfig(seeds=3, scales=(1.0, 2.0, 3.0))
+    if scale == "standard":
+        return SelfTestConfig(seeds=5)
     return SelfTestConfig()
 
 
@@ -77,12 +80,18 @@ def claims(config: SelfTestConfig, metrics: dict[str, Metrics]) -> list[Claim]:
     means = {f"mean_scale_{s:g}": float(np.mean(v)) for s, v in by_scale.items() if v}
     complete = len(metrics) == config.seeds * len(config.scales)
     ordered = list(means.values())
+    decisive, why, intervals = decide(
+        [part("mean", [m["mean"] for m in metrics.values()], 0, True)]
+    )
     return [
         Claim(
             id="positive",
             statement="Every cell's mean is positive.",
             reproduced=bool(metrics) and all(m["mean"] > 0 for m in metrics.values()),
-            evidence=means,
+            evidence={**means, **intervals},
+            decisive=decisive,
+            why=why,
+            thesis="(none: a self-test)",
         ),
         Claim(
             id="complete-and-increasing",
@@ -117,4 +126,5 @@ EXPERIMENT = Experiment(
     run_cell=run_cell,
     claims=claims,
     plots=plots,
+    scales=SCALES,
 )

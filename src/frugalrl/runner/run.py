@@ -381,10 +381,10 @@ def reproduce(
     errors: dict[str, str] = {}
     skipped: list[str] = []
     for name in experiment_names():
-        if scale not in get_experiment(name).scales:
-            skipped.append(name)
-            continue
         try:
+            if scale not in get_experiment(name).scales:
+                skipped.append(name)
+                continue
             runs.append(
                 run_experiment(
                     name,

@@ -1,0 +1,117 @@
+"""Scales, decisiveness, provenance and the results summary, on the runner's self-test."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from frugalrl.core.errors import InputError
+from frugalrl.core.io import read_json
+from frugalrl.runner import evidence, provenance, run_experiment
+from frugalrl.runner.experiment import Claim
+from frugalrl.runner.report import claim_dict, render_combined
+from frugalrl.runner.summary import thesis_reference, write_summary
+
+
+def test_mean_interval_brackets_the_mean_and_is_degenerate_for_constants():
+    x = np.array([0.1, 0.4, 0.35, 0.8, 0.2, 0.55])
+    lo, hi = evidence.mean_interval(x)
+    assert x.min() <= lo < x.mean() < hi <= x.max()
+    # The percentile interval of the bootstrap mean is near mean +- 1.96 standard errors.
+    se = x.std(ddof=0) / np.sqrt(x.size)
+    assert abs((hi - lo) - 2 * 1.96 * se) < 0.5 * 2 * 1.96 * se
+    assert evidence.mean_interval([3.0, 3.0, 3.0]) == (3.0, 3.0)
+    assert evidence.mean_interval([2.0]) == (2.0, 2.0)
+    assert evidence.mean_interval(x) == (lo, hi)  # fixed resampling seed
+
+
+def test_decide_for_against_open_and_too_few_seeds():
+    high = [0.9, 1.0, 1.1, 0.95, 1.05]
+    straddle = [-1.0, 1.0, -0.5, 0.6, 0.1]
+    ok, why, ev = evidence.decide([evidence.part("x", high, 0.5, above=True)])
+    assert ok and "claimed side" in why and ev["x_ci_low"] > 0.5 and ev["interval_seeds"] == 5
+    ok, why, _ = evidence.decide([evidence.part("x", high, 2.0, above=True)])
+    assert ok and "wrong side" in why  # decided against
+    ok, why, _ = evidence.decide(
+        [evidence.part("x", high, 0.5, True), evidence.part("y", straddle, 0.0, True)]
+    )
+    assert not ok and "straddles" in why and "y" in why
+    ok, why, _ = evidence.decide([evidence.part("x", high[:3], 0.5, True)])
+    assert not ok and "fewer than 5" in why
+    p = evidence.compare("a_minus_b", [2.0, 3.0], [1.0, 1.0])
+    assert p.values == (1.0, 2.0) and p.threshold == 0.0 and p.above
+    with pytest.raises(ValueError, match="equal lengths"):
+        evidence.compare("d", [1.0], [1.0, 2.0])
+
+
+def test_quick_claims_are_never_decisive():
+    c = Claim("c", "Fig 1: x.", True, {"v": 1.0}, decisive=True, why="5 seeds")
+    quick, standard = claim_dict(c, "quick"), claim_dict(c, "standard")
+    assert quick["decisive"] is False and "smoke test" in quick["why"]
+    assert standard["decisive"] is True and standard["why"] == "5 seeds"
+    unset = claim_dict(Claim("c", "s", True), "standard")
+    assert unset["decisive"] is False and "did not assess" in unset["why"]
+
+
+def test_standard_run_records_decisiveness_and_provenance(tmp_path):
+    root = tmp_path / "std"
+    result = run_experiment("_selftest", scale="standard", out=root, workers=1, progress=False)
+    assert result.exit_code == 0
+    res = read_json(root / "result.json")
+    positive = next(c for c in res["claims"] if c["id"] == "positive")
+    assert positive["decisive"] is True and positive["evidence"]["interval_seeds"] == 10
+    prov = res["provenance"]
+    assert prov["sessions"] == 1 and prov["cells_run"] == 10
+    assert prov["libraries"]["numpy"] == np.__version__ and prov["usable_cores"] >= 1
+    assert prov["wall_s"] >= 0 and prov["cpu_s"] >= 0 and prov["command"]
+    assert "Decisive: yes" in (root / "report.md").read_text()
+    # A rerun with nothing left to compute adds no session; re-rendering keeps them.
+    run_experiment("_selftest", scale="standard", out=root, workers=1, progress=False)
+    assert len(provenance.read_sessions(root)) == 1
+
+
+def test_a_scale_the_experiment_does_not_define_is_refused_before_any_work(tmp_path):
+    with pytest.raises(InputError, match="scale: experiment 'hallway' defines no 'standard'"):
+        run_experiment("hallway", scale="standard", out=tmp_path / "h", progress=False)
+    assert not (tmp_path / "h").exists()
+
+
+def test_provenance_summary_of_several_sessions():
+    base = {"cells_run": 2, "wall_s": 10.0, "cpu_s": 15.0, "libraries": {"jax": "1"}}
+    sessions = [
+        {**base, "commit": "aaa", "started": "t0"},
+        {**base, "commit": "bbb", "started": "t1", "libraries": {"jax": "2"}},
+    ]
+    s = provenance.summarise(sessions)
+    assert s["sessions"] == 2 and s["wall_s"] == 20.0 and s["cpu_s"] == 30.0
+    assert s["commits"] == ["aaa", "bbb"] and s["commit"] == "bbb"
+    assert s["mixed_library_versions"] is True and s["first_started"] == "t0"
+    assert provenance.summarise([]) == {"sessions": 0}
+    assert provenance.command_line(["/x/bin/frugalrl", "run", "a b"]) == "frugalrl run 'a b'"
+
+
+def test_combined_report_puts_evidence_before_smoke_checks():
+    decided = {"id": "d", "statement": "D.", "reproduced": True, "decisive": True}
+    smoke = {"id": "s", "statement": "S.", "reproduced": False, "decisive": False}
+    results = [{"experiment": "e", "claims": [smoke, decided], "failed_cells": []}]
+    text = render_combined("standard", results, ["e"], {}, ["other"])
+    assert text.index("## Evidence") < text.index("D.") < text.index("## Smoke") < text.index("S.")
+    assert "| `other` | no standard config |" in text
+
+
+def test_summary_lists_every_claim_at_every_scale(tmp_path):
+    for scale in ("quick", "standard"):
+        run_experiment("_selftest", scale=scale, out=tmp_path / scale, workers=1, progress=False)
+    (tmp_path / "constraints.txt").write_text("numpy==1\n")
+    out = write_summary(tmp_path)
+    text = out.read_text()
+    header = next(ln for ln in text.splitlines() if ln.startswith("| experiment |"))
+    assert "| quick | standard |" in header
+    rows = [ln for ln in text.splitlines() if ln.startswith("| `_selftest` |")]
+    assert len(rows) == 2 and all(r.count("reproduced") >= 2 for r in rows)
+    assert "pip install . -c results/constraints.txt" in text
+    assert "[standard](standard/report.md)" in text
+    with pytest.raises(InputError, match="DIR"):
+        write_summary(tmp_path / "standard" / "cells")
+    assert thesis_reference("Fig 6.1 / §6.6.1: policies differ.") == "Fig 6.1 / §6.6.1"
+    assert thesis_reference("No reference here.") == "-"
