@@ -18,6 +18,7 @@ from frugalrl.represent.curves import LossDataCurve
 from frugalrl.represent.measures import compute_measures, esc, mdl, sdl, va
 from frugalrl.represent.probes import ProbeConfig
 from frugalrl.represent.report import Comparison
+from frugalrl.runner.evidence import MIN_SEEDS, compare
 from frugalrl.runner.experiment import Metrics
 
 
@@ -154,3 +155,80 @@ def plot_curves(
         comparison(curves, lines, metric).plot(path)
         paths.append(path)
     return paths
+
+
+def per_seed_measure(
+    metrics: dict[str, Metrics], representation: str, kind: str, n: int
+) -> dict[int, float]:
+    """``seed -> VA (validation NLL) or MDL at n`` of each finished cell's own curve.
+
+    Cells are named ``<representation>-seed<k>``; the mean over seeds of either measure
+    equals the measure of the seed-averaged curve (both are linear in the curve).
+    """
+    out: dict[int, float] = {}
+    prefix = f"{representation}-seed"
+    for cid, m in metrics.items():
+        if not cid.startswith(prefix) or m.get("representation") != representation:
+            continue
+        sizes, nll = np.asarray(m["sizes"], np.int64), np.asarray(m["nll_mean"], np.float64)
+        value = va(sizes, nll, n) if kind == "VA" else mdl(sizes, nll, n, m["uniform_cost"])
+        out[int(cid[len(prefix) :])] = float(value)
+    return out
+
+
+def paired(a: dict[int, float], b: dict[int, float]) -> tuple[list[float], list[float]]:
+    """The values of the seeds both ``a`` and ``b`` have, in seed order."""
+    seeds = sorted(set(a) & set(b))
+    return [a[s] for s in seeds], [b[s] for s in seeds]
+
+
+def ranking_flip_decision(
+    small: dict[str, dict[int, float]], large: dict[str, dict[int, float]], flipped: bool
+) -> tuple[bool, str, dict[str, float]]:
+    """Whether per-seed measures decide a "the ranking changes with n" claim.
+
+    A pair of representations *decidedly swaps* when the 95% intervals of its paired
+    per-seed difference at both sizes exclude 0 with opposite signs. A changed ranking is
+    decided by one such pair; an unchanged one when every pair's order is decided (both
+    intervals exclude 0) at both sizes.
+    """
+    names = sorted(small)
+    evidence: dict[str, float] = {}
+    swaps, open_pairs = [], []
+    seeds = 0
+    for i, a in enumerate(names):
+        for b in names[i + 1 :]:
+            decided_signs = []
+            for at, table in (("small", small), ("large", large)):
+                x, y = paired(table[a], table[b])
+                seeds = max(seeds, len(x))
+                p = compare(f"{a}_minus_{b}_{at}", x, y)
+                lo, hi = p.interval
+                evidence[f"{p.name}_ci_low"], evidence[f"{p.name}_ci_high"] = lo, hi
+                decided_signs.append(0 if not p.decided else (1 if lo > 0 else -1))
+            if 0 in decided_signs or len(x) < MIN_SEEDS:
+                open_pairs.append(f"{a}/{b}")
+            elif decided_signs[0] != decided_signs[1]:
+                swaps.append(f"{a}/{b}")
+    evidence["interval_seeds"] = float(seeds)
+    if seeds < MIN_SEEDS:
+        return False, f"only {seeds} seed(s): fewer than {MIN_SEEDS} cannot order them", evidence
+    if flipped and swaps:
+        return True, f"{', '.join(swaps)} swap with both 95% intervals excluding 0", evidence
+    if flipped:
+        return False, "no pair's swap has both 95% intervals excluding 0", evidence
+    if open_pairs:
+        return False, f"the order of {', '.join(open_pairs)} is within noise", evidence
+    return True, "every pair's order is decided (95% intervals exclude 0) at both n", evidence
+
+
+def unanimous_decision(per_seed_verdicts: Sequence[bool], verdict: bool) -> tuple[bool, str]:
+    """A yes/no property read off curves is decided when every seed's own curve agrees
+    with the verdict of the seed-averaged curve (at least :data:`MIN_SEEDS` seeds)."""
+    n = len(per_seed_verdicts)
+    agree = sum(bool(v) == bool(verdict) for v in per_seed_verdicts)
+    if n < MIN_SEEDS:
+        return False, f"only {n} seed(s): fewer than {MIN_SEEDS} cannot decide it"
+    if agree == n:
+        return True, f"all {n} seeds' own curves give the same verdict as their mean"
+    return False, f"{agree} of {n} seeds' own curves give the mean curve's verdict"

@@ -33,6 +33,7 @@ from frugalrl.bandits import (
 from frugalrl.core.errors import InputError
 from frugalrl.core.io import atomic_write_text
 from frugalrl.experiments._bandit_common import curve_metrics, learner_config, unflatten_curves
+from frugalrl.runner.evidence import compare, decide, part
 from frugalrl.runner.experiment import SCALES, Cell, Claim, Experiment, Metrics
 
 LEARNERS: dict[str, dict[str, Any]] = {
@@ -174,6 +175,17 @@ def decompositions(config: ClassificationConfig, metrics: dict[str, Metrics], be
     }
 
 
+def _bandit_errors(
+    metrics: dict[str, Metrics], behaviour: str, names: tuple[str, ...]
+) -> dict[str, list[float]]:
+    """Per-seed bandit error ``V(pi_F) - V(pi_B)`` of each learner (seeds share the logs)."""
+    ff = np.asarray(metrics[f"{behaviour}-full"]["test_values"], np.float64)
+    return {
+        n: (ff - np.asarray(metrics[f"{behaviour}-{n}"]["test_values"], np.float64)).tolist()
+        for n in names
+    }
+
+
 def claims(config: ClassificationConfig, metrics: dict[str, Metrics]) -> list[Claim]:
     """Fig 6.3: value lowest / unstable highest bandit error; stable ≈ value (hand-crafted)."""
     out = []
@@ -194,7 +206,25 @@ def claims(config: ClassificationConfig, metrics: dict[str, Metrics]) -> list[Cl
         evidence = {f"{n}_bandit_mean": v for n, v in be.items()}
         evidence["full_test_value"] = float(np.mean(metrics[f"{b}-full"]["test_values"]))
         evidence["behaviour_error"] = float(metrics[f"{b}-full"]["behaviour_error"])
-        out.append(Claim(f"{b}-bandit-error-ordering", statement, bool(ok), evidence))
+        gap = _bandit_errors(metrics, b, names)
+        decisive, why, intervals = decide(
+            [
+                compare("stable_minus_value", gap["policy-stable"], gap["value"]),
+                compare("unstable_minus_value", gap["policy-unstable"], gap["value"]),
+                compare("unstable_minus_stable", gap["policy-unstable"], gap["policy-stable"]),
+            ]
+        )
+        out.append(
+            Claim(
+                f"{b}-bandit-error-ordering",
+                statement,
+                bool(ok),
+                {**evidence, **intervals},
+                decisive=decisive,
+                why=why,
+                thesis="Fig 6.3: value-based least bandit error, unstable policy-based the most",
+            )
+        )
     if "handcrafted" in config.behaviours:
         dec = decompositions(config, metrics, "handcrafted")
         statement = (
@@ -208,9 +238,23 @@ def claims(config: ClassificationConfig, metrics: dict[str, Metrics]) -> list[Cl
                 "stable_bandit_mean": dec["policy-stable"]["bandit_mean"],
                 "value_bandit_mean": dec["value"]["bandit_mean"],
             }
+            per_seed = _bandit_errors(metrics, "handcrafted", ("policy-stable", "value"))
+            diff = np.asarray(per_seed["policy-stable"]) - np.asarray(per_seed["value"])
+            decisive, why, intervals = decide(
+                [
+                    part("stable_minus_value", diff, config.close_tol, above=False),
+                    part("stable_minus_value_neg", diff, -config.close_tol, above=True),
+                ]
+            )
             out.append(
                 Claim(
-                    "handcrafted-stable-close-to-value", statement, abs(gap) <= config.close_tol, ev
+                    "handcrafted-stable-close-to-value",
+                    statement,
+                    abs(gap) <= config.close_tol,
+                    {**ev, **intervals},
+                    decisive=decisive,
+                    why=why,
+                    thesis="Fig 6.3: hand-crafted behaviour, stable policy-based close to value",
                 )
             )
         else:

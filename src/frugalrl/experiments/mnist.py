@@ -34,8 +34,11 @@ from frugalrl.experiments._common import (
     comparison,
     curve_measures,
     eps_key,
+    per_seed_measure,
     plot_curves,
     probe_config,
+    ranking_flip_decision,
+    unanimous_decision,
 )
 from frugalrl.experiments._digits import load_mnist_digits, load_pretraining_digits, split_indices
 from frugalrl.experiments._representations import (
@@ -355,6 +358,12 @@ def claims(config: MnistConfig, metrics: dict[str, Metrics]) -> list[Claim]:
             ev[f"rank_{k}_small"] = float(r_small.index(k) + 1)
             ev[f"rank_{k}_large"] = float(r_large.index(k) + 1)
         ev["best_changes"] = float(r_small[0] != r_large[0])
+        decisive, why, intervals = ranking_flip_decision(
+            {k: per_seed_measure(metrics, k, kind, n_small) for k in names},
+            {k: per_seed_measure(metrics, k, kind, n_large) for k in names},
+            flipped=r_small != r_large,
+        )
+        ev.update(intervals)
         out.append(
             Claim(
                 id=f"{kind.lower()}-ranking-changes-with-n",
@@ -365,6 +374,13 @@ def claims(config: MnistConfig, metrics: dict[str, Metrics]) -> list[Claim]:
                 ),
                 reproduced=r_small != r_large,
                 evidence=ev,
+                decisive=decisive,
+                why=why,
+                thesis=(
+                    "Table 4.1 (n=60 -> 31936): VA VAE 0.70 < CIFAR 0.88 < Pixels 1.54 -> "
+                    "CIFAR 0.05 < Pixels 0.10 < VAE 0.13; MDL VAE 93.8 < CIFAR 122.75 < "
+                    "Pixels 147.34 -> CIFAR 2165.1 < VAE 4898.37 < Pixels 5001.57"
+                ),
             )
         )
     for label, e in tolerances(config, metrics):
@@ -383,6 +399,9 @@ def claims(config: MnistConfig, metrics: dict[str, Metrics]) -> list[Claim]:
             if all(flags["small"]) and not any(flags["large"]):
                 witnesses.append(k)
         ev["representations_satisfying"] = float(len(witnesses))
+        decisive, why = unanimous_decision(
+            _per_seed_bound_witness(metrics, names, e, n_small, n_large), bool(witnesses)
+        )
         out.append(
             Claim(
                 id=f"sdl-esc-bounds-{label}",
@@ -393,9 +412,38 @@ def claims(config: MnistConfig, metrics: dict[str, Metrics]) -> list[Claim]:
                 ),
                 reproduced=bool(witnesses),
                 evidence=ev,
+                decisive=decisive,
+                why=why,
+                thesis=(
+                    "Table 4.1 (eps 0.1): every SDL/eSC a lower bound at n=60; at n=31936 "
+                    "CIFAR SDL 260.6, eSC 3395 (values), VAE still lower bounds"
+                ),
             )
         )
     return out
+
+
+def _per_seed_bound_witness(
+    metrics: dict[str, Metrics], names: list[str], eps: float, n_small: int, n_large: int
+) -> list[bool]:
+    """Per seed: does some representation's own curve give SDL and eSC lower bounds at
+    ``n_small`` and values at ``n_large``?"""
+    seeds = sorted({int(c.rsplit("-seed", 1)[1]) for c in metrics if "-seed" in c and c[0] != "_"})
+    verdicts = []
+    for s in seeds:
+        found = False
+        for k in names:
+            m = metrics.get(f"{k}-seed{s}")
+            if m is None:
+                continue
+            sizes, nll = np.asarray(m["sizes"], np.int64), np.asarray(m["nll_mean"], np.float64)
+            flags = {
+                at: (sdl(sizes, nll, eps, n, m["uniform_cost"])[1], esc(sizes, nll, eps, n)[1])
+                for at, n in (("small", n_small), ("large", n_large))
+            }
+            found = found or (all(flags["small"]) and not any(flags["large"]))
+        verdicts.append(found)
+    return verdicts
 
 
 def plots(config: MnistConfig, metrics: dict[str, Metrics], outdir: Path) -> list[Path]:

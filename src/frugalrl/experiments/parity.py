@@ -27,12 +27,16 @@ from frugalrl.core.errors import InputError
 from frugalrl.experiments._common import (
     aggregate_curves,
     curve_measures,
+    paired,
+    per_seed_measure,
     plot_curves,
     probe_config,
+    unanimous_decision,
 )
 from frugalrl.represent.curves import LossDataCurve, loss_data_curve
 from frugalrl.represent.data import prepare_probe_data
 from frugalrl.represent.measures import esc, mdl, sdl, va
+from frugalrl.runner.evidence import compare, decide
 from frugalrl.runner.experiment import SCALES, Cell, Claim, Experiment, Metrics
 
 REPRESENTATIONS = ("noisy_label", "raw_bits")
@@ -273,6 +277,17 @@ def claims(config: ParityConfig, metrics: dict[str, Metrics]) -> list[Claim]:
         va_l, mdl_l = at(loser, n)
         name_w = "noisy_label" if winner is noisy else "raw_bits"
         name_l = "raw_bits" if winner is noisy else "noisy_label"
+        parts = [
+            compare(
+                f"{kind.lower()}_{name_l}_minus_{name_w}",
+                *paired(
+                    per_seed_measure(metrics, name_l, kind, n),
+                    per_seed_measure(metrics, name_w, kind, n),
+                ),
+            )
+            for kind in ("VA", "MDL")
+        ]
+        decisive, why, intervals = decide(parts)
         out.append(
             Claim(
                 id=cid,
@@ -289,7 +304,14 @@ def claims(config: ParityConfig, metrics: dict[str, Metrics]) -> list[Claim]:
                     f"va_{name_l}": va_l,
                     f"mdl_{name_w}": mdl_w,
                     f"mdl_{name_l}": mdl_l,
+                    **intervals,
                 },
+                decisive=decisive,
+                why=why,
+                thesis=(
+                    "§4.3.1, a theoretical example (no numbers): the noisy label wins at small n, "
+                    "raw bits at large n"
+                ),
             )
         )
     floor = binary_entropy(config.noise)
@@ -306,6 +328,7 @@ def claims(config: ParityConfig, metrics: dict[str, Metrics]) -> list[Claim]:
             evidence[f"esc_eps{e:g}_{name}_lower_bound"] = float(e_lb)
             want_lb = name == "noisy_label"
             ok = ok and s_lb == want_lb and e_lb == want_lb
+    decisive, why = unanimous_decision(_per_seed_bounds_as_claimed(metrics, below, n_large), ok)
     out.append(
         Claim(
             id="sdl-esc-lower-bound-below-floor",
@@ -317,9 +340,35 @@ def claims(config: ParityConfig, metrics: dict[str, Metrics]) -> list[Claim]:
             ),
             reproduced=ok,
             evidence=evidence,
+            decisive=decisive,
+            why=why,
+            thesis="§4.3.1/§4.4: with eps below the floor, SDL and eSC report '> x' lower bounds",
         )
     )
     return out
+
+
+def _per_seed_bounds_as_claimed(
+    metrics: dict[str, Metrics], below: list[float], n: int
+) -> list[bool]:
+    """Per seed: lower bounds for the noisy label and values for raw bits, on its own curves."""
+    seeds = sorted({int(c.rsplit("-seed", 1)[1]) for c in metrics if "-seed" in c})
+    verdicts = []
+    for s in seeds:
+        ok = bool(below)
+        for name in REPRESENTATIONS:
+            m = metrics.get(f"{name}-seed{s}")
+            if m is None:
+                ok = False
+                continue
+            sizes, nll = np.asarray(m["sizes"], np.int64), np.asarray(m["nll_mean"], np.float64)
+            for e in below:
+                want = name == "noisy_label"
+                s_lb = sdl(sizes, nll, e, n, m["uniform_cost"])[1]
+                e_lb = esc(sizes, nll, e, n)[1]
+                ok = ok and s_lb == want and e_lb == want
+        verdicts.append(ok)
+    return verdicts
 
 
 def plots(config: ParityConfig, metrics: dict[str, Metrics], outdir: Path) -> list[Path]:
