@@ -45,7 +45,7 @@ class Uniform:
         """Nothing to count."""
         return state, reward
 
-    def train(self, state: Any, replay: Any, key: Any) -> tuple[Any, dict]:
+    def train(self, state: Any, replay: Any, key: Any, episodes_done: int = 0) -> tuple[Any, dict]:
         """Nothing to learn."""
         return state, {}
 
