@@ -402,6 +402,17 @@ def claims(config: MnistConfig, metrics: dict[str, Metrics]) -> list[Claim]:
         decisive, why = unanimous_decision(
             _per_seed_bound_witness(metrics, names, e, n_small, n_large), bool(witnesses)
         )
+        best = min(float(c.mean("nll")[-1]) for c in curves.values())
+        ev["best_nll_at_n_large"] = best
+        if not witnesses and best > e:
+            # No curve gets below eps within the pool: the run cannot show SDL/eSC turn
+            # into values, whatever the seeds (the thesis's n reaches 31936).
+            decisive = False
+            why = (
+                f"no representation's validation loss reaches eps={e:.3g} within the "
+                f"{n_large}-example pool (best {best:.3g} nats at n={n_large}): the pool is "
+                "too small to test it"
+            )
         out.append(
             Claim(
                 id=f"sdl-esc-bounds-{label}",
