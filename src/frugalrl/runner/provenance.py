@@ -2,8 +2,10 @@
 
 Every invocation of ``frugalrl run`` that computes cells appends one *session* to the run
 directory's ``sessions.json``: the command, the git commit of the code, the start date,
-wall and CPU seconds, the cells it finished, the CPU model and core count, and the
-versions of the numerical libraries. A run too long for one sitting is continued by
+wall and CPU seconds, the cells it finished, the CPU model, instruction-set features and
+usable cores, the ``XLA_*``/``JAX_*`` environment variables, and the versions of the
+numerical libraries: the facts that, with the same code and seeds, can still change a
+number (docs/determinism.md says which do). A run too long for one sitting is continued by
 rerunning the same command, so a run can hold several sessions; ``result.json``
 summarises them (:func:`summarise`). Re-rendering (``frugalrl report``) adds none.
 """
@@ -29,8 +31,43 @@ from frugalrl.core.io import atomic_write_json, read_json
 SESSIONS_FILE = "sessions.json"
 """The per-run list of sessions, beside ``config.json``."""
 
-LIBRARIES = ("jax", "jaxlib", "numpy", "mujoco", "dm_control", "gymnasium", "flax", "optax")
+LIBRARIES = (
+    "jax",
+    "jaxlib",
+    "numpy",
+    "scipy",
+    "mujoco",
+    "mujoco-core",
+    "dm_control",
+    "gymnasium",
+    "shimmy",
+    "flax",
+    "optax",
+    "scikit-learn",
+    "mlxtend",
+)
 """Libraries whose versions can change a result; recorded with every session."""
+
+CPU_FEATURES = (
+    "sse4_2",
+    "avx",
+    "avx2",
+    "fma",
+    "avx512f",
+    "avx512_bf16",
+    "avx512_fp16",
+    "amx_tile",
+    "asimd",
+    "sve",
+)
+"""Instruction-set features that select kernels (XLA's codegen targets the host CPU;
+YNNPACK and MuJoCo pick SIMD paths at run time), so two CPUs can round differently."""
+
+NUMERIC_ENV_PREFIXES = ("XLA_", "JAX_")
+"""Environment variables that can change compiled numerics (``XLA_FLAGS`` above all)."""
+
+_COMPARED_FACTS = ("cpu_model", "cpu_features", "usable_cores", "numeric_env", "libraries")
+"""Session facts that :func:`summarise` checks for agreement across sessions."""
 
 
 def library_versions(names: Sequence[str] = LIBRARIES) -> dict[str, str | None]:
@@ -82,6 +119,24 @@ def cpu_model() -> str:
     return platform.processor() or platform.machine() or "unknown"
 
 
+def cpu_features() -> list[str]:
+    """The :data:`CPU_FEATURES` this CPU has (``/proc/cpuinfo``; empty where unreadable)."""
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8", errors="replace") as f:
+            for line in f:
+                if line.lower().startswith(("flags", "features")):
+                    have = set(line.split(":", 1)[1].split())
+                    return [name for name in CPU_FEATURES if name in have]
+    except OSError:
+        pass
+    return []
+
+
+def numeric_env() -> dict[str, str]:
+    """The ``XLA_*`` and ``JAX_*`` environment variables of this process, sorted by name."""
+    return {k: os.environ[k] for k in sorted(os.environ) if k.startswith(NUMERIC_ENV_PREFIXES)}
+
+
 def usable_cores() -> int:
     """Cores this process may run on (its affinity mask where the OS has one)."""
     if hasattr(os, "sched_getaffinity"):
@@ -110,8 +165,10 @@ def environment() -> dict[str, Any]:
         "python": platform.python_version(),
         "platform": platform.platform(),
         "cpu_model": cpu_model(),
+        "cpu_features": cpu_features(),
         "cpu_count": os.cpu_count(),
         "usable_cores": usable_cores(),
+        "numeric_env": numeric_env(),
         "libraries": library_versions(),
     }
 
@@ -167,15 +224,23 @@ def summarise(sessions: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
     """The ``provenance`` block of ``result.json``.
 
     Totals over sessions (wall and CPU seconds, cells run), the facts of the latest
-    session, and every distinct commit and library-version set that contributed cells
-    (a result computed by two code versions says so).
+    session, and every distinct commit that contributed cells (a result computed by two
+    code versions says so). ``mixed`` names the facts of :data:`_COMPARED_FACTS` on which
+    contributing sessions disagree (e.g. ``["usable_cores"]``: some cells ran with another
+    number of cores, which can change the last bits of large XLA reductions); a library
+    counts only where both sessions recorded it. ``mixed_library_versions`` is
+    ``"libraries" in mixed``.
     """
     if not sessions:
         return {"sessions": 0}
     last = sessions[-1]
     contributing = [s for s in sessions if s.get("cells_run")] or list(sessions)
     commits = sorted({str(s.get("commit")) for s in contributing})
-    versions = {str(sorted((s.get("libraries") or {}).items())) for s in contributing}
+    mixed = [
+        k
+        for k in _COMPARED_FACTS
+        if _disagree([s.get(k) for s in contributing], shared_keys=k == "libraries")
+    ]
     return {
         "sessions": len(sessions),
         "wall_s": round(sum(float(s.get("wall_s", 0.0)) for s in sessions), 1),
@@ -188,9 +253,29 @@ def summarise(sessions: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
         "commit": last.get("commit"),
         "commits": commits,
         "cpu_model": last.get("cpu_model"),
+        "cpu_features": last.get("cpu_features"),
         "cpu_count": last.get("cpu_count"),
         "usable_cores": last.get("usable_cores"),
+        "numeric_env": last.get("numeric_env"),
         "python": last.get("python"),
         "libraries": last.get("libraries"),
-        "mixed_library_versions": len(versions) > 1,
+        "mixed": mixed,
+        "mixed_library_versions": "libraries" in mixed,
     }
+
+
+def _disagree(values: Sequence[Any], shared_keys: bool = False) -> bool:
+    """Whether recorded values differ (``None``: not recorded, e.g. by an older session).
+
+    With ``shared_keys`` two dicts are compared on the keys both hold (a library that one
+    session did not list yet is no disagreement).
+    """
+    seen = [v for v in values if v is not None]
+    for i, a in enumerate(seen):
+        for b in seen[i + 1 :]:
+            if shared_keys and isinstance(a, dict) and isinstance(b, dict):
+                if any(a[k] != b[k] for k in a.keys() & b.keys()):
+                    return True
+            elif a != b:
+                return True
+    return False

@@ -148,13 +148,23 @@ def _provenance_rows(prov: Mapping[str, Any]) -> list[str]:
     if not prov.get("sessions"):
         return []
     libs = prov.get("libraries") or {}
+    features = prov.get("cpu_features") or []
+    settings = prov.get("numeric_env") or {}
+    mixed = prov.get("mixed") or []
+    machine = f"{prov.get('cpu_model')}, {prov.get('usable_cores')} usable cores"
     return [
         f"| commit | `{prov.get('commit')}` |",
         f"| command | `{prov.get('command')}` |",
         f"| sessions | {prov.get('sessions')} (first {prov.get('first_started')}) |",
         f"| wall / CPU | {_duration(prov.get('wall_s'))} / {_duration(prov.get('cpu_s'))} |",
-        f"| machine | {prov.get('cpu_model')}, {prov.get('usable_cores')} usable cores |",
+        f"| machine | {machine}" + (f" ({' '.join(features)})" if features else "") + " |",
         "| libraries | " + ", ".join(f"{k} {v}" for k, v in libs.items() if v) + " |",
+        *(
+            ["| XLA/JAX settings | " + ", ".join(f"`{k}={v}`" for k, v in settings.items()) + " |"]
+            if settings
+            else []
+        ),
+        *([f"| sessions differ in | {', '.join(mixed)} |"] if mixed else []),
     ]
 
 
