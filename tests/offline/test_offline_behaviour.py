@@ -110,6 +110,9 @@ def test_cache_reuse_and_scores(generated, tmp_path):
     manifest = json.loads((res.out_dir / "manifest.json").read_text())
     assert manifest["references"]["source"] == "measured"
     assert set(manifest["files"]) == set(res.paths)
+    # which install wrote each kind: a cached file is reused by later runs, whatever theirs
+    made = manifest["generated_with"]
+    assert set(made) == set(res.paths) and made["random"]["libraries"]["numpy"] == np.__version__
     refs = {"random_return": -1000.0, "expert_return": -200.0}
     fake = GenerateResult(out_dir=tmp_path, paths={}, references=refs, cached=(), wall_s=0.0)
     np.testing.assert_allclose(fake.normalized_score([-1000.0, -200.0, -600.0]), [0, 100, 50])

@@ -23,7 +23,10 @@ Each kind is one D4RL-layout file ``<out_dir>/<kind>.hdf5`` whose attributes hol
 ``dataset_steps``, ``seed``, the measured returns and ``generator_hash``; the folder's
 ``manifest.json`` records the measured reference returns (``random_return``,
 ``expert_return``) to pass to :func:`frugalrl.offline.normalized_score` as
-``ref_min``/``ref_max`` for locally generated data. The default folder is under
+``ref_min``/``ref_max`` for locally generated data, and ``generated_with``: per kind, the
+frugalrl and library versions, machine, usable cores and ``XLA_FLAGS`` of the process that
+wrote it (a cached kind is reused by later runs whatever their install, and MuJoCo or
+XLA versions change the data). The default folder is under
 :func:`default_data_dir`, never in the repository. A kind whose file already holds the
 same generator hash is reused, not regenerated; SAC trains only when a SAC-based kind is
 missing (it is deterministic given the seed, so a rerun gives the same policies); its
@@ -382,6 +385,7 @@ def generate(
         if manifest.get("generator_hash") != ghash:
             manifest = {}
         refs: dict[str, Any] = dict(manifest.get("references", {}))
+        made_with: dict[str, Any] = dict(manifest.get("generated_with", {}))
         returns: dict[str, float] = dict(manifest.get("dataset_returns", {}))
         files: dict[str, str] = dict(manifest.get("files", {}))
 
@@ -467,6 +471,7 @@ def generate(
             built[kind] = ds
             returns[kind] = meta["dataset_mean_return"]
             files[kind] = f"{kind}.hdf5"
+            made_with[kind] = _generator_environment()
         manifest = {
             "env_id": env_id,
             "seed": seed,
@@ -480,6 +485,7 @@ def generate(
             "references": refs,
             "dataset_returns": returns,
             "files": files,
+            "generated_with": made_with,
         }
         atomic_write_json(manifest_path, to_jsonable(manifest))
         return GenerateResult(
@@ -491,6 +497,39 @@ def generate(
             sac_run=sac.root if sac is not None else None,
             dataset_returns={k: returns[k] for k in wanted if k in returns},
         )
+
+
+GENERATOR_LIBRARIES = ("mujoco", "mujoco-core", "gymnasium", "jax", "jaxlib", "numpy")
+"""Libraries whose versions change generated data (MuJoCo's rounding, SAC's numerics)."""
+
+
+def _generator_environment() -> dict[str, Any]:
+    """frugalrl and library versions, CPU and usable cores of the process writing a kind.
+
+    The generator hash keys a cached file by its config alone, so a later run (another
+    install, another machine) reuses data that this environment computed;
+    ``manifest.json``'s ``generated_with`` says which (docs/determinism.md).
+    """
+    import os
+    import platform
+    from importlib import metadata
+
+    from frugalrl._version import __version__
+
+    libraries: dict[str, str | None] = {}
+    for name in GENERATOR_LIBRARIES:
+        try:
+            libraries[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            libraries[name] = None
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    return {
+        "frugalrl": __version__,
+        "libraries": libraries,
+        "machine": platform.machine(),
+        "usable_cores": cores,
+        "xla_flags": os.environ.get("XLA_FLAGS", ""),
+    }
 
 
 def _rollouts(env_id: str, agent: Any, state: Any, steps: int, seed: int) -> OfflineDataset:
