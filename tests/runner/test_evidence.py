@@ -115,3 +115,69 @@ def test_summary_lists_every_claim_at_every_scale(tmp_path):
         write_summary(tmp_path / "standard" / "cells")
     assert thesis_reference("Fig 6.1 / §6.6.1: policies differ.") == "Fig 6.1 / §6.6.1"
     assert thesis_reference("No reference here.") == "-"
+
+
+def test_a_locked_run_folder_refuses_a_second_process(tmp_path):
+    import subprocess
+    import sys
+    import time
+
+    from frugalrl.runner import rundir
+
+    root = tmp_path / "run"
+    holder = subprocess.Popen(
+        [
+            sys.executable,
+            "-c",
+            "import sys, time\n"
+            "from pathlib import Path\n"
+            "from frugalrl.runner.rundir import locked\n"
+            f"with locked(Path({str(root)!r})):\n"
+            "    print('held', flush=True)\n"
+            "    time.sleep(60)\n",
+        ],
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        assert holder.stdout is not None and holder.stdout.readline().strip() == "held"
+        with pytest.raises(InputError, match=f"in use by process {holder.pid}"):
+            run_experiment("_selftest", out=root, workers=1, progress=False)
+        assert not (root / "config.json").exists()  # refused before writing anything
+    finally:
+        holder.kill()
+        holder.wait()
+    time.sleep(0.1)
+    # The holder died without releasing: the kernel dropped its lock, nothing blocks.
+    assert run_experiment("_selftest", out=root, workers=1, progress=False).exit_code == 0
+    with rundir.locked(root):  # released after the run
+        pass
+
+
+def test_out_that_cannot_be_a_run_folder_is_refused_before_any_work(tmp_path):
+    (tmp_path / "file").write_text("x")
+    with pytest.raises(InputError, match="--out: .* is not a directory"):
+        run_experiment("_selftest", out=tmp_path / "file", workers=1, progress=False)
+    (tmp_path / "foreign").mkdir()
+    (tmp_path / "foreign" / "notes.txt").write_text("mine")
+    with pytest.raises(InputError, match="not empty and is not a frugalrl run directory"):
+        run_experiment("_selftest", out=tmp_path / "foreign", workers=1, progress=False)
+    assert sorted(p.name for p in (tmp_path / "foreign").iterdir()) == ["notes.txt"]
+
+
+def test_report_never_imports_a_module_named_by_a_run_folder(tmp_path, monkeypatch):
+    import json
+    import sys
+
+    from frugalrl.runner import render
+
+    root = tmp_path / "run"
+    run_experiment("_selftest", out=root, workers=1, progress=False)
+    header = read_json(root / "config.json")
+    (tmp_path / "evil_module.py").write_text("raise SystemExit('imported!')\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    header["experiment"], header["module"] = "not-registered", "evil_module"
+    (root / "config.json").write_text(json.dumps(header))
+    with pytest.raises(InputError, match="DIR: .*'not-registered', which is not a registered"):
+        render(root)
+    assert "evil_module" not in sys.modules

@@ -73,7 +73,8 @@ def test_run_dir_contents_and_result_schema(tmp_path):
     report = (root / "report.md").read_text()
     assert "### positive: REPRODUCED" in report and "![means](plots/means.png)" in report
     assert "Failed cells" not in report
-    assert _temp_files(root) == [] and not [p for p in os.listdir(root) if p.startswith(".")]
+    hidden = [p for p in os.listdir(root) if p.startswith(".")]
+    assert _temp_files(root) == [] and hidden == [".lock"]  # the run folder's advisory lock
 
 
 def test_rerun_skips_finished_cells(tmp_path):

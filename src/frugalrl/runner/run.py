@@ -229,35 +229,39 @@ def run_experiment(
         backend=backend,
         cells=cells,
     )
-    rundir.prepare(root, header)
-    pending = [c for c in cells if not rundir.is_done(root, c.id)]
-    failed: list[str] = []
-    clock = provenance.SessionClock.start()
+    rundir.check_target(root)
+    with rundir.locked(root):
+        rundir.prepare(root, header)
+        pending = [c for c in cells if not rundir.is_done(root, c.id)]
+        failed: list[str] = []
+        clock = provenance.SessionClock.start()
 
-    with _progress_bar(progress, name, len(cells), len(cells) - len(pending)) as advance:
+        with _progress_bar(progress, name, len(cells), len(cells) - len(pending)) as advance:
 
-        def on_done(outcome: CellOutcome) -> None:
-            if outcome.metrics is not None:
-                rundir.write_cell_metrics(root, outcome.cell_id, outcome.metrics)
-            else:
-                failed.append(outcome.cell_id)
-                rundir.write_cell_error(root, outcome.cell_id, outcome.error or "unknown error")
-            if advance is not None:
-                advance(len(failed))
+            def on_done(outcome: CellOutcome) -> None:
+                if outcome.metrics is not None:
+                    rundir.write_cell_metrics(root, outcome.cell_id, outcome.metrics)
+                else:
+                    failed.append(outcome.cell_id)
+                    rundir.write_cell_error(root, outcome.cell_id, outcome.error or "unknown error")
+                if advance is not None:
+                    advance(len(failed))
 
-        run_cells(
-            module,
-            config,
-            pending,
-            [rundir.cell_dir(root, c.id) for c in pending],
-            on_done,
-            backend=backend,
-            workers=workers,
-            address=address,
-        )
-    if pending:
-        clock.record(root, backend=backend, workers=workers, cells_run=len(pending) - len(failed))
-    return _finish(root, header, experiment, config)
+            run_cells(
+                module,
+                config,
+                pending,
+                [rundir.cell_dir(root, c.id) for c in pending],
+                on_done,
+                backend=backend,
+                workers=workers,
+                address=address,
+            )
+        if pending:
+            clock.record(
+                root, backend=backend, workers=workers, cells_run=len(pending) - len(failed)
+            )
+        return _finish(root, header, experiment, config)
 
 
 def _restore(template: Any, data: Any) -> Any:
@@ -322,10 +326,14 @@ def render_run(path: str | Path) -> RunResult:
     root = Path(path).resolve()
     header = rundir.read_header(root)
     name = header["experiment"]
-    if name in experiment_names(include_hidden=True):
-        experiment = get_experiment(name)
-    else:
-        experiment = load_module_experiment(header.get("module") or name)
+    if name not in experiment_names(include_hidden=True):
+        # A run folder names a module; importing it would run that code. Only experiments
+        # registered in this process are rendered.
+        raise InputError(
+            f"DIR: {root} holds a run of {name!r}, which is not a registered experiment; "
+            f"register it first (frugalrl.runner.register_experiment({name!r}, MODULE))"
+        )
+    experiment = get_experiment(name)
     config = _restore(experiment.make_config(header["scale"]), header["config"])
     return _finish(root, header, experiment, config)
 

@@ -11,17 +11,22 @@ Layout (every file written atomically, so an interrupted run never tears one)::
     DIR/metrics.csv              one row per finished cell: cell, seed, params, scalar metrics
     DIR/arrays.csv               list-valued metrics in long format: cell, key, index, value
     DIR/result.json, report.md, plots/*.png   written by :mod:`frugalrl.runner.report`
+    DIR/sessions.json            one entry per invocation that computed cells
+    DIR/.lock                    held (``flock``) by the process running cells here
 """
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import dataclasses
+import fcntl
 import io
 import json
 import math
+import os
 import re
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -34,6 +39,8 @@ CONFIG_FILE = "config.json"
 METRICS_FILE = "metrics.json"
 SHARED_DIR = "_shared"
 ERROR_FILE = "error.txt"
+LOCK_FILE = ".lock"
+"""The advisory lock of a run directory (:func:`locked`)."""
 _SAFE_ID = re.compile(r"^[A-Za-z0-9_=+,@-][A-Za-z0-9._=+,@-]*$")
 _COMPARED = ("experiment", "scale", "config")
 
@@ -120,6 +127,49 @@ def read_header(root: Path, arg: str = "DIR") -> dict[str, Any]:
     return header
 
 
+def check_target(root: Path, arg: str = "--out") -> None:
+    """Refuse, before anything is written, a ``root`` that cannot become a run directory.
+
+    Raises:
+      InputError: ``root`` is a file, or a non-empty folder that is not a run directory.
+    """
+    if root.exists() and not root.is_dir():
+        raise InputError(f"{arg}: {root} exists and is not a directory")
+    if root.is_dir() and not (root / CONFIG_FILE).exists():
+        if any(p.name != LOCK_FILE for p in root.iterdir()):
+            raise InputError(f"{arg}: {root} is not empty and is not a frugalrl run directory")
+
+
+@contextlib.contextmanager
+def locked(root: Path, arg: str = "--out") -> Iterator[None]:
+    """Hold ``root``'s advisory lock for the block; refuse if another process holds it.
+
+    The lock is an ``flock`` on ``root/.lock``, so the kernel drops it when its holder
+    dies: a lock left by a killed run never blocks. The file holds the holder's PID for
+    the message. ``root`` is created if missing.
+
+    Raises:
+      InputError: another live process holds the lock (names ``arg`` and its PID), or
+        ``root`` cannot be created.
+    """
+    try:
+        root.mkdir(parents=True, exist_ok=True)
+        fd = os.open(root / LOCK_FILE, os.O_RDWR | os.O_CREAT, 0o644)
+    except OSError as err:
+        raise InputError(f"{arg}: cannot use {root} as a run directory: {err}") from None
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            holder = os.pread(fd, 32, 0).decode("ascii", "replace").strip() or "unknown"
+            raise InputError(f"{arg}: {root} is in use by process {holder}") from None
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, str(os.getpid()).encode("ascii"), 0)
+        yield
+    finally:
+        os.close(fd)  # releases the flock
+
+
 def prepare(root: Path, header: dict[str, Any]) -> None:
     """Create (or reopen) a run directory and write ``config.json``.
 
@@ -144,7 +194,7 @@ def prepare(root: Path, header: dict[str, Any]) -> None:
                 f"--out: {root} holds a different run ({', '.join(detail)} differ); "
                 "choose another --out or delete that directory"
             )
-    elif root.exists() and any(root.iterdir()):
+    elif root.exists() and any(p.name != LOCK_FILE for p in root.iterdir()):
         raise InputError(f"--out: {root} is not empty and is not a frugalrl run directory")
     (root / "cells").mkdir(parents=True, exist_ok=True)
     atomic_write_json(root / CONFIG_FILE, header)

@@ -223,8 +223,9 @@ frugalrl run NAME --scale standard --out results/NAME-standard
 
 The second command is each run's own (the *command* column below). Rerun into the same
 folder to continue an unfinished run: finished cells are skipped. Rerun into a new
-folder to recompute a row from scratch; the same seeds, library versions and core
-count give the same numbers.
+folder to recompute a row from scratch: the same seeds, library versions, CPU and
+number of usable cores (each run's report lists them) give the same numbers, bit for bit
+(see docs/determinism.md for what a different core count or CPU changes).
 """
 """The preamble of a summary whose folder holds a ``constraints.txt``."""
 
