@@ -512,17 +512,12 @@ def _generator_environment() -> dict[str, Any]:
     """
     import os
     import platform
-    from importlib import metadata
 
     from frugalrl._version import __version__
+    from frugalrl.core.machine import library_versions, usable_cores
 
-    libraries: dict[str, str | None] = {}
-    for name in GENERATOR_LIBRARIES:
-        try:
-            libraries[name] = metadata.version(name)
-        except metadata.PackageNotFoundError:
-            libraries[name] = None
-    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    libraries = library_versions(GENERATOR_LIBRARIES)
+    cores = usable_cores()
     return {
         "frugalrl": __version__,
         "libraries": libraries,

@@ -21,12 +21,12 @@ import sys
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from importlib import metadata
 from pathlib import Path
 from typing import Any
 
 from frugalrl._version import __version__
 from frugalrl.core.io import atomic_write_json, read_json
+from frugalrl.core.machine import cpu_model, library_versions, usable_cores
 
 SESSIONS_FILE = "sessions.json"
 """The per-run list of sessions, beside ``config.json``."""
@@ -70,17 +70,6 @@ _COMPARED_FACTS = ("cpu_model", "cpu_features", "usable_cores", "numeric_env", "
 """Session facts that :func:`summarise` checks for agreement across sessions."""
 
 
-def library_versions(names: Sequence[str] = LIBRARIES) -> dict[str, str | None]:
-    """Installed version of each distribution (``None`` when it is not installed)."""
-    out: dict[str, str | None] = {}
-    for name in names:
-        try:
-            out[name] = metadata.version(name)
-        except metadata.PackageNotFoundError:
-            out[name] = None
-    return out
-
-
 def git_commit(path: Path | None = None) -> str | None:
     """The commit of the checkout holding frugalrl's source (``+dirty`` if modified).
 
@@ -107,18 +96,6 @@ def git_commit(path: Path | None = None) -> str | None:
     return head + ("+dirty" if dirty else "") if head else None
 
 
-def cpu_model() -> str:
-    """The CPU's model name (``/proc/cpuinfo`` on Linux, else ``platform.processor()``)."""
-    try:
-        with open("/proc/cpuinfo", encoding="utf-8", errors="replace") as f:
-            for line in f:
-                if line.lower().startswith("model name"):
-                    return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine() or "unknown"
-
-
 def cpu_features() -> list[str]:
     """The :data:`CPU_FEATURES` this CPU has (``/proc/cpuinfo``; empty where unreadable)."""
     try:
@@ -135,13 +112,6 @@ def cpu_features() -> list[str]:
 def numeric_env() -> dict[str, str]:
     """The ``XLA_*`` and ``JAX_*`` environment variables of this process, sorted by name."""
     return {k: os.environ[k] for k in sorted(os.environ) if k.startswith(NUMERIC_ENV_PREFIXES)}
-
-
-def usable_cores() -> int:
-    """Cores this process may run on (its affinity mask where the OS has one)."""
-    if hasattr(os, "sched_getaffinity"):
-        return len(os.sched_getaffinity(0))
-    return os.cpu_count() or 1
 
 
 def command_line(argv: Sequence[str] | None = None) -> str:
@@ -169,7 +139,7 @@ def environment() -> dict[str, Any]:
         "cpu_count": os.cpu_count(),
         "usable_cores": usable_cores(),
         "numeric_env": numeric_env(),
-        "libraries": library_versions(),
+        "libraries": library_versions(LIBRARIES),
     }
 
 
