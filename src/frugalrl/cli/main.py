@@ -3,16 +3,26 @@
 Each command group lives in its own module with a ``register(subparsers)`` function
 that adds its subcommand(s) and sets ``func`` (``args -> exit code``) as a default.
 Bad input exits with status 2 and one line naming the argument, never a traceback.
+
+:func:`main` is the boundary: an :class:`~frugalrl.core.errors.InputError` is printed as
+is (a message that starts with a library argument name, ``seed: ...``, gets the command's
+option instead, ``--seed: ...``); whatever still escapes as an ``OSError``, a decode
+error (JSON, UTF-8, ``.npz``/zip, ``EOFError``) or an error raised inside ``h5py``
+becomes one line naming the option whose path the error names, and exit status 2.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import os
 import sys
+import zipfile
 from collections.abc import Sequence
+from typing import Any
 
 from frugalrl._version import __version__
-from frugalrl.core.errors import InputError
+from frugalrl.core.errors import DamagedFileError, InputError
 
 
 class _Parser(argparse.ArgumentParser):
@@ -40,6 +50,99 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _write_error(text: str) -> None:
+    """One line on stderr; text that cannot be encoded (a non-UTF-8 argument) is escaped."""
+    line = " ".join(text.split()) + "\n"
+    encoding = getattr(sys.stderr, "encoding", None) or "utf-8"
+    sys.stderr.write(line.encode(encoding, "backslashreplace").decode(encoding, "replace"))
+
+
+def _subparser(parser: argparse.ArgumentParser, args: argparse.Namespace) -> Any:
+    """The (sub)parser that parsed the invoked command, for its option names."""
+    current: Any = parser
+    for dest in ("command", "offline_command"):
+        name = getattr(args, dest, None)
+        actions = [a for a in current._actions if isinstance(a, argparse._SubParsersAction)]
+        if name is None or not actions or name not in actions[0].choices:
+            break
+        current = actions[0].choices[name]
+    return current
+
+
+def _options(parser: argparse.ArgumentParser, args: argparse.Namespace) -> dict[str, str]:
+    """Argument name -> how the user wrote it: ``seed`` -> ``--seed``, ``dir`` -> ``DIR``."""
+    out: dict[str, str] = {}
+    for action in _subparser(parser, args)._actions:
+        if action.option_strings:
+            long = max(action.option_strings, key=len)
+            for name in (action.dest, action.dest.replace("_", "-"), long.lstrip("-")):
+                out.setdefault(name, long)
+        elif isinstance(action.metavar, str):
+            out.setdefault(action.dest, action.metavar)
+    return out
+
+
+def _name_option(message: str, options: dict[str, str]) -> str:
+    """``"seed: ..."`` becomes ``"--seed: ..."`` when ``seed`` is one of the options."""
+    head, sep, rest = message.partition(":")
+    if sep and head in options and not head.startswith("-"):
+        return f"{options[head]}:{rest}"
+    return message
+
+
+def _option_of_path(args: argparse.Namespace, options: dict[str, str], path: Any) -> str | None:
+    """The option whose value is ``path`` or a folder above it."""
+    if path is None:
+        return None
+    try:
+        target = os.path.abspath(os.fsdecode(path))
+    except (TypeError, ValueError):
+        return None
+    best: tuple[int, str] | None = None
+    for dest, value in vars(args).items():
+        for item in value if isinstance(value, list) else [value]:
+            if not isinstance(item, str) or not item:
+                continue
+            where = os.path.abspath(item)
+            if target == where or target.startswith(where.rstrip(os.sep) + os.sep):
+                option = options.get(dest, f"--{dest.replace('_', '-')}")
+                if best is None or len(where) > best[0]:
+                    best = (len(where), option)
+    return best[1] if best else None
+
+
+def _raised_in(err: BaseException, package: str) -> bool:
+    """Whether a frame of ``err``'s traceback runs code of ``package`` (e.g. h5py)."""
+    tb = err.__traceback__
+    while tb is not None:
+        if tb.tb_frame.f_globals.get("__name__", "").split(".")[0] == package:
+            return True
+        tb = tb.tb_next
+    return False
+
+
+def _boundary_message(err: BaseException, args: argparse.Namespace, options: dict[str, str]) -> str:
+    """One line for an error that escaped the commands' own checks."""
+    detail = " ".join(str(err).split()) or type(err).__name__
+    if isinstance(err, OSError):
+        path = err.filename
+        option = _option_of_path(args, options, path) or "file"
+        reason = err.strerror or detail
+        if path is None:
+            return f"{option}: {reason}"
+        shown = os.fsdecode(path)
+        shown = shown if len(shown) <= 120 else f"{shown[:60]}...{shown[-40:]}"
+        other = f" -> {os.fsdecode(err.filename2)}" if err.filename2 else ""
+        return f"{option}: {shown}{other}: {reason}"
+    if isinstance(err, json.JSONDecodeError):
+        return f"file: a JSON file is damaged ({detail})"
+    if isinstance(err, UnicodeDecodeError):
+        return f"file: a text file is not valid UTF-8 ({detail})"
+    if isinstance(err, zipfile.BadZipFile | EOFError):
+        return f"file: an .npz/.npy file is damaged or truncated ({type(err).__name__}: {detail})"
+    return f"data: the HDF5 library could not read the data ({type(err).__name__}: {detail})"
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``frugalrl`` console script.
 
@@ -54,14 +157,31 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not getattr(args, "func", None):
         parser.print_help()
         return 2
+    command = " ".join(str(n) for n in (args.command, getattr(args, "offline_command", None)) if n)
+    prefix = f"frugalrl {command}: error: "
     try:
         return int(args.func(args) or 0)
+    except DamagedFileError as err:
+        options = _options(parser, args)
+        message = _name_option(str(err), options)
+        if message == str(err):  # no option named yet: the one the file came from
+            message = f"{_option_of_path(args, options, err.path) or 'file'}: {err}"
+        _write_error(prefix + message)
+        return 2
     except InputError as err:
-        sys.stderr.write(f"frugalrl {args.command}: error: {err}\n")
+        _write_error(prefix + _name_option(str(err), _options(parser, args)))
         return 2
     except KeyboardInterrupt:
         sys.stderr.write("frugalrl: interrupted; finished cells are kept, rerun to resume\n")
         return 130
+    except (OSError, json.JSONDecodeError, UnicodeDecodeError, zipfile.BadZipFile, EOFError) as err:
+        _write_error(prefix + _boundary_message(err, args, _options(parser, args)))
+        return 2
+    except Exception as err:
+        if not _raised_in(err, "h5py"):
+            raise
+        _write_error(prefix + _boundary_message(err, args, _options(parser, args)))
+        return 2
 
 
 if __name__ == "__main__":

@@ -8,6 +8,11 @@ import time
 from pathlib import Path
 from typing import Any
 
+from frugalrl.cli import _args
+
+MAX_WIDTH = 65_536
+"""The widest hidden layer accepted."""
+
 
 def _positive_int(text: str) -> int:
     try:
@@ -24,8 +29,8 @@ def _hidden(text: str) -> tuple[int, ...]:
         out = tuple(int(x) for x in text.split(","))
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected widths like 256,256, got {text!r}") from None
-    if not out or min(out) < 1:
-        raise argparse.ArgumentTypeError(f"expected positive widths, got {text!r}")
+    if not out or min(out) < 1 or max(out) > MAX_WIDTH:
+        raise argparse.ArgumentTypeError(f"expected widths in [1, {MAX_WIDTH}], got {text!r}")
     return out
 
 
@@ -52,27 +57,31 @@ def register(sub: Any) -> None:
     t.add_argument("--bc-steps", type=_positive_int, help="behaviour-cloning steps")
     t.add_argument("--q-steps", type=_positive_int, help="SARSA FQE steps for Q^beta")
     t.add_argument("--multi-q-steps", type=_positive_int, help="multi-step FQE steps per step")
-    t.add_argument("--batch-size", type=int)
+    t.add_argument("--batch-size", type=_args.int_range(1))
     t.add_argument("--hidden", type=_hidden, help="hidden widths of both networks, e.g. 256,256")
     t.add_argument("--normalize", action="store_true", help="standardise observations")
     t.add_argument("--rescale-actions", action="store_true",
                    help="map the data's action range linearly onto [-1, 1]")  # fmt: skip
-    t.add_argument("--seed", type=int, default=0)
-    t.add_argument("--env", help="check before training that this env's spaces fit the data")
+    t.add_argument("--seed", type=_args.seed, default=0)
+    t.add_argument(
+        "--env", type=_args.text, help="check before training that this env's spaces fit the data"
+    )
     t.add_argument("--out", help="run folder (default runs/offline-ALGO)")
     t.add_argument("--force", action="store_true", help="replace an agent already in --out")
     t.add_argument("--no-progress", action="store_true")
     t.set_defaults(func=_train)
     e = osub.add_parser("evaluate", help="roll out a trained agent in an environment")
     e.add_argument("--run", required=True, help="folder written by 'offline train'")
-    e.add_argument("--env", required=True, help="environment id, e.g. Hopper-v5")
-    e.add_argument("--episodes", type=int, default=10)
-    e.add_argument("--seed", type=int, default=0)
+    e.add_argument("--env", required=True, type=_args.text, help="environment id, e.g. Hopper-v5")
+    e.add_argument("--episodes", type=_args.int_range(1, 100_000), default=10)
+    e.add_argument("--seed", type=_args.seed, default=0)
     e.add_argument("--ref-min", type=float, help="own random-policy return for the score")
     e.add_argument("--ref-max", type=float, help="own expert return for the score")
     e.set_defaults(func=_evaluate)
     g = osub.add_parser("generate", help="generate D4RL-style datasets locally with SAC")
-    g.add_argument("--env", required=True, help="continuous-action env id, e.g. Hopper-v5")
+    g.add_argument(
+        "--env", required=True, type=_args.text, help="continuous-action env id, e.g. Hopper-v5"
+    )
     g.add_argument("--kinds", default="random,medium,medium-replay,expert,medium-expert",
                    help="comma-separated: random, medium, medium-replay, expert, "
                    "medium-expert, mixture-P, mixtures, all")  # fmt: skip
@@ -81,7 +90,7 @@ def register(sub: Any) -> None:
     g.add_argument("--steps", type=_positive_int, help="transitions per dataset")
     g.add_argument("--eval-every", type=_positive_int, help="SAC evaluation period (steps)")
     g.add_argument("--eval-episodes", type=_positive_int, help="episodes per evaluation")
-    g.add_argument("--seed", type=_positive_int, default=0)
+    g.add_argument("--seed", type=_args.seed, default=0)
     g.add_argument("--out", help="dataset folder (default: under the user data directory)")
     g.set_defaults(func=_generate)
 
@@ -89,10 +98,11 @@ def register(sub: Any) -> None:
 def _train(args: argparse.Namespace) -> int:
     from frugalrl.core.errors import InputError
     from frugalrl.core.io import atomic_write_json, atomic_write_text
+    from frugalrl.core.paths import check_output_dir
     from frugalrl.offline.api import OfflineAgent
     from frugalrl.offline.loaders import load_dataset
 
-    out = Path(args.out or f"runs/offline-{args.algo}")
+    out = check_output_dir(args.out or f"runs/offline-{args.algo}", "--out")  # before training
     if (out / "agent.json").exists() and not args.force:
         raise InputError(f"--out: {out} already holds a trained agent; pass --force to replace it")
     overrides: dict[str, Any] = {}
@@ -110,7 +120,15 @@ def _train(args: argparse.Namespace) -> int:
         field, _, rest = str(err).partition(":")
         option = _OPTION.get(field, field.replace("_", "-"))
         raise InputError(f"--{option}:{rest}") from None
-    ds = load_dataset(args.data, format=args.format, rescale_actions=bool(args.rescale_actions))
+    try:
+        ds = load_dataset(args.data, format=args.format, rescale_actions=bool(args.rescale_actions))
+    except InputError as err:  # a key inside the file: say which file it is in
+        head = str(err).partition(":")[0]
+        if head in ("data", "format", "rescale_actions"):
+            raise
+        raise InputError(f"--data: {args.data}: {err}") from None
+    if args.batch_size is not None and args.batch_size > ds.size:
+        raise InputError(f"--batch-size: {args.batch_size} exceeds the {ds.size} steps of the data")
     print(
         f"{args.algo}: {ds.size} steps, {ds.num_episodes} episodes, obs {ds.obs_dim}, "
         f"act {ds.act_dim} from {args.data}"
@@ -180,12 +198,14 @@ def _evaluate(args: argparse.Namespace) -> int:
 
     from frugalrl.core.errors import InputError
     from frugalrl.core.io import atomic_write_json
+    from frugalrl.core.paths import check_output_file
     from frugalrl.offline.api import OfflineAgent, evaluate_policy
     from frugalrl.offline.scores import normalized_score, reference_returns
 
     if args.episodes < 1:
         raise InputError(f"--episodes: must be >= 1, got {args.episodes}")
     agent = OfflineAgent.load(args.run)
+    check_output_file(Path(args.run) / "eval.json", "--run")  # before the rollouts
     returns = evaluate_policy(agent, args.env, episodes=args.episodes, seed=args.seed)
     result: dict[str, Any] = {
         "env": args.env,
@@ -217,8 +237,11 @@ def _generate(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
     from frugalrl.core.errors import InputError
+    from frugalrl.core.paths import check_output_dir
     from frugalrl.offline.behaviour import PRESETS, generate
 
+    if args.out is not None:
+        check_output_dir(args.out, "--out")  # before any SAC step
     overrides = {
         field: getattr(args, field)
         for field in ("sac_steps", "eval_every", "eval_episodes")

@@ -16,7 +16,11 @@ from typing import Any
 
 import numpy as np
 
+from frugalrl.cli import _args
 from frugalrl.core.errors import InputError
+
+MAX_WIDTH = 65_536
+"""The widest probe layer accepted."""
 
 
 def _one_line(text: object) -> str:
@@ -24,13 +28,26 @@ def _one_line(text: object) -> str:
 
 
 def _load_npy(flag: str, path: str) -> np.ndarray:
-    """Load a ``.npy`` file; any failure becomes an InputError naming the flag and path."""
+    """Load a ``.npy`` file of real numbers; any failure is an InputError naming the flag.
+
+    An ``.npz`` archive, a structured, string or object array and complex numbers (whose
+    imaginary part a float conversion would drop) are refused; NaN/inf and shapes are
+    checked by the library, which names the row.
+    """
     try:
-        return np.load(path, allow_pickle=False)
+        arr = np.load(path, allow_pickle=False)
+        if not isinstance(arr, np.ndarray):
+            arr.close()
+            raise ValueError("an .npz archive, not a single .npy array")
     except (OSError, ValueError, EOFError) as err:
         raise InputError(
             f"{flag}: cannot read {path!r} as a .npy array ({_one_line(err)})"
         ) from None
+    if arr.dtype.kind == "c":
+        raise InputError(f"{flag}: {path!r} holds complex numbers ({arr.dtype}); give real values")
+    if arr.dtype.kind not in "biuf":
+        raise InputError(f"{flag}: {path!r} holds {arr.dtype} values; give an array of numbers")
+    return arr
 
 
 def _int_list(flag: str, text: str | None) -> list[int] | None:
@@ -76,11 +93,29 @@ def _names(flag: str, text: str | None, paths: list[str]) -> list[str]:
     return names
 
 
+def _check_classes(flag: str, labels: np.ndarray) -> None:
+    if labels.ndim != 1 or not labels.size or not np.all(np.isfinite(labels)):
+        return  # shapes and values: the library's checks name the row
+    if np.any(labels != np.round(labels)):
+        return
+    if np.all(labels == labels.flat[0]):
+        raise InputError(
+            f"{flag}: all {labels.size} labels are class {labels.flat[0].item()!r}; "
+            "classification needs at least two classes"
+        )
+
+
 def _handler(args: argparse.Namespace) -> int:
     from frugalrl.core.io import atomic_write_json, atomic_write_text
+    from frugalrl.core.paths import check_output_dir, check_output_file
     from frugalrl.represent.evaluate import evaluate_representations
     from frugalrl.represent.probes import ProbeConfig
 
+    # the outputs are checked before any probe is trained: a result is never lost
+    if args.out is not None:
+        check_output_dir(args.out, "--out")
+    if args.json is not None:
+        check_output_file(args.json, "--json")
     names = _names("--names", args.names, args.features)
     eps = _eps("--eps", args.eps)
     sizes = _int_list("--sizes", args.sizes)
@@ -94,8 +129,8 @@ def _handler(args: argparse.Namespace) -> int:
             raise InputError(f"--steps: must be at least 1, got {args.steps}")
         overrides["steps"] = args.steps
     if hidden is not None:
-        if any(h < 1 for h in hidden):
-            raise InputError(f"--hidden: widths must be at least 1, got {args.hidden!r}")
+        if any(h < 1 or h > MAX_WIDTH for h in hidden):
+            raise InputError(f"--hidden: widths must lie in [1, {MAX_WIDTH}], got {args.hidden!r}")
         overrides["hidden"] = tuple(hidden)
     try:
         config = dataclasses.replace(ProbeConfig(), **overrides)
@@ -106,6 +141,8 @@ def _handler(args: argparse.Namespace) -> int:
         name: _load_npy("--features", path) for name, path in zip(names, args.features, strict=True)
     }
     labels = _load_npy("--labels", args.labels)
+    if args.task == "classification":
+        _check_classes("--labels", labels)
     raw = _load_npy("--raw", args.raw) if args.raw is not None else None
     val_features = args.val_features or []
     if bool(val_features) != (args.val_labels is not None):
@@ -243,16 +280,30 @@ def register(sub: argparse._SubParsersAction[Any]) -> None:
         metavar="N1,N2",
         help="grid sizes to report measures at (default: smallest and largest)",
     )
-    p.add_argument("--seeds", type=int, default=5, help="probes per size (default 5)")
-    p.add_argument("--steps", type=int, default=None, help="probe updates (default 4000)")
+    p.add_argument(
+        "--seeds",
+        type=_args.int_range(1, _args.MAX_SEEDS),
+        default=5,
+        help="probes per size (default 5)",
+    )
+    p.add_argument(
+        "--steps", type=_args.int_range(1), default=None, help="probe updates (default 4000)"
+    )
     p.add_argument(
         "--hidden", default=None, metavar="W1,W2", help="probe hidden widths (default 512,512)"
     )
-    p.add_argument("--seed", type=int, default=0, help="seed of the split, subsets and probes")
+    p.add_argument(
+        "--seed", type=_args.seed, default=0, help="seed of the split, subsets and probes"
+    )
     p.add_argument(
         "--val-fraction", type=float, default=0.2, help="held-out fraction (default 0.2)"
     )
-    p.add_argument("--n-boot", type=int, default=1000, help="bootstrap resamples (default 1000)")
+    p.add_argument(
+        "--n-boot",
+        type=_args.int_range(1, 1_000_000),
+        default=1000,
+        help="bootstrap resamples (default 1000)",
+    )
     p.add_argument(
         "--convention",
         choices=("left", "right"),

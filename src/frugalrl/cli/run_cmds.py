@@ -4,28 +4,27 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 from typing import Any
 
+from frugalrl.cli import _args
+from frugalrl.core.errors import InputError
 from frugalrl.runner import SCALES, ReproduceResult, RunResult
 from frugalrl.runner.backends import BACKENDS
 
-
-def _count(text: str) -> int:
-    """argparse type: an integer >= 1 (the error names the option)."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be an integer >= 1, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be an integer >= 1, got {value}")
-    return value
+DAMAGED_SUFFIX = ".damaged"
+"""A cell's ``metrics.json`` that cannot be read is renamed with this suffix on a rerun."""
 
 
 def _add_backend_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--scale", choices=SCALES, default="quick", help="preset size (default quick)")
     p.add_argument("--backend", choices=BACKENDS, default="local", help="where cells run")
-    p.add_argument("--workers", type=_count, help="parallel workers (1 = sequential, in-process)")
-    p.add_argument("--address", help="Ray cluster address (with --backend ray)")
+    p.add_argument(
+        "--workers",
+        type=_args.int_range(1, 1024),
+        help="parallel workers (1 = sequential, in-process)",
+    )
+    p.add_argument("--address", type=_args.text, help="Ray cluster address (with --backend ray)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
@@ -65,9 +64,55 @@ def _list(args: argparse.Namespace) -> int:
     return 0
 
 
+def _damaged_cells(root: Path) -> list[Path]:
+    """The cells' ``metrics.json`` files under ``root`` (a run or reproduce folder) that
+    are not a readable JSON object."""
+    from frugalrl.core.io import read_json
+    from frugalrl.runner import rundir
+
+    bad = []
+    for pattern in ("cells/*/", "*/cells/*/"):
+        for path in sorted(root.glob(pattern + rundir.METRICS_FILE)):
+            try:
+                ok = isinstance(read_json(path), dict)
+            except (OSError, ValueError):
+                ok = False
+            if not ok:
+                bad.append(path)
+    return bad
+
+
+def _set_aside_damaged_cells(root: Path) -> None:
+    """On a rerun, a cell whose ``metrics.json`` cannot be read counts as unfinished.
+
+    ``metrics.json`` is written atomically, so a torn one was damaged after the fact (a
+    full disk, a copy cut short, an editor). With the run folder's lock held, such a file
+    is renamed to ``metrics.json.damaged`` (kept for inspection) and the cell runs again.
+    ``frugalrl report`` instead refuses a damaged cell and names it.
+    """
+    from frugalrl.runner import rundir
+
+    if not (root / rundir.CONFIG_FILE).is_file() or not (root / "cells").is_dir():
+        return
+    with rundir.locked(root):
+        for path in _damaged_cells(root):
+            if path.parent.parent.parent != root:
+                continue
+            path.replace(path.with_name(path.name + DAMAGED_SUFFIX))
+            print(
+                f"{path.parent.name}: {path.name} is damaged; set aside as "
+                f"{path.name}{DAMAGED_SUFFIX}, the cell runs again",
+                file=sys.stderr,
+            )
+
+
 def _run(args: argparse.Namespace) -> int:
+    from frugalrl.core.paths import check_output_dir
     from frugalrl.runner import run_experiment
 
+    out = Path(args.out) if args.out is not None else Path("runs") / f"{args.name}-{args.scale}"
+    check_output_dir(out, "--out")
+    _set_aside_damaged_cells(out)
     result = run_experiment(
         args.name,
         scale=args.scale,
@@ -82,8 +127,10 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def _reproduce(args: argparse.Namespace) -> int:
+    from frugalrl.core.paths import check_output_dir
     from frugalrl.runner import reproduce
 
+    check_output_dir(args.out or Path("runs") / f"reproduce-{args.scale}", "--out")
     result = reproduce(
         scale=args.scale,
         out=args.out,
@@ -96,6 +143,18 @@ def _reproduce(args: argparse.Namespace) -> int:
 
 
 def _report(args: argparse.Namespace) -> int:
+    from frugalrl.core.paths import check_output_dir
+
+    if not Path(args.dir).is_dir():
+        raise InputError(f"DIR: {args.dir} is not a directory")
+    check_output_dir(args.dir, "DIR")  # the report is written into it
+    damaged = _damaged_cells(Path(args.dir))
+    if damaged:
+        more = f" (and {len(damaged) - 1} more)" if len(damaged) > 1 else ""
+        raise InputError(
+            f"DIR: {damaged[0]} is damaged (not a readable JSON object){more}; rerun "
+            "`frugalrl run` with this --out to compute that cell again"
+        )
     if args.summary:
         from frugalrl.runner.registry import experiment_names
         from frugalrl.runner.summary import write_summary
@@ -114,8 +173,14 @@ def register(sub: argparse._SubParsersAction[Any]) -> None:
     p.set_defaults(func=_list)
 
     p = sub.add_parser("run", help="run one experiment and report its claims")
-    p.add_argument("name", metavar="NAME", help="experiment name (see `frugalrl list`)")
-    p.add_argument("--seeds", type=_count, help="number of seeds (default: the preset's)")
+    p.add_argument(
+        "name", metavar="NAME", type=_args.text, help="experiment name (see `frugalrl list`)"
+    )
+    p.add_argument(
+        "--seeds",
+        type=_args.int_range(1, _args.MAX_SEEDS),
+        help=f"number of seeds, at most {_args.MAX_SEEDS} (default: the preset's)",
+    )
     p.add_argument("--out", help="run directory (default runs/NAME-SCALE); reruns resume")
     _add_backend_args(p)
     p.set_defaults(func=_run)

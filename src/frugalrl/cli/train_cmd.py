@@ -6,6 +6,8 @@ import argparse
 from pathlib import Path
 from typing import Any
 
+from frugalrl.cli import _args
+
 AGENTS = ("sac", "td3", "ddqn")
 
 
@@ -25,6 +27,7 @@ def _int(minimum: int) -> Any:
 
 
 def _train(args: argparse.Namespace) -> int:
+    from frugalrl.core.paths import check_output_dir
     from frugalrl.loop import train
 
     out = (
@@ -33,6 +36,7 @@ def _train(args: argparse.Namespace) -> int:
         else Path("runs")
         / f"{args.agent}-{args.env.replace(':', '_').replace('/', '_')}-seed{args.seed}"
     )
+    check_output_dir(out, "--out")  # before any environment or agent is built
     metrics = train(
         args.agent,
         None,
@@ -90,10 +94,14 @@ def register(sub: argparse._SubParsersAction[Any]) -> None:
     """Add ``train`` and ``envs`` to ``sub``."""
     p = sub.add_parser("train", help="train an off-policy agent (SAC, TD3, DDQN) on an env")
     p.add_argument("agent", choices=AGENTS, help="the agent")
-    p.add_argument("--env", required=True, help="Gymnasium id or dmc:DOMAIN-TASK")
-    p.add_argument("--preset", help="agent preset (default: default; sac also: deep-paper)")
+    p.add_argument("--env", required=True, type=_args.text, help="Gymnasium id or dmc:DOMAIN-TASK")
+    p.add_argument(
+        "--preset", type=_args.text, help="agent preset (default: default; sac also: deep-paper)"
+    )
     p.add_argument("--steps", type=_int(1), default=100_000, help="env steps (default 100000)")
-    p.add_argument("--seed", type=_int(0), default=0, help="seed (default 0)")
+    p.add_argument(
+        "--seed", type=_args.seed, default=0, help=f"seed in [0, {_args.MAX_SEED}] (default 0)"
+    )
     p.add_argument("--out", help="run directory (default runs/AGENT-ENV-seedS)")
     p.add_argument(
         "--eval-every", type=_int(1), help="env steps between evaluations (default steps/20)"

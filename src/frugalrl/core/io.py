@@ -125,9 +125,19 @@ def read_json(path: str | os.PathLike[str]) -> Any:
 
     Returns:
       The decoded JSON value.
+
+    Raises:
+      DamagedFileError: the file is not valid UTF-8 JSON (torn, truncated, another
+        format); an ``InputError`` (hence a ``ValueError``) that keeps the path.
+      OSError: the file cannot be opened.
     """
+    from frugalrl.core.errors import DamagedFileError
+
     with open(path, encoding="utf-8") as f:
-        return json.load(f)
+        try:
+            return json.load(f)
+        except (json.JSONDecodeError, UnicodeDecodeError) as err:
+            raise DamagedFileError(path, f"not valid JSON: {err}") from None
 
 
 @contextmanager

@@ -143,6 +143,10 @@ def _make_gymnasium(env_id: str, kwargs: dict[str, Any]) -> gymnasium.Env:  # ty
         raise _unknown(env_id, gymnasium_ids()) from err
     except gymnasium.error.DependencyNotInstalled as err:
         raise InputError(f"env: {env_id!r} needs a package that is not installed: {err}") from err
+    except gymnasium.error.Error as err:  # a malformed id ("Cart Pole") and the like
+        close = difflib.get_close_matches(env_id, gymnasium_ids(), n=5, cutoff=0.5)
+        hint = f"; close matches: {', '.join(close)}" if close else ""
+        raise InputError(f"env: {env_id!r} is not a valid environment id ({err}){hint}") from None
 
 
 def make_env(env_id: str, seed: int | None = None, **kwargs: Any) -> gymnasium.Env:  # type: ignore[type-arg]

@@ -10,6 +10,7 @@ from __future__ import annotations
 import dataclasses
 import io
 import os
+import zipfile
 from pathlib import Path
 from typing import Any
 
@@ -17,7 +18,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from frugalrl.core.errors import InputError
+from frugalrl.core.errors import DamagedFileError, InputError
 from frugalrl.core.io import atomic_write_bytes, atomic_write_json, read_json
 from frugalrl.offline.bc import PolicyConfig
 from frugalrl.offline.dataset import OfflineDataset
@@ -25,6 +26,7 @@ from frugalrl.offline.drivers import FitResult, OfflineConfig, act, fit, make_co
 from frugalrl.offline.fqe import QConfig
 
 _NETS = ("beta", "q_beta", "policy", "q")
+_META_KEYS = ("algo", "seed", "config", "obs_dim", "act_dim", "obs_mean", "obs_std")
 
 
 def _config_from_json(d: dict[str, Any]) -> OfflineConfig:
@@ -160,20 +162,25 @@ class OfflineAgent:
 
     @classmethod
     def load(cls, path: str | os.PathLike[str]) -> OfflineAgent:
-        """Restore an agent written by :meth:`save`."""
+        """Restore an agent written by :meth:`save`.
+
+        Raises:
+          InputError: naming ``run`` and the file and key at fault: a missing, truncated
+            or corrupted ``agent.json``/``params.npz``, a missing or ill-typed key, a
+            non-finite parameter, or parameters that do not fit the recorded sizes.
+        """
         p = Path(path)
         if not (p / "agent.json").is_file() or not (p / "params.npz").is_file():
             raise InputError(f"run: {path} holds no agent.json/params.npz (not a saved agent)")
-        meta = read_json(p / "agent.json")
-        agent = cls(meta["algo"], seed=meta["seed"], config=_config_from_json(meta["config"]))
-        with np.load(p / "params.npz") as z:
-            nets: dict[str, list[dict[str, jax.Array]]] = {}
-            for key in z.files:
-                net, i, name = key.split("/")
-                layers = nets.setdefault(net, [])
-                while len(layers) <= int(i):
-                    layers.append({})
-                layers[int(i)][name] = jnp.asarray(z[key])
+        meta = _load_meta(p / "agent.json")
+        try:
+            config = _config_from_json(meta["config"])
+        except (KeyError, TypeError, ValueError, AttributeError) as err:
+            raise InputError(
+                f"run: {p / 'agent.json'} has an unusable 'config' ({_describe(err)})"
+            ) from None
+        agent = cls(meta["algo"], seed=meta["seed"], config=config)
+        nets = _load_params(p / "params.npz")
         agent.result = FitResult(
             nets.get("beta"), nets.get("q_beta"), nets.get("policy"), nets.get("q"), []
         )
@@ -181,7 +188,99 @@ class OfflineAgent:
         if meta["obs_mean"] is not None:
             agent.obs_mean = np.asarray(meta["obs_mean"], np.float32)
             agent.obs_std = np.asarray(meta["obs_std"], np.float32)
+        try:  # one action on a zero observation: every network the policy needs is there
+            x = jnp.zeros((1, agent.obs_dim), jnp.float32)
+            a = np.asarray(act(agent.result, x, config, jax.random.PRNGKey(0), True))
+            if a.shape != (1, agent.act_dim):
+                raise ValueError(f"actions of shape {a.shape[1:]}, act_dim is {agent.act_dim}")
+        except (KeyError, TypeError, ValueError, AttributeError, IndexError) as err:
+            raise InputError(
+                f"run: {p / 'params.npz'} does not fit {p / 'agent.json'} ({_describe(err)})"
+            ) from None
         return agent
+
+
+def _describe(err: BaseException) -> str:
+    text = " ".join(str(err).split())
+    if isinstance(err, KeyError):
+        return f"missing {text}"
+    return f"{type(err).__name__}: {text}" if text else type(err).__name__
+
+
+def _load_meta(path: Path) -> dict[str, Any]:
+    """``agent.json``, checked key by key."""
+    try:
+        meta = read_json(path)
+    except (OSError, ValueError) as err:
+        why = err.detail if isinstance(err, DamagedFileError) else err
+        raise InputError(f"run: {path} cannot be read ({why})") from None
+    if not isinstance(meta, dict):
+        raise InputError(f"run: {path} is not a JSON object")
+    missing = [k for k in _META_KEYS if k not in meta]
+    if missing:
+        raise InputError(f"run: {path} lacks {', '.join(missing)} (not a complete saved agent)")
+    from frugalrl.offline.drivers import ALGOS
+
+    if meta["algo"] not in ALGOS:
+        raise InputError(f"run: {path}: algo {meta['algo']!r} is not one of {sorted(ALGOS)}")
+    for key in ("seed", "obs_dim", "act_dim"):
+        value = meta[key]
+        low = 0 if key == "seed" else 1
+        if isinstance(value, bool) or not isinstance(value, int) or value < low:
+            raise InputError(f"run: {path}: {key} must be an integer >= {low}, got {value!r}")
+    if not isinstance(meta["config"], dict):
+        raise InputError(f"run: {path}: config must be a JSON object")
+    if (meta["obs_mean"] is None) != (meta["obs_std"] is None):
+        raise InputError(f"run: {path}: obs_mean and obs_std must both be null or both lists")
+    for key in ("obs_mean", "obs_std"):
+        if meta[key] is None:
+            continue
+        try:
+            arr = np.asarray(meta[key], np.float64)
+        except (TypeError, ValueError):
+            raise InputError(f"run: {path}: {key} must be a list of numbers") from None
+        if arr.shape != (meta["obs_dim"],) or not np.all(np.isfinite(arr)):
+            raise InputError(
+                f"run: {path}: {key} must be {meta['obs_dim']} finite numbers (obs_dim)"
+            )
+        if key == "obs_std" and np.any(arr <= 0):
+            raise InputError(f"run: {path}: obs_std must be positive")
+    return meta
+
+
+def _load_params(path: Path) -> dict[str, list[dict[str, jax.Array]]]:
+    """``params.npz``: ``net/layer/name`` float arrays, finite, layers consecutive."""
+    try:
+        with open(path, "rb") as head:
+            if head.read(4) != b"PK\x03\x04":
+                raise ValueError("empty, truncated or not an .npz archive")
+        with np.load(path, allow_pickle=False) as z:
+            raw = {key: z[key] for key in z.files}
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as err:
+        raise InputError(f"run: {path} is damaged ({_describe(err)})") from None
+    nets: dict[str, dict[int, dict[str, jax.Array]]] = {}
+    for key, value in raw.items():
+        net, i, name = [*key.split("/"), "", "", ""][:3]
+        if net not in _NETS or not i.isdigit() or name not in ("w", "b") or key.count("/") != 2:
+            raise InputError(f"run: {path}: unexpected array {key!r} (expected NET/LAYER/w|b)")
+        if value.dtype.kind != "f" or not np.all(np.isfinite(value)):
+            raise InputError(f"run: {path}: {key} must hold finite floats")
+        nets.setdefault(net, {}).setdefault(int(i), {})[name] = jnp.asarray(value)
+    out: dict[str, list[dict[str, jax.Array]]] = {}
+    for net, layers in nets.items():
+        if sorted(layers) != list(range(len(layers))):
+            raise InputError(f"run: {path}: {net} has layers {sorted(layers)}, not 0..n-1")
+        for i in range(len(layers)):
+            layer = layers[i]
+            if set(layer) != {"w", "b"}:
+                raise InputError(f"run: {path}: {net}/{i} needs both w and b")
+            w, b = layer["w"], layer["b"]
+            if w.ndim != 2 or b.shape != (w.shape[1],):
+                raise InputError(f"run: {path}: {net}/{i}: w {w.shape} and b {b.shape} differ")
+            if i and layers[i - 1]["w"].shape[1] != w.shape[0]:
+                raise InputError(f"run: {path}: {net}/{i}/w does not follow {net}/{i - 1}/w")
+        out[net] = [layers[i] for i in range(len(layers))]
+    return out
 
 
 def evaluate_policy(

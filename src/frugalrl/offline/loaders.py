@@ -37,12 +37,59 @@ def _open(path: str | os.PathLike[str]):
     p = Path(path)
     if p.is_dir() and (p / "data" / "main_data.hdf5").is_file():
         p = p / "data" / "main_data.hdf5"
+    if p.is_dir():
+        raise InputError(
+            f"data: {path} is a folder without data/main_data.hdf5 (not a Minari dataset "
+            "folder); give an .hdf5 file or a Minari dataset folder"
+        )
     if not p.is_file():
         raise InputError(f"data: no such file: {path}")
     try:
         return h5py.File(p, "r"), p
     except OSError as err:
         raise InputError(f"data: {path} is not a readable HDF5 file ({err})") from None
+
+
+def _refuse_foreign(f: Any, path: Any) -> None:
+    """Refuse data that lives outside the file: external links, virtual datasets and
+    datasets with external raw storage would read other files (of anyone's choosing)."""
+    import h5py
+
+    # h5py stops a visit at the first non-None return (an exception raised inside the
+    # callback would be mangled by its C layer), so the callbacks return the message
+    def links(name: str, link: Any) -> str | None:
+        if isinstance(link, h5py.ExternalLink):
+            return f"{name}: is an HDF5 external link to {link.filename}:{link.path}"
+        return None
+
+    def datasets(name: str, obj: Any) -> str | None:
+        if isinstance(obj, h5py.Dataset) and (obj.is_virtual or obj.external):
+            return f"{name}: is " + (
+                "a virtual dataset" if obj.is_virtual else "stored in external raw files"
+            )
+        return None
+
+    problem = f.visititems_links(links) or f.visititems(datasets)
+    if problem:
+        raise InputError(f"{problem}; frugalrl reads only data stored in {path} itself")
+
+
+def _array(node: Any, key: str) -> np.ndarray:
+    """The array of a dataset node; refuses a group or a non-numeric dtype (names ``key``)."""
+    import h5py
+
+    if not isinstance(node, h5py.Dataset):
+        raise InputError(f"{key}: expected an array (an HDF5 dataset), got a group")
+    if node.dtype.kind == "c":
+        raise InputError(f"{key}: holds complex numbers ({node.dtype}); expected reals")
+    if node.dtype.kind not in "biuf":
+        raise InputError(f"{key}: expected numbers, got dtype {node.dtype}")
+    return np.asarray(node[()])
+
+
+def _read(parent: Any, key: str, where: str = "") -> np.ndarray:
+    """The array at ``parent[key]`` (see :func:`_array`); ``where`` prefixes the key."""
+    return _array(parent[key], f"{where}{key}")
 
 
 def _attrs(obj: Any) -> dict[str, Any]:
@@ -69,6 +116,14 @@ def _read_obs(node: Any, key: str) -> np.ndarray:
                 leaves.append((name, obj[()]))  # type: ignore[arg-type]
 
         node.visititems(visit)
+        for name, arr in leaves:
+            kind = np.asarray(arr).dtype.kind
+            if kind not in "biuf":
+                raise InputError(
+                    f"{key}/{name}: expected numbers, got dtype {np.asarray(arr).dtype}"
+                )
+            if np.ndim(arr) == 0:
+                raise InputError(f"{key}/{name}: expected one row per step, got a scalar")
         if not leaves:
             raise InputError(f"{key}: empty group")
         leaves.sort(key=lambda t: t[0])  # type: ignore[arg-type, return-value]
@@ -76,7 +131,10 @@ def _read_obs(node: Any, key: str) -> np.ndarray:
         if len({a.shape[0] for a in arrs}) != 1:
             raise InputError(f"{key}: sub-arrays of different lengths")
         return np.concatenate(arrs, axis=1)
-    return np.asarray(node[()])
+    arr = _array(node, key)
+    if arr.ndim == 0:
+        raise InputError(f"{key}: expected one row per step, got a scalar")
+    return arr
 
 
 def _apply_rescale(actions: np.ndarray, rescale_actions: RescaleArg, meta: dict[str, Any]):
@@ -126,14 +184,15 @@ def load_d4rl(
     f, p = _open(path)
     try:
         with f:
+            _refuse_foreign(f, path)
             missing = [k for k in REQUIRED if k not in f]
             if missing:
                 raise InputError(
                     f"{missing[0]}: missing from {path} (a D4RL file needs {REQUIRED})"
                 )
-            arrays = {k: np.asarray(f[k][()]) for k in REQUIRED}
-            nxt = np.asarray(f["next_observations"][()]) if "next_observations" in f else None
-            extras = {k: np.asarray(f[k][()]) for k in EXTRAS if k in f}
+            arrays = {k: _read(f, k) for k in REQUIRED}
+            nxt = _read(f, "next_observations") if "next_observations" in f else None
+            extras = {k: _read(f, k) for k in EXTRAS if k in f}
             meta = _attrs(f)
     except OSError as err:
         raise InputError(f"data: cannot read {path} ({err})") from None
@@ -175,25 +234,38 @@ def load_minari(
                     f"episode_*: unexpected group name in {sorted(names)[:3]}"
                 ) from None
             meta = _attrs(f)
+            _refuse_foreign(f, path)
+            import h5py
+
             for name in names:
                 g = f[name]
+                if not isinstance(g, h5py.Group):
+                    raise InputError(f"{name}: expected an episode group, got a dataset")
                 for key in ("observations", "actions", "rewards", "terminations", "truncations"):
                     if key not in g:
                         raise InputError(f"{name}/{key}: missing")
                 obs = _read_obs(g["observations"], f"{name}/observations")
-                t = np.asarray(g["rewards"][()]).reshape(-1).shape[0]
+                actions = _read(g, "actions", f"{name}/")
+                rewards = _read(g, "rewards", f"{name}/")
+                t = rewards.reshape(-1).shape[0]
+                if actions.ndim == 0 or actions.shape[0] != t:
+                    raise InputError(
+                        f"{name}/rewards: {t} rows, but {name}/actions has "
+                        f"{actions.shape[0] if actions.ndim else 0} (both hold T rows)"
+                    )
                 if obs.shape[0] != t + 1:
                     raise InputError(
-                        f"{name}/observations: expected {t + 1} rows (T + 1), got {obs.shape[0]}"
+                        f"{name}/observations: expected {t + 1} rows (T + 1, T = {t} from "
+                        f"{name}/rewards and actions), got {obs.shape[0]}"
                     )
                 raw.append(
                     {
                         "observations": obs[:-1],
                         "next_observations": obs[1:],
-                        "actions": np.asarray(g["actions"][()]),
-                        "rewards": np.asarray(g["rewards"][()]),
-                        "terminals": np.asarray(g["terminations"][()]),
-                        "timeouts": np.asarray(g["truncations"][()]),
+                        "actions": actions,
+                        "rewards": rewards,
+                        "terminals": _read(g, "terminations", f"{name}/"),
+                        "timeouts": _read(g, "truncations", f"{name}/"),
                     }
                 )
     except OSError as err:
