@@ -144,8 +144,9 @@ def test_resume_errors(tiny, tmp_path):
         )
     (out / "checkpoint.npz").unlink()
     (out / "summary.json").unlink()
-    with pytest.raises(InputError, match="--resume: no checkpoint"):
-        _run(tiny, out, steps=120, eval_every=120, resume=True)
+    # no checkpoint (as after a kill before the first one): the same command starts again
+    again = _run(tiny, out, steps=120, eval_every=120, resume=True)
+    assert again["steps"] == 120 and (out / "checkpoint.npz").is_file()
     (tmp_path / "other").mkdir()
     (tmp_path / "other" / "file.txt").write_text("x")
     with pytest.raises(InputError, match="not empty"):

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import io
 import json
+import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -133,16 +134,29 @@ def load_checkpoint(path: str | Path) -> Checkpoint:
     path = Path(path)
     if not path.is_file():
         raise InputError(f"--resume: no checkpoint at {path}")
+    damaged = (
+        f"--resume: {path} is damaged or not a readable frugalrl checkpoint ({{}}); cannot resume "
+        "from it: delete it to restart the run from step 0, or choose another --out"
+    )
     try:
+        with open(path, "rb") as head:
+            if head.read(4) != b"PK\x03\x04":
+                raise ValueError("empty, truncated or not an .npz archive")
         with np.load(path, allow_pickle=False) as data:
             files = {k: data[k] for k in data.files}
         doc = json.loads(bytes(files.pop("meta")).decode("utf-8"))
-    except (OSError, ValueError, KeyError) as err:
-        raise InputError(f"--resume: {path} is not a readable frugalrl checkpoint: {err}") from None
-    if doc.get("format") != _FORMAT:
-        raise InputError(f"--resume: {path} has checkpoint format {doc.get('format')!r}")
-    leaves = [files[f"agent/{i}"] for i in range(int(doc["agent_leaves"]))]
-    buffer = dict(doc["buffer"])
+        if not isinstance(doc, dict):
+            raise TypeError("its meta is not a JSON object")
+        if doc.get("format") != _FORMAT:
+            raise InputError(f"--resume: {path} has checkpoint format {doc.get('format')!r}")
+        leaves = [files[f"agent/{i}"] for i in range(int(doc["agent_leaves"]))]
+        buffer = dict(doc["buffer"])
+        if not isinstance(doc["meta"], dict):
+            raise TypeError("its loop state is not a JSON object")
+    except InputError:
+        raise
+    except (OSError, ValueError, KeyError, TypeError, EOFError, zipfile.BadZipFile) as err:
+        raise InputError(damaged.format(describe(err))) from None
     arrays = {}
     for key, value in files.items():
         kind, _, name = key.partition("/")
@@ -151,6 +165,14 @@ def load_checkpoint(path: str | Path) -> Checkpoint:
         elif kind == "array":
             arrays[name] = value
     return Checkpoint(leaves, buffer, arrays, _restore_floats(doc["meta"]))
+
+
+def describe(err: BaseException) -> str:
+    """One line naming an error that a damaged file caused (``KeyError: 'agent/3'``)."""
+    text = " ".join(str(err).split())
+    if isinstance(err, KeyError):
+        return f"missing {text}"
+    return f"{type(err).__name__}: {text}" if text else type(err).__name__
 
 
 def _like(ref: Any, leaf: np.ndarray) -> Any:

@@ -29,6 +29,7 @@ uninterrupted run, so the final metrics are exactly equal (same machine, same ve
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import hashlib
 import json
@@ -43,8 +44,9 @@ import numpy as np
 
 from frugalrl._version import __version__
 from frugalrl.core.distributions import uniform_action
-from frugalrl.core.errors import InputError
+from frugalrl.core.errors import DamagedFileError, InputError
 from frugalrl.core.io import atomic_write_json, read_json, to_jsonable
+from frugalrl.core.paths import check_output_dir
 from frugalrl.core.replay import ReplayBuffer
 from frugalrl.envs import env_spec, make_env
 from frugalrl.loop import checkpoint as ckpt
@@ -84,9 +86,15 @@ def resolve_config(agent: Any, config: Any, preset: str | None) -> tuple[Any, st
     return agent.presets[name], name
 
 
-def _check_positive(name: str, value: Any, minimum: int = 1) -> int:
+MAX_SEED = 2**31 - 1
+"""The largest seed: every seed fits a 32-bit PRNG key (larger ones would alias or overflow)."""
+
+
+def _check_positive(name: str, value: Any, minimum: int = 1, maximum: int | None = None) -> int:
     if not isinstance(value, int | np.integer) or isinstance(value, bool) or value < minimum:
         raise InputError(f"{name}: must be an integer >= {minimum}, got {value!r}")
+    if maximum is not None and value > maximum:
+        raise InputError(f"{name}: must be an integer in [{minimum}, {maximum}], got {value!r}")
     return int(value)
 
 
@@ -133,38 +141,89 @@ def check_fit(agent: Any, env: Any, env_id: str) -> Any:
     return spec
 
 
+def _read_run_config(cfg: Path, flag: str) -> dict[str, Any]:
+    """The ``run`` section of a training run's ``config.json``; refuses a damaged one."""
+    try:
+        header = read_json(cfg)
+    except (OSError, ValueError) as err:
+        why = err.detail if isinstance(err, DamagedFileError) else err
+        raise InputError(
+            f"{flag}: {cfg} cannot be read ({why}); the run in {cfg.parent} cannot be "
+            "continued: choose another --out"
+        ) from None
+    run = header.get("run") if isinstance(header, dict) else None
+    if not isinstance(run, dict) or header.get("kind") != "train":
+        raise InputError(
+            f"{flag}: {cfg} is not a frugalrl training config (no 'run' section); "
+            "choose another --out"
+        )
+    return run
+
+
+def _config_diff(old: dict[str, Any], run: dict[str, Any]) -> list[str]:
+    diff = sorted(k for k in set(old) | set(run) if old.get(k) != to_jsonable(run.get(k)))
+    if "agent_config" in diff and isinstance(old.get("agent_config"), dict):
+        new_cfg = to_jsonable(run["agent_config"])
+        fields = sorted(
+            f"agent_config.{k}"
+            for k in set(old["agent_config"]) | set(new_cfg)
+            if old["agent_config"].get(k) != new_cfg.get(k)
+        )
+        diff = [d for d in diff if d != "agent_config"] + fields
+    return diff
+
+
+def _ours(path: Path) -> bool:
+    """Files a run directory holds before its config exists: its lock, a torn temp file."""
+    return path.name == ".lock" or (path.name.startswith(".") and path.name.endswith(".tmp"))
+
+
+def _clean_temp_files(out: Path) -> None:
+    # writes cut short by a kill; only called with the run directory's lock held
+    for stale in out.glob(".*.tmp"):
+        if stale.is_file():
+            stale.unlink(missing_ok=True)
+
+
 def prepare_run_dir(out: Path, run: dict[str, Any], resume: bool) -> bool:
-    """Create or reopen the run directory; returns whether a checkpoint should be loaded."""
+    """Create or reopen the run directory; returns whether a checkpoint should be loaded.
+
+    Called with the directory's lock held (:func:`train`). A run killed before its first
+    checkpoint (``config.json`` and nothing to resume from) starts again from step 0 with
+    the same arguments, with or without ``resume``; its earlier tables are rewritten.
+
+    Raises:
+      InputError: ``out`` holds another run, a damaged ``config.json``, unrelated files,
+        or (``resume``) no run at all.
+    """
     cfg = out / CONFIG_FILE
     if cfg.is_file():
+        flag = "--resume" if resume else "--out"
+        old = _read_run_config(cfg, flag)
+        same = old == to_jsonable(run)
+        started = (out / ckpt.CHECKPOINT_FILE).exists() or (out / SUMMARY_FILE).exists()
+        if not started and same:
+            _clean_temp_files(out)
+            return False
         if not resume:
             raise InputError(
                 f"--out: {out} already holds a training run; pass --resume to continue it "
                 "or choose another --out"
             )
-        old = read_json(cfg).get("run", {})
-        if old != to_jsonable(run):
-            diff = sorted(k for k in set(old) | set(run) if old.get(k) != to_jsonable(run.get(k)))
-            if "agent_config" in diff and isinstance(old.get("agent_config"), dict):
-                new_cfg = to_jsonable(run["agent_config"])
-                fields = sorted(
-                    f"agent_config.{k}"
-                    for k in set(old["agent_config"]) | set(new_cfg)
-                    if old["agent_config"].get(k) != new_cfg.get(k)
-                )
-                diff = [d for d in diff if d != "agent_config"] + fields
+        if not same:
             raise InputError(
-                f"--resume: {out} holds a run with a different config ({', '.join(diff)} "
-                "differ); resume with the same arguments or choose another --out"
+                f"--resume: {out} holds a run with a different config "
+                f"({', '.join(_config_diff(old, run))} differ); resume with the same "
+                "arguments or choose another --out"
             )
-        for stale in out.glob(".*.tmp"):  # a write cut short by the kill
-            stale.unlink(missing_ok=True)
+        _clean_temp_files(out)
         return True
     if resume:
         raise InputError(f"--resume: {out} holds no training run to resume")
-    if out.exists() and any(out.iterdir()):
+    if out.exists() and any(not _ours(p) for p in out.iterdir()):
         raise InputError(f"--out: {out} is not empty and is not a frugalrl training run")
     out.mkdir(parents=True, exist_ok=True)
+    _clean_temp_files(out)
     atomic_write_json(cfg, {"kind": "train", "version": __version__, "run": run})
     return False
 
@@ -254,11 +313,12 @@ def train(
     eval_every = _check_positive("eval_every", eval_every)
     eval_episodes = _check_positive("eval_episodes", eval_episodes)
     checkpoint_every = _check_positive("checkpoint_every", checkpoint_every, 0)
-    seed = _check_positive("seed", seed, 0)
+    seed = _check_positive("seed", seed, 0, MAX_SEED)
     if stop_at_return is not None and not math.isfinite(float(stop_at_return)):
         raise InputError(f"stop_at_return: must be a finite number, got {stop_at_return!r}")
     if (checkpoint_every or resume) and out is None:
         raise InputError("out: checkpoints and --resume need a run directory (--out)")
+    root = check_output_dir(out, "--out") if out is not None else None
     run = run_config(
         agent, config, preset_name, env_id, steps, seed, eval_every, eval_episodes, stop_at_return
     )
@@ -266,17 +326,42 @@ def train(
     eval_env = make_env(env_id)
     try:
         spec = check_fit(agent, env, env_id)
-        root = Path(out) if out is not None else None
-        load = root is not None and prepare_run_dir(root, run, resume)
-        if load and root is not None and (root / SUMMARY_FILE).is_file():
-            return dict(read_json(root / SUMMARY_FILE)["metrics"])
-        loop = TrainLoop(agent, config, spec, env, eval_env, run, root, checkpoint_every)
-        if load:
-            loop.restore()
-        return loop.run(progress=progress, tensorboard=tensorboard)
+        with _locked(root):
+            load = root is not None and prepare_run_dir(root, run, resume)
+            if load and root is not None and (root / SUMMARY_FILE).is_file():
+                finished = _finished_metrics(root / SUMMARY_FILE)
+                if finished is not None:
+                    return finished
+            loop = TrainLoop(agent, config, spec, env, eval_env, run, root, checkpoint_every)
+            if load:
+                loop.restore()
+            return loop.run(progress=progress, tensorboard=tensorboard)
     finally:
         env.close()
         eval_env.close()
+
+
+def _locked(root: Path | None) -> contextlib.AbstractContextManager[None]:
+    """The run directory's advisory lock for the run's life (nothing without a directory).
+
+    A second process on the same directory is refused with the holder's PID; the kernel
+    drops the lock when its holder dies, so a killed run never blocks the next one.
+    """
+    if root is None:
+        return contextlib.nullcontext()
+    from frugalrl.runner.rundir import locked
+
+    return locked(root, arg="--out")
+
+
+def _finished_metrics(path: Path) -> dict[str, Any] | None:
+    """A finished run's metrics; ``None`` when ``summary.json`` is damaged (the final
+    checkpoint is then restored and the summary written again)."""
+    try:
+        metrics = read_json(path).get("metrics")
+    except (OSError, ValueError, AttributeError):
+        return None
+    return dict(metrics) if isinstance(metrics, dict) else None
 
 
 class TrainLoop:
@@ -353,22 +438,34 @@ class TrainLoop:
     def restore(self) -> None:
         """Load the checkpoint and rebuild the environment by replaying the episode."""
         assert self.root is not None
-        c = ckpt.load_checkpoint(self.root / ckpt.CHECKPOINT_FILE)
+        path = self.root / ckpt.CHECKPOINT_FILE
+        c = ckpt.load_checkpoint(path)
         m = c.meta
         if m.get("config_hash") != config_hash(self.run_cfg):
             raise InputError(
                 f"--resume: the checkpoint in {self.root} was written by a different config"
             )
-        self.state = ckpt.restore_agent_state(self.state, c.agent_leaves)
-        self.buffer.load_state_dict(c.buffer)
-        self.t, self.episode, self.updates = int(m["t"]), int(m["episode"]), int(m["updates"])
-        self.stopped = bool(m.get("stopped", False))
-        self.ep_return = float(m["ep_return"])
-        self.episodes, self.evals = list(m["episodes"]), list(m["evals"])
-        self.last_info = {k: float(v) for k, v in m["last_info"].items()}
-        self.wall_s = float(m["wall_s"])
+        try:
+            self.state = ckpt.restore_agent_state(self.state, c.agent_leaves)
+            self.buffer.load_state_dict(c.buffer)
+            self.t, self.episode, self.updates = int(m["t"]), int(m["episode"]), int(m["updates"])
+            self.stopped = bool(m.get("stopped", False))
+            self.ep_return = float(m["ep_return"])
+            self.episodes, self.evals = list(m["episodes"]), list(m["evals"])
+            self.last_info = {k: float(v) for k, v in m["last_info"].items()}
+            self.wall_s = float(m["wall_s"])
+            actions = c.arrays["ep_actions"]
+            if not 0 <= self.t <= self.steps or len(actions) > self.t:
+                raise ValueError(f"step {self.t} and {len(actions)} episode actions")
+        except InputError:
+            raise
+        except (KeyError, TypeError, ValueError, AttributeError) as err:
+            raise InputError(
+                f"--resume: {path} is damaged ({ckpt.describe(err)}); cannot resume from it: "
+                "delete it to restart the run from step 0, or choose another --out"
+            ) from None
         obs, _ = self.env.reset(seed=episode_seed(self.seed, TRAIN, self.episode))
-        self.ep_actions = [a.copy() for a in c.arrays["ep_actions"]]
+        self.ep_actions = [a.copy() for a in actions]
         for action in self.ep_actions:
             obs, *_ = self.env.step(_env_action(action, self.spec.discrete))
         if not np.array_equal(obs, c.arrays["obs"]):
