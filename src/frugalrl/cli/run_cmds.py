@@ -148,6 +148,15 @@ def _report(args: argparse.Namespace) -> int:
     if not Path(args.dir).is_dir():
         raise InputError(f"DIR: {args.dir} is not a directory")
     check_output_dir(args.dir, "DIR")  # the report is written into it
+    config = Path(args.dir) / "config.json"
+    if config.is_file():
+        from frugalrl.core.errors import DamagedFileError
+        from frugalrl.core.io import read_json
+
+        try:
+            read_json(config)
+        except DamagedFileError as err:
+            raise InputError(f"DIR: {config} is damaged ({err.detail})") from None
     damaged = _damaged_cells(Path(args.dir))
     if damaged:
         more = f" (and {len(damaged) - 1} more)" if len(damaged) > 1 else ""

@@ -252,7 +252,7 @@ def _load_params(path: Path) -> dict[str, list[dict[str, jax.Array]]]:
     """``params.npz``: ``net/layer/name`` float arrays, finite, layers consecutive."""
     try:
         with open(path, "rb") as head:
-            if head.read(4) != b"PK\x03\x04":
+            if head.read(4) not in (b"PK\x03\x04", b"PK\x05\x06"):  # an entry; no entries
                 raise ValueError("empty, truncated or not an .npz archive")
         with np.load(path, allow_pickle=False) as z:
             raw = {key: z[key] for key in z.files}
