@@ -465,3 +465,48 @@ def test_a_torn_cell_is_run_again_on_a_rerun(tmp_path, capsys):
     assert (cells[0].parent / "metrics.json.damaged").is_file()
     assert main(["report", str(out)]) == 0
     shutil.rmtree(out)
+
+
+def _raise_in_h5py(path):
+    with h5py.File(path, "r") as f:
+        return f["no-such-key"]  # h5py raises KeyError from its own code
+
+
+@pytest.mark.parametrize(
+    ("error", "option"),
+    [
+        (lambda fx: OSError(28, "No space left on device", _r(fx, "out/metrics.csv")), "--out"),
+        (lambda fx: PermissionError(13, "Permission denied", _r(fx, "out")), "--out"),
+        (lambda fx: ConnectionRefusedError(111, "Connection refused"), "Connection refused"),
+        (lambda fx: EOFError("No data left in file"), "damaged"),
+        (lambda fx: json.JSONDecodeError("Expecting value", "", 0), "JSON"),
+        (lambda fx: b"\xff".decode("utf-8"), "UTF-8"),
+        (lambda fx: MemoryError(), "too large"),
+        (lambda fx: OverflowError("int too large"), "too large"),
+        (lambda fx: _raise_in_h5py(fx["ok"]), "HDF5"),
+    ],
+    ids=["enospc", "eacces", "connection", "eof", "json", "utf8", "memory", "overflow", "h5py"],
+)
+def test_the_boundary_turns_what_escapes_into_one_line(error, option, fx, monkeypatch, capsys):
+    """Errors no command check caught still end as one line and exit 2 (never a traceback)."""
+    import importlib
+
+    cli_main = importlib.import_module("frugalrl.cli.main")
+    build = cli_main.build_parser
+
+    def command(args):
+        value = error(fx)
+        if isinstance(value, BaseException):
+            raise value
+
+    def patched():
+        parser = build()
+        train = parser._subparsers._group_actions[0].choices["train"]  # type: ignore[union-attr]
+        train.set_defaults(func=command)
+        return parser
+
+    monkeypatch.setattr(cli_main, "build_parser", patched)
+    assert cli_main.main(["train", "sac", "--env", "Pendulum-v1", "--out", _r(fx, "out")]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
+    assert option in err, err

@@ -8,7 +8,9 @@ Bad input exits with status 2 and one line naming the argument, never a tracebac
 is (a message that starts with a library argument name, ``seed: ...``, gets the command's
 option instead, ``--seed: ...``); whatever still escapes as an ``OSError``, a decode
 error (JSON, UTF-8, ``.npz``/zip, ``EOFError``) or an error raised inside ``h5py``
-becomes one line naming the option whose path the error names, and exit status 2.
+becomes one line naming the option whose path the error names, and exit status 2 (a
+``MemoryError``/``OverflowError`` from a value no check bounded, too). Each known kind of
+bad input has its own check and message before this net.
 """
 
 from __future__ import annotations
@@ -124,12 +126,16 @@ def _raised_in(err: BaseException, package: str) -> bool:
 def _boundary_message(err: BaseException, args: argparse.Namespace, options: dict[str, str]) -> str:
     """One line for an error that escaped the commands' own checks."""
     detail = " ".join(str(err).split()) or type(err).__name__
+    if isinstance(err, MemoryError | OverflowError):
+        return f"a size, count or number is too large for this machine ({type(err).__name__})"
+    if isinstance(err, ConnectionError) and getattr(args, "address", None):
+        return f"--address: cannot connect to {args.address} ({detail})"
     if isinstance(err, OSError):
         path = err.filename
-        option = _option_of_path(args, options, path) or "file"
         reason = err.strerror or detail
         if path is None:
-            return f"{option}: {reason}"
+            return f"{type(err).__name__}: {reason}"
+        option = _option_of_path(args, options, path) or "file"
         shown = os.fsdecode(path)
         shown = shown if len(shown) <= 120 else f"{shown[:60]}...{shown[-40:]}"
         other = f" -> {os.fsdecode(err.filename2)}" if err.filename2 else ""
@@ -174,7 +180,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         sys.stderr.write("frugalrl: interrupted; finished cells are kept, rerun to resume\n")
         return 130
-    except (OSError, json.JSONDecodeError, UnicodeDecodeError, zipfile.BadZipFile, EOFError) as err:
+    except (
+        OSError,
+        json.JSONDecodeError,
+        UnicodeDecodeError,
+        zipfile.BadZipFile,
+        EOFError,
+        MemoryError,
+        OverflowError,
+    ) as err:
         _write_error(prefix + _boundary_message(err, args, _options(parser, args)))
         return 2
     except Exception as err:
