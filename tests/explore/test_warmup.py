@@ -32,11 +32,15 @@ from frugalrl.explore import (
 )
 
 WARMUP = 400
+BIG_BATCH = 2048  # larger than any run below: no update is ever due, only acting compiles
 SAC = SACConfig(
-    actor_hidden=(8,), critic_hidden=(8,), batch_size=8, warmup_steps=WARMUP, buffer_size=1000
+    actor_hidden=(8,), critic_hidden=(8,), batch_size=BIG_BATCH, warmup_steps=WARMUP,
+    buffer_size=1000,
+)  # fmt: skip
+DDQN = DDQNConfig(hidden=(8,), batch_size=BIG_BATCH, warmup_steps=WARMUP, buffer_size=1000)
+SMALL_DEEP = DEEPConfig(
+    hidden=(8,), batch_size=BIG_BATCH, update_candidates=4, behaviour_candidates=4
 )
-DDQN = DDQNConfig(hidden=(8,), batch_size=8, warmup_steps=WARMUP, buffer_size=1000)
-SMALL_DEEP = DEEPConfig(hidden=(8,), batch_size=8, update_candidates=4, behaviour_candidates=4)
 
 
 class RecordActions(gymnasium.Wrapper):  # type: ignore[type-arg]
@@ -121,7 +125,11 @@ def test_discrete_warmup_is_uniform_then_the_policy_acts(name):
 def test_deep_authors_schedule_warms_up_on_the_replay_and_the_first_episode():
     counter = KernelCounter.from_spaces(_box(4), _box(2), capacity=64)
     config = DEEPConfig(hidden=(8,), batch_size=8, warmup_steps=30, warmup="authors")
-    method = CountPolicyCalls(deep("sac", counter, task_config=SAC, config=config))
+    task = SACConfig(
+        actor_hidden=(8,), critic_hidden=(8,), batch_size=8, warmup_steps=WARMUP,
+        buffer_size=1000,
+    )  # fmt: skip
+    method = CountPolicyCalls(deep("sac", counter, task_config=task, config=config))
     assert method.random_steps == 30  # not the task agent's 400
     env = RecordActions(TimeLimit(PointMassEnv(), 20))
     res = run_online(method, env, episodes=3, seed=0, buffer_size=1000)
@@ -129,7 +137,7 @@ def test_deep_authors_schedule_warms_up_on_the_replay_and_the_first_episode():
     # Task SAC updates from the end of the first episode: one per step of episodes 2-3,
     # although the replay never reaches the task agent's own warm-up of 400.
     assert int(res.state.task.step) == 40
-    default = deep("sac", counter, task_config=SAC, config=SMALL_DEEP)
+    default = deep("sac", counter, task_config=task, config=SMALL_DEEP)
     assert default.config.warmup == "agent" and default.random_steps == WARMUP
 
 
