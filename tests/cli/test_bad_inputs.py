@@ -510,3 +510,15 @@ def test_the_boundary_turns_what_escapes_into_one_line(error, option, fx, monkey
     err = capsys.readouterr().err
     assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
     assert option in err, err
+
+
+def test_a_foreign_folder_is_refused_without_writing_into_it(tmp_path, capsys):
+    folder = tmp_path / "documents"
+    folder.mkdir()
+    (folder / "notes.txt").write_text("mine")
+    assert main([*TRAIN, "--out", str(folder)]) == 2
+    assert main([*TRAIN, "--out", str(tmp_path / "nothing"), "--resume"]) == 2
+    err = capsys.readouterr().err
+    assert "not empty" in err and "no training run to resume" in err
+    assert sorted(p.name for p in folder.iterdir()) == ["notes.txt"]  # no .lock left there
+    assert not (tmp_path / "nothing").exists()

@@ -326,6 +326,8 @@ def train(
     eval_env = make_env(env_id)
     try:
         spec = check_fit(agent, env, env_id)
+        if root is not None:
+            _precheck(root, resume)  # refuse a foreign folder before the lock writes into it
         with _locked(root):
             load = root is not None and prepare_run_dir(root, run, resume)
             if load and root is not None and (root / SUMMARY_FILE).is_file():
@@ -339,6 +341,20 @@ def train(
     finally:
         env.close()
         eval_env.close()
+
+
+def _precheck(root: Path, resume: bool) -> None:
+    """:func:`prepare_run_dir`'s refusals that need no lock (it checks again under it)."""
+    if (root / CONFIG_FILE).is_file():
+        return
+    if resume:
+        raise InputError(f"--resume: {root} holds no training run to resume")
+    if any(not _ours(p) for p in _entries(root)):
+        raise InputError(f"--out: {root} is not empty and is not a frugalrl training run")
+
+
+def _entries(root: Path) -> list[Path]:
+    return list(root.iterdir()) if root.is_dir() else []
 
 
 def _locked(root: Path | None) -> contextlib.AbstractContextManager[None]:
