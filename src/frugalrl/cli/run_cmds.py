@@ -82,7 +82,7 @@ def _damaged_cells(root: Path) -> list[Path]:
     return bad
 
 
-def _set_aside_damaged_cells(root: Path) -> None:
+def _set_aside_damaged_cells(root: Path, name: str, scale: str) -> None:
     """On a rerun, a cell whose ``metrics.json`` cannot be read counts as unfinished.
 
     ``metrics.json`` is written atomically, so a torn one was damaged after the fact (a
@@ -94,6 +94,12 @@ def _set_aside_damaged_cells(root: Path) -> None:
 
     if not (root / rundir.CONFIG_FILE).is_file() or not (root / "cells").is_dir():
         return
+    try:
+        header = rundir.read_header(root, arg="--out")
+    except InputError:
+        return  # run_experiment refuses the folder with this message
+    if header.get("experiment") != name or header.get("scale") != scale:
+        return  # another run: run_experiment refuses it; nothing is touched
     with rundir.locked(root):
         for path in _damaged_cells(root):
             if path.parent.parent.parent != root:
@@ -112,7 +118,7 @@ def _run(args: argparse.Namespace) -> int:
 
     out = Path(args.out) if args.out is not None else Path("runs") / f"{args.name}-{args.scale}"
     check_output_dir(out, "--out")
-    _set_aside_damaged_cells(out)
+    _set_aside_damaged_cells(out, args.name, args.scale)
     result = run_experiment(
         args.name,
         scale=args.scale,
