@@ -73,3 +73,33 @@ def test_registered_shape_and_bad_env():
     assert len(cells(make_config("quick"))) == 2 * make_config("quick").seeds
     with pytest.raises(InputError, match="config.envs"):
         cells(replace(TINY, envs=("cartpole",)))
+
+
+def test_standard_scale_is_paper_with_more_seeds():
+    standard, paper = make_config("standard"), make_config("paper")
+    assert EXPERIMENT.scales == ("quick", "standard", "paper")
+    assert standard.seeds >= 5 and standard == replace(paper, seeds=standard.seeds)
+    assert standard.min_ratio == make_config("quick").min_ratio == 3.0  # fixed before any run
+    with pytest.raises(InputError, match="^scale"):
+        make_config("huge")
+
+
+def _seeds(env, dyne_fractions):
+    return {
+        f"{env}-seed{s}": {"env": env, "raw_far_fraction": 0.05, "dyne_far_fraction": d}
+        for s, d in enumerate(dyne_fractions)
+    }
+
+
+def test_claims_are_decided_by_the_per_seed_interval():
+    cfg = replace(TINY, envs=("pointmass",), seeds=5)
+    (far,) = claims(cfg, _seeds("pointmass", [0.30, 0.32, 0.28, 0.31, 0.29]))
+    assert far.reproduced and far.decisive and "claimed side" in far.why
+    assert far.evidence["dyne_minus_3x_raw_far_fraction_ci_low"] > 0.0
+    assert "Fig 5.12" in far.thesis
+    (near,) = claims(cfg, _seeds("pointmass", [0.08, 0.09, 0.07, 0.08, 0.09]))
+    assert not near.reproduced and near.decisive and "wrong side" in near.why
+    (open_,) = claims(cfg, _seeds("pointmass", [0.05, 0.3, 0.1, 0.2, 0.1]))
+    assert not open_.decisive and "straddles" in open_.why
+    (few,) = claims(cfg, _seeds("pointmass", [0.3, 0.3]))
+    assert few.reproduced and not few.decisive

@@ -2,8 +2,12 @@
 
 from __future__ import annotations
 
-import numpy as np
+from dataclasses import replace
 
+import numpy as np
+import pytest
+
+from frugalrl.core.errors import InputError
 from frugalrl.experiments.dyne_action_space import (
     EXPERIMENT,
     DynEActionSpaceConfig,
@@ -85,3 +89,42 @@ def test_registered_shape():
     assert EXPERIMENT.name == "dyne-action-space"
     assert module_path("dyne-action-space") == "frugalrl.experiments.dyne_action_space"
     assert make_config("quick").sequences == 10_000 and make_config("paper").hidden == (400, 400)
+
+
+def test_standard_scale_is_paper_with_more_seeds():
+    standard, paper = make_config("standard"), make_config("paper")
+    assert EXPERIMENT.scales == ("quick", "standard", "paper")
+    assert standard.seeds >= 5 and standard == replace(paper, seeds=standard.seeds)
+    assert (standard.min_spearman, standard.min_overlap, standard.min_overlap_ratio) == (
+        0.8,
+        0.5,
+        2.0,
+    )
+    with pytest.raises(InputError, match="^scale"):
+        make_config("huge")
+
+
+def test_claims_are_decided_by_per_seed_intervals():
+    def seeds(rhos, overlaps, random=0.05):
+        return {
+            f"seed{s}": {
+                "spearman": r,
+                "spearman_random": 0.1,
+                "knn_overlap": o,
+                "knn_overlap_random": random,
+                "knn_overlap_raw_actions": 0.02,
+                "knn_chance": 0.001,
+            }
+            for s, (r, o) in enumerate(zip(rhos, overlaps, strict=True))
+        }
+
+    rho, nn = claims(TINY, seeds([0.95, 0.96, 0.94, 0.95, 0.97], [0.6, 0.62, 0.58, 0.61, 0.6]))
+    assert rho.reproduced and rho.decisive and nn.reproduced and nn.decisive
+    assert rho.evidence["spearman_ci_low"] > 0.8 and "Fig 5.10" in nn.thesis
+    # the overlap straddles 0.5: the claim is open; a low rho is decided against
+    rho, nn = claims(TINY, seeds([0.6, 0.62, 0.58, 0.61, 0.6], [0.3, 0.7, 0.45, 0.55, 0.5]))
+    assert not rho.reproduced and rho.decisive
+    assert not nn.decisive and "knn_overlap" in nn.why
+    # an overlap under twice the random one's decides it against, whatever the rest
+    _, nn = claims(TINY, seeds([0.9] * 5, [0.6, 0.62, 0.58, 0.61, 0.6], random=0.4))
+    assert not nn.reproduced and nn.decisive and "random" in nn.why

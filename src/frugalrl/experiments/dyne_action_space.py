@@ -26,6 +26,12 @@ way.
 
 The overlap of neighbours in the raw 8-D action-sequence space is reported too: raw
 sequences with the same outcome can be far apart, which is what the embedding removes.
+
+Each claim is decided (``decisive``) from per-seed values: ρ against ``min_spearman``;
+the overlap against ``min_overlap`` and ``overlap - min_overlap_ratio * overlap_random``
+against 0 (whose mean is positive exactly when the ratio of the mean overlaps reaches
+``min_overlap_ratio``), each by its 95% bootstrap interval over >= 5 seeds
+(:mod:`frugalrl.runner.evidence`).
 """
 
 from __future__ import annotations
@@ -41,10 +47,18 @@ from gymnasium.wrappers import TimeLimit, TransformObservation
 from scipy.spatial import cKDTree
 from scipy.stats import spearmanr
 
+from frugalrl.core.errors import InputError
 from frugalrl.dyne import DynEConfig, collect_random_windows, init_dyne_params, train_dyne
 from frugalrl.dyne.model import encode_actions_raw, normalise_actions
 from frugalrl.envs.pointmass import PointMassEnv
-from frugalrl.runner.experiment import Cell, Claim, Experiment, Metrics
+from frugalrl.runner.evidence import decide, part
+from frugalrl.runner.experiment import SCALES, Cell, Claim, Experiment, Metrics
+
+THESIS = (
+    "Fig 5.10, 10K random 4-action sequences on PointMass: outcome space and DynE action "
+    "space look alike, with a smooth colour gradient (a picture, no number)"
+)
+"""What the thesis shows for both claims."""
 
 
 @dataclass(frozen=True)
@@ -86,10 +100,21 @@ class DynEActionSpaceConfig:
 
 
 def make_config(scale: str) -> DynEActionSpaceConfig:
-    """Quick: small networks, short training; paper: App. 5.B's 400-unit networks, Adam 1e-4."""
-    if scale == "paper":
+    """Quick: small networks, short training; paper: App. 5.B's 400-unit networks, Adam 1e-4.
+
+    Standard is paper (100K random steps, 400-400 networks, 50k Adam steps at 1e-4, the
+    thesis's 10K sequences) with 8 seeds instead of 4: a cell costs about 160 s of one core
+    (timed at 2k Adam steps and extrapolated), so 8 seeds take about 11 minutes on 2 cores
+    and give each per-seed measure a bootstrap interval.
+
+    Raises:
+      InputError: unknown scale.
+    """
+    if scale not in SCALES:
+        raise InputError(f"scale: must be one of {SCALES}, got {scale!r}")
+    if scale in ("standard", "paper"):
         return DynEActionSpaceConfig(
-            seeds=4,
+            seeds=8 if scale == "standard" else 4,
             data_steps=100_000,
             hidden=(400, 400),
             model_steps=50_000,
@@ -204,6 +229,24 @@ def claims(config: DynEActionSpaceConfig, metrics: dict[str, Metrics]) -> list[C
     rho, rho_rand = _mean(metrics, "spearman"), _mean(metrics, "spearman_random")
     ov, ov_rand = _mean(metrics, "knn_overlap"), _mean(metrics, "knn_overlap_random")
     ratio = ov / ov_rand if ov_rand > 0 else float("inf")
+    rows = list(metrics.values())
+    rho_decisive, rho_why, rho_ci = decide(
+        [part("spearman", [m["spearman"] for m in rows], config.min_spearman, True)]
+    )
+    nn_decisive, nn_why, nn_ci = decide(
+        [
+            part("knn_overlap", [m["knn_overlap"] for m in rows], config.min_overlap, True),
+            part(
+                f"knn_overlap_minus_{config.min_overlap_ratio:g}x_random",
+                [
+                    m["knn_overlap"] - config.min_overlap_ratio * m["knn_overlap_random"]
+                    for m in rows
+                ],
+                0.0,
+                True,
+            ),
+        ]
+    )
     return [
         Claim(
             id="distances-preserved",
@@ -220,7 +263,11 @@ def claims(config: DynEActionSpaceConfig, metrics: dict[str, Metrics]) -> list[C
                 ),
                 "spearman_random_embedding": rho_rand,
                 "cells": float(len(metrics)),
+                **rho_ci,
             },
+            decisive=rho_decisive,
+            why=rho_why,
+            thesis=THESIS,
         ),
         Claim(
             id="neighbourhoods-preserved",
@@ -241,7 +288,11 @@ def claims(config: DynEActionSpaceConfig, metrics: dict[str, Metrics]) -> list[C
                 "knn_overlap_raw_actions": _mean(metrics, "knn_overlap_raw_actions"),
                 "knn_chance": _mean(metrics, "knn_chance"),
                 "cells": float(len(metrics)),
+                **nn_ci,
             },
+            decisive=nn_decisive,
+            why=nn_why,
+            thesis=THESIS,
         ),
     ]
 
@@ -291,4 +342,5 @@ EXPERIMENT = Experiment(
     run_cell=run_cell,
     claims=claims,
     plots=plots,
+    scales=SCALES,
 )

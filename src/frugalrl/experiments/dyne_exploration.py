@@ -17,6 +17,11 @@ Environments:
   ``||q_t - q_0||`` (radians, shoulder angle unwrapped). The fingertip's Cartesian
   distance is reported too, but it is bounded by the arm's reach (0.82 m), so "far"
   saturates there; it is evidence only.
+
+Each claim is decided (``decisive``) by the per-seed difference ``dyne_far_fraction -
+min_ratio * raw_far_fraction``: its mean over seeds is positive exactly when the ratio of
+the mean fractions reaches ``min_ratio``, and the claim is decided when the difference's
+95% bootstrap interval over >= 5 seeds excludes 0 (:mod:`frugalrl.runner.evidence`).
 """
 
 from __future__ import annotations
@@ -42,7 +47,8 @@ from frugalrl.dyne import (
 )
 from frugalrl.envs.pointmass import PointMassEnv
 from frugalrl.envs.reacher import ReacherVerticalEnv
-from frugalrl.runner.experiment import Cell, Claim, Experiment, Metrics
+from frugalrl.runner.evidence import decide, part
+from frugalrl.runner.experiment import SCALES, Cell, Claim, Experiment, Metrics
 
 ENVS = ("pointmass", "reacher_vertical")
 """The environments this experiment knows."""
@@ -53,6 +59,16 @@ _CLAIM_IDS = {
 }
 _TITLES = {"pointmass": "PointMass", "reacher_vertical": "ReacherVertical"}
 _FIGURES = {"pointmass": "Fig 5.3, 5.12", "reacher_vertical": "Fig 5.3"}
+_THESIS = {
+    "pointmass": (
+        "Fig 5.12, ten random episodes on PointMass: DynE actions 'explore much more widely' "
+        "than raw ones (a picture, no number)"
+    ),
+    "reacher_vertical": (
+        "Fig 5.3 (right), ReacherVertical, k = 4, 100-step episodes: DynE reaches faraway "
+        "states 'very much more often' (a visit-ratio curve; the text gives no number)"
+    ),
+}
 
 
 @dataclass(frozen=True)
@@ -86,10 +102,22 @@ class DynEExplorationConfig:
 
 
 def make_config(scale: str) -> DynEExplorationConfig:
-    """Quick: small networks, short training; paper: 400-unit networks, Adam 1e-4."""
-    if scale == "paper":
+    """Quick: small networks, short training; paper: 400-unit networks, Adam 1e-4.
+
+    Standard is paper (App. 5.B's DynE: 100K random steps, 400-400 networks, 50k + 20k
+    Adam steps at 1e-4; 100 episodes per policy) with 8 seeds instead of 4: a cell costs
+    about 200 s of one core (timed at 5k + 2k Adam steps and extrapolated), so 8 seeds per
+    environment fit in about half an hour on 2 cores and give the per-seed differences a
+    bootstrap interval.
+
+    Raises:
+      InputError: unknown scale.
+    """
+    if scale not in SCALES:
+        raise InputError(f"scale: must be one of {SCALES}, got {scale!r}")
+    if scale in ("standard", "paper"):
         return DynEExplorationConfig(
-            seeds=4,
+            seeds=8 if scale == "standard" else 4,
             data_steps=100_000,
             hidden=(400, 400),
             model_steps=50_000,
@@ -217,6 +245,16 @@ def claims(config: DynEExplorationConfig, metrics: dict[str, Metrics]) -> list[C
     out = []
     for env in config.envs:
         ms = [m for m in metrics.values() if m.get("env", "pointmass") == env]
+        decisive, why, intervals = decide(
+            [
+                part(
+                    f"dyne_minus_{config.min_ratio:g}x_raw_far_fraction",
+                    [m["dyne_far_fraction"] - config.min_ratio * m["raw_far_fraction"] for m in ms],
+                    0.0,
+                    True,
+                )
+            ]
+        )
         raw = float(np.mean([m["raw_far_fraction"] for m in ms])) if ms else 0.0
         dyne = float(np.mean([m["dyne_far_fraction"] for m in ms])) if ms else 0.0
         ratio = _ratio(dyne, raw)
@@ -247,7 +285,10 @@ def claims(config: DynEExplorationConfig, metrics: dict[str, Metrics]) -> list[C
                     f"(§5.5.1, {_FIGURES[env]})."
                 ),
                 reproduced=bool(ms) and ratio >= config.min_ratio,
-                evidence=evidence,
+                evidence={**evidence, **intervals},
+                decisive=decisive,
+                why=why,
+                thesis=_THESIS[env],
             )
         )
     return out
@@ -292,4 +333,5 @@ EXPERIMENT = Experiment(
     run_cell=run_cell,
     claims=claims,
     plots=plots,
+    scales=SCALES,
 )
