@@ -87,3 +87,31 @@ def test_tiny_cell(tmp_path):
     assert (tmp_path / "cells" / "_dyne_embeddings").is_dir()
     (claim,) = exp.claims(TINY, {cell.id: m})
     assert not claim.reproduced  # one k cannot show an interior optimum
+
+
+def test_standard_scale():
+    standard, paper = exp.make_config("standard"), exp.make_config("paper")
+    assert exp.EXPERIMENT.scales == ("quick", "standard", "paper")
+    assert standard.ks == paper.ks and standard.task == "ReacherPush"
+    assert standard.seeds >= 5 and standard.steps == 100_000
+    assert standard.embedding == paper.embedding and standard.td3 == paper.td3
+    with pytest.raises(InputError, match="^scale"):
+        exp.make_config("huge")
+
+
+def test_claim_is_decided_by_paired_per_seed_intervals():
+    cfg = replace(exp.make_config("standard"), seeds=5)
+    noise = np.array([0.0, 1.0, -1.0, 2.0, -2.0])
+    clear = {1: -60 + noise, 2: -40 + noise, 4: -20 + noise, 8: -50 + noise}
+    (c,) = exp.claims(cfg, _rows({k: list(v) for k, v in clear.items()}))
+    assert c.reproduced and c.decisive and c.why.startswith("k = 2")  # k = 2 is enough
+    assert c.evidence["k4_minus_k1:final_return_ci_low"] == 40.0
+    assert "Fig 5.9" in c.thesis
+    rising = {1: -60 + noise, 2: -40 + noise, 4: -20 + noise, 8: -5 + noise}
+    (c,) = exp.claims(cfg, _rows({k: list(v) for k, v in rising.items()}))
+    assert not c.reproduced and c.decisive and c.why.startswith("every interior k")
+    close = {1: -21 + 5 * noise, 2: -40 + noise, 4: -20 + noise, 8: -50 + noise}
+    (c,) = exp.claims(cfg, _rows({k: list(v) for k, v in close.items()}))
+    assert c.reproduced and not c.decisive and "straddles" in c.why
+    (c,) = exp.claims(replace(cfg, seeds=2), _rows({k: list(v[:2]) for k, v in clear.items()}))
+    assert c.reproduced and not c.decisive

@@ -142,3 +142,43 @@ def test_tiny_run_shares_the_embedding(tmp_path):
     assert [p.name for p in paths] == ["dyne_td3_curves.png"] and paths[0].is_file()
     got = exp.claims(TINY, metrics)
     assert len(got) == 2 and not any(c.reproduced for c in got)  # the TD3 cells are missing
+
+
+def test_standard_scale():
+    standard = exp.make_config("standard")
+    assert exp.EXPERIMENT.scales == ("quick", "standard", "paper")
+    assert standard.seeds >= 5 and standard.tasks == ("ReacherVertical", "ReacherPush")
+    assert standard.steps == 100_000 and standard.embedding == exp.PAPER_EMBEDDING
+    assert exp.td3_config(standard.td3) == exp.td3_config(exp.make_config("paper").td3)
+    assert len(exp.cells(standard)) == 2 * 2 * standard.seeds
+
+
+def test_claims_are_decided_by_paired_per_seed_intervals():
+    cfg = replace(TINY, seeds=5)
+    # DynE-TD3 ahead on every seed of both tasks, the harder task's gain the larger
+    got = {
+        c.id: c
+        for c in exp.claims(
+            cfg, _cells({"ReacherVertical": (-40, -50), "ReacherTurn": (-100, -200)}, 5)
+        )
+    }
+    faster, grows = got["dyne-td3-faster-reacher"], got["dyne-gain-grows-reacher"]
+    assert faster.reproduced and faster.decisive and "claimed side" in faster.why
+    assert faster.evidence["ReacherTurn:auc_dyne_td3_minus_td3_ci_low"] == 100.0
+    assert grows.reproduced and grows.decisive and "Fig 5.5" in grows.thesis
+    mean_td3 = -200 + 2.0  # seeds add 0..4
+    assert grows.evidence["ReacherTurn:relative_auc_gain_ci_low"] == pytest.approx(100 / -mean_td3)
+    # per-seed differences of both signs: open; a seed short of 5: never decisive
+    rows = _cells({"ReacherVertical": (-40, -50), "ReacherTurn": (-100, -200)}, 5)
+    for s, delta in enumerate((-30.0, 40.0, -25.0, 35.0, -10.0)):
+        rows[f"ReacherTurn-dyne-td3-seed{s}"]["auc"] = -200 + s + delta
+    got = {c.id: c for c in exp.claims(cfg, rows)}
+    assert not got["dyne-td3-faster-reacher"].decisive
+    assert "straddles" in got["dyne-td3-faster-reacher"].why
+    # TD3 ahead on ReacherTurn on every seed: decided against
+    rows = _cells({"ReacherVertical": (-40, -50), "ReacherTurn": (-210, -200)}, 5)
+    got = {c.id: c for c in exp.claims(cfg, rows)}
+    for c in got.values():
+        assert not c.reproduced and c.decisive and "wrong side" in c.why
+    del rows["ReacherTurn-td3-seed4"]
+    assert not any(c.decisive for c in exp.claims(cfg, rows))

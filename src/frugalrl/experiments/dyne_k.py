@@ -13,6 +13,12 @@ for k in {1, 2, 4, 8}. The claim ``intermediate-k-best``: the k with the highest
 evaluation return (mean over seeds) is neither the smallest nor the largest k of the
 grid, i.e. performance rises and then falls. The area under each learning curve (mean
 evaluation return over training: "learning speed") is reported beside it.
+
+Whether a run decides it (``decisive``, :mod:`frugalrl.runner.evidence`): an interior k
+beats an end k when the 95% bootstrap interval of their per-seed difference of final
+returns (paired by seed) lies above 0. The claim is decided for when some interior k
+beats both ends so, and decided against when every interior k is beaten so by one of
+the ends.
 """
 
 from __future__ import annotations
@@ -31,7 +37,15 @@ from frugalrl.experiments.dyne_td3 import (
     plot_curves,
     run_dyne_td3,
 )
+from frugalrl.runner.evidence import Part, compare, decide
 from frugalrl.runner.experiment import SCALES, Cell, Claim, Experiment, Metrics
+
+THESIS = (
+    "Fig 5.9, ReacherPush, mean reward after 1M steps (min-max bars over 4 seeds) for k in "
+    "{1, 2, 4, 8}: performance rises with k up to a point, then degrades (a figure; the "
+    "text names no best k)"
+)
+"""What the thesis shows for the claim."""
 
 
 @dataclass(frozen=True)
@@ -65,6 +79,16 @@ class DynEKConfig:
 def make_config(scale: str) -> DynEKConfig:
     """Quick: k in {1, 4, 8}, 1 seed, 1.2k steps; paper: k in {1, 2, 4, 8}, 4 seeds, 1M steps.
 
+    Standard: the thesis's grid k in {1, 2, 4, 8}, 5 seeds (paper: 4), 100k steps per cell
+    (paper: 1M), the TD3 code's defaults (400-300 networks, 10k random steps) and App.
+    5.B's embedding for every k, evaluations every 5k steps over 10 episodes. The budget
+    is what fits about 2.5 hours on 2 cores: timed on one core (CPU seconds, ReacherPush,
+    2k -> 6k steps) DynE-TD3 costs 5.0 ms per environment step at k = 1 and 2.5 ms at
+    k = 8 (4.6 ms at k = 4), an embedding about 200 s; so about 8,500 s of training and
+    4,000 s of embeddings (one per k and seed), 1.7 hours on 2 workers. Fig 5.9 reads
+    the return after 1M steps, ten times this budget, so the run shows the ordering of k
+    early in learning.
+
     Raises:
       InputError: unknown scale.
     """
@@ -75,6 +99,16 @@ def make_config(scale: str) -> DynEKConfig:
             seeds=4,
             ks=(1, 2, 4, 8),
             steps=1_000_000,
+            eval_every=5_000,
+            eval_episodes=10,
+            embedding=PAPER_EMBEDDING,
+            td3=TD3Settings(preset="paper"),
+        )
+    if scale == "standard":
+        return DynEKConfig(
+            seeds=5,
+            ks=(1, 2, 4, 8),
+            steps=100_000,
             eval_every=5_000,
             eval_episodes=10,
             embedding=PAPER_EMBEDDING,
@@ -111,6 +145,51 @@ def _per_k(metrics: dict[str, Metrics], k: int, name: str) -> list[float]:
     return [float(m[name]) for m in metrics.values() if int(m.get("k", -1)) == k]
 
 
+def _by_seed(metrics: dict[str, Metrics], k: int) -> dict[int, float]:
+    """``{seed: final return}`` of one k (the seed read from the cell id ``k{k}-seed{s}``)."""
+    return {
+        int(cid.rsplit("-seed", 1)[1]): float(m["final_return"])
+        for cid, m in metrics.items()
+        if int(m.get("k", -1)) == k and "-seed" in cid
+    }
+
+
+def decision(
+    metrics: dict[str, Metrics], ks: list[int], means: dict[int, float]
+) -> tuple[bool, str, dict[str, float]]:
+    """``(decisive, why, intervals)`` of "an interior k beats both ends" (paired by seed).
+
+    For it: some interior k beats both ends with both intervals above 0. Against: every
+    interior k is beaten by an end with an interval below 0.
+    """
+    if len(ks) < 3:
+        return False, "fewer than 3 values of k: no interior k to test", {}
+    finals = {k: _by_seed(metrics, k) for k in ks}
+
+    def parts(k: int) -> list[Part]:
+        out = []
+        for end in (ks[0], ks[-1]):
+            seeds = sorted(set(finals[k]) & set(finals[end]))
+            a, b = [finals[k][s] for s in seeds], [finals[end][s] for s in seeds]
+            out.append(compare(f"k{k}_minus_k{end}:final_return", a, b))
+        return out
+
+    interior = ks[1:-1]
+    verdicts = {k: (parts(k), decide(parts(k))) for k in interior}
+    intervals: dict[str, float] = {}
+    for _, (_, _, ci) in verdicts.values():
+        intervals.update(ci)
+    wins = [k for k, (ps, (d, _, _)) in verdicts.items() if d and all(p.holds for p in ps)]
+    if wins:
+        return True, f"k = {wins[0]} beats both ends: {verdicts[wins[0]][1][1]}", intervals
+    finite = [k for k in interior if np.isfinite(means[k])]
+    best = max(finite, key=means.__getitem__) if finite else interior[0]
+    why = verdicts[best][1][1]
+    if all(d and not all(p.holds for p in ps) for ps, (d, _, _) in verdicts.values()):
+        return True, f"every interior k loses to an end (best, k = {best}: {why})", intervals
+    return False, f"best interior k = {best}: {why}", intervals
+
+
 def claims(config: DynEKConfig, metrics: dict[str, Metrics]) -> list[Claim]:
     """App. 5.C / Fig 5.9: the best k (final return) lies strictly inside the grid."""
     ks = sorted(config.ks)
@@ -129,6 +208,7 @@ def claims(config: DynEKConfig, metrics: dict[str, Metrics]) -> list[Claim]:
         best = max(ks, key=lambda k: means[k])
         evidence["best_k"] = float(best)
         reproduced = ks[0] < best < ks[-1]
+    decisive, why, intervals = decision(metrics, ks, means)
     return [
         Claim(
             id="intermediate-k-best",
@@ -140,7 +220,10 @@ def claims(config: DynEKConfig, metrics: dict[str, Metrics]) -> list[Claim]:
                 "(App. 5.C, Fig 5.9)."
             ),
             reproduced=reproduced,
-            evidence=evidence,
+            evidence={**evidence, **intervals},
+            decisive=decisive,
+            why=why,
+            thesis=THESIS,
         )
     ]
 
@@ -182,4 +265,5 @@ EXPERIMENT = Experiment(
     run_cell=run_cell,
     claims=claims,
     plots=plots,
+    scales=SCALES,
 )

@@ -29,6 +29,14 @@ Two claims per family, each from the mean over seeds:
   in scale (Turn and Push weight distances by 10), so the gain is read relative to
   TD3's AUC; the absolute gains are reported beside it.
 
+Whether a run decides a claim (``decisive``) comes from per-seed values paired by seed
+(:mod:`frugalrl.runner.evidence`): ``faster`` from each task's ``AUC_DynE - AUC_TD3``;
+``grows`` from each seed's relative gain ``(AUC_DynE - AUC_TD3) / |mean AUC_TD3|`` (the
+denominator is the task's mean over seeds, so the mean of the per-seed gains is the gain
+the claim reads; its interval treats that mean as fixed), on each harder task against 0
+and against the source task's gain. A claim is decided when every such 95% bootstrap
+interval over >= 5 seeds lies on the claimed side, or one lies wholly on the other.
+
 The decoder's action-norm weight follows the authors' code rather than the literal
 λ = 1e-4 of :class:`~frugalrl.dyne.DecoderConfig`: their penalty is the norm summed over
 a batch of 128 plans while the reconstruction term is averaged over batch and
@@ -67,6 +75,7 @@ from gymnasium import spaces
 from frugalrl.agents.td3.config import TD3Config
 from frugalrl.core.errors import InputError
 from frugalrl.core.io import exclusive_lock
+from frugalrl.runner.evidence import Part, compare, decide, part
 from frugalrl.runner.experiment import SCALES, Cell, Claim, Experiment, Metrics
 
 ENV_IDS: dict[str, str] = {
@@ -200,6 +209,19 @@ class DynETD3ExpConfig:
 def make_config(scale: str) -> DynETD3ExpConfig:
     """Quick: ReacherVertical and ReacherTurn, 1 seed, 2k steps, 64-64 networks.
 
+    Standard: ReacherVertical (the source task) and ReacherPush (the family's hardest
+    task, Fig 5.9's), 5 seeds, 100k steps per cell with the TD3 code's defaults (400-300
+    networks, 10k random steps, batch 100) and App. 5.B's embedding, evaluations every 5k
+    steps over 10 episodes. It departs from paper in the budget (100k steps, not 1M), the
+    seeds (5, not 8) and the tasks (no ReacherTurn, no 7-DoF family): those are what fit
+    about 2.5 hours on 2 cores. Timed on one core (CPU seconds, ReacherVertical, 4k -> 10k
+    steps): DynE-TD3 4.6 ms and TD3 6.1 ms per environment step, an embedding about
+    200 s; so about 12,000 CPU-seconds, 1.7 hours on 2 workers. TD3 learns ReacherVertical
+    well inside the budget; on ReacherPush it did not learn in a 40k-step probe (64-64
+    networks), and Fig 5.5's budget is longer than 100k (its note: shifting the DynE-TD3
+    curves by 100K steps leaves the ordering unchanged on every task but ReacherVertical),
+    so the Push half of each claim may stay undecided.
+
     Paper: all six tasks, 8 seeds (Fig 5.5), 1M steps, the TD3 code's defaults
     (400-300 networks, 10k random steps), the embedding of App. 5.B (100K random steps,
     400-400 networks, Adam 1e-4).
@@ -214,6 +236,16 @@ def make_config(scale: str) -> DynETD3ExpConfig:
             seeds=8,
             tasks=(*FAMILIES["reacher"], *FAMILIES["7dof"]),
             steps=1_000_000,
+            eval_every=5_000,
+            eval_episodes=10,
+            embedding=PAPER_EMBEDDING,
+            td3=TD3Settings(preset="paper"),
+        )
+    if scale == "standard":
+        return DynETD3ExpConfig(
+            seeds=5,
+            tasks=("ReacherVertical", "ReacherPush"),
+            steps=100_000,
             eval_every=5_000,
             eval_episodes=10,
             embedding=PAPER_EMBEDDING,
@@ -451,6 +483,66 @@ def relative_gain(auc_dyne: float, auc_td3: float) -> float:
     return float((auc_dyne - auc_td3) / abs(auc_td3))
 
 
+def _per_seed(metrics: dict[str, Metrics], task: str, method: str) -> dict[int, float]:
+    """``{seed: AUC}`` of one method on one task (the seed read from the cell id)."""
+    out = {}
+    for cid, m in metrics.items():
+        if m.get("task") == task and m.get("method") == method and "-seed" in cid:
+            out[int(cid.rsplit("-seed", 1)[1])] = float(m["auc"])
+    return out
+
+
+def seed_gains(metrics: dict[str, Metrics], task: str) -> dict[int, float]:
+    """``{seed: (AUC_DynE - AUC_TD3) / |mean AUC_TD3|}`` over the seeds both methods ran.
+
+    The mean over seeds is :func:`relative_gain` of the mean AUCs; ``nan`` values when
+    TD3's mean AUC is 0 or missing.
+    """
+    dyne, td3 = _per_seed(metrics, task, "dyne-td3"), _per_seed(metrics, task, "td3")
+    scale = abs(float(np.mean(list(td3.values())))) if td3 else float("nan")
+    ok = np.isfinite(scale) and scale > 0
+    return {s: (dyne[s] - td3[s]) / scale if ok else float("nan") for s in dyne if s in td3}
+
+
+def _faster_parts(metrics: dict[str, Metrics], tasks: list[str]) -> list[Part]:
+    parts = []
+    for t in tasks:
+        dyne, td3 = _per_seed(metrics, t, "dyne-td3"), _per_seed(metrics, t, "td3")
+        seeds = sorted(set(dyne) & set(td3))
+        a, b = [dyne[s] for s in seeds], [td3[s] for s in seeds]
+        parts.append(compare(f"{t}:auc_dyne_td3_minus_td3", a, b))
+    return parts
+
+
+def _grows_parts(metrics: dict[str, Metrics], source: str, harder: list[str]) -> list[Part]:
+    src = seed_gains(metrics, source)
+    parts = []
+    for t in harder:
+        gain = seed_gains(metrics, t)
+        both = sorted(set(gain) & set(src))
+        parts.append(part(f"{t}:relative_auc_gain", list(gain.values()), 0.0, True))
+        parts.append(
+            part(
+                f"{t}_minus_{source}:relative_auc_gain",
+                [gain[s] - src[s] for s in both],
+                0.0,
+                True,
+            )
+        )
+    return parts
+
+
+THESIS_FASTER = (
+    "Fig 5.5, mean of 8 seeds with bootstrapped 95% intervals: on every task TD3 learns "
+    "faster with the DynE action space than with raw actions (curves only; no number in "
+    "the text)"
+)
+THESIS_GROWS = (
+    "§5.6.1, Fig 5.5: 'the gains from DynE increase as the tasks become harder' (curves "
+    "only; no number in the text)"
+)
+
+
 def claims(config: DynETD3ExpConfig, metrics: dict[str, Metrics]) -> list[Claim]:
     """Fig 5.5, per family: DynE-TD3 learns faster on every task; the gain grows with difficulty."""
     out = []
@@ -477,6 +569,7 @@ def claims(config: DynETD3ExpConfig, metrics: dict[str, Metrics]) -> list[Claim]
                 }
             )
         names = ", ".join(tasks)
+        f_decisive, f_why, f_ci = decide(_faster_parts(metrics, tasks))
         out.append(
             Claim(
                 id=f"dyne-td3-faster-{family}",
@@ -488,7 +581,10 @@ def claims(config: DynETD3ExpConfig, metrics: dict[str, Metrics]) -> list[Claim]
                     "(§5.6.1, Fig 5.5)."
                 ),
                 reproduced=complete and faster,
-                evidence=dict(evidence),
+                evidence={**evidence, **f_ci},
+                decisive=f_decisive,
+                why=f_why,
+                thesis=THESIS_FASTER,
             )
         )
         harder = [t for t in tasks if t != order[0]]
@@ -496,6 +592,7 @@ def claims(config: DynETD3ExpConfig, metrics: dict[str, Metrics]) -> list[Claim]
             src = gains[order[0]]
             # a smaller loss is no gain: the harder tasks' gains must also be positive
             grows = all(bool(gains[t] > max(src, 0.0)) for t in harder)  # False on nan
+            g_decisive, g_why, g_ci = decide(_grows_parts(metrics, order[0], harder))
             out.append(
                 Claim(
                     id=f"dyne-gain-grows-{family}",
@@ -510,7 +607,11 @@ def claims(config: DynETD3ExpConfig, metrics: dict[str, Metrics]) -> list[Claim]
                         f"{t}:{name}": evidence[f"{t}:{name}"]
                         for t in tasks
                         for name in ("relative_auc_gain", "auc_gain")
-                    },
+                    }
+                    | g_ci,
+                    decisive=g_decisive,
+                    why=g_why,
+                    thesis=THESIS_GROWS,
                 )
             )
     return out
@@ -565,4 +666,5 @@ EXPERIMENT = Experiment(
     run_cell=run_cell,
     claims=claims,
     plots=plots,
+    scales=SCALES,
 )
