@@ -18,9 +18,11 @@ import gymnasium
 import jax
 import numpy as np
 
+from frugalrl.core.errors import InputError
 from frugalrl.experiments._gridworld_explore import GridMethods, env, make_method, position
 from frugalrl.explore import run_online
-from frugalrl.runner.experiment import Cell, Claim, Experiment, Metrics
+from frugalrl.runner.evidence import compare, decide
+from frugalrl.runner.experiment import SCALES, Cell, Claim, Experiment, Metrics
 
 METHODS = ("uniform", "bbe", "fast")
 
@@ -63,10 +65,25 @@ class ExplorationConfig:
 
 
 def make_config(scale: str) -> ExplorationConfig:
-    """Quick: 2 seeds x 12 episodes with 2x64 networks; paper: 5 seeds x 100, 2x512."""
+    """Quick: 2 seeds x 12 episodes with 2x64 networks; standard: 8 seeds x 100 episodes
+    with the thesis's 2x512; paper: 5 seeds x 100, 2x512.
+
+    Standard is the paper setting (Fig 3.3's 100 episodes of 100 steps, App. 3.E.2's
+    networks, 10 exploration updates per step) with 8 seeds instead of 5, for 95%
+    intervals of the per-seed coverage differences. Timed cell (2x512, one loaded core):
+    the fast-adapting method about 10 CPU-s per episode, BBE about 1.1, uniform well
+    under 0.1; 8 x (1000 + 110 + 10) s ~ 2.5 CPU-hours, about 1.3 h on 2 workers.
+
+    Raises:
+      InputError: ``scale`` is not one of quick, standard, paper.
+    """
+    if scale == "quick":
+        return ExplorationConfig(seeds=2, episodes=12, methods=GridMethods(hidden=(64, 64)))
+    if scale == "standard":
+        return ExplorationConfig(seeds=8, episodes=100, methods=GridMethods())
     if scale == "paper":
         return ExplorationConfig(seeds=5, episodes=100)
-    return ExplorationConfig(seeds=2, episodes=12, methods=GridMethods(hidden=(64, 64)))
+    raise InputError(f"scale: must be one of {SCALES}, got {scale!r}")
 
 
 def cells(config: ExplorationConfig) -> list[Cell]:
@@ -93,19 +110,39 @@ def run_cell(config: ExplorationConfig, cell: Cell, workdir: Path) -> Metrics:
     }
 
 
+def per_seed(metrics: dict[str, Metrics], method: str) -> dict[int, float]:
+    """``{seed: final distinct states}`` of one method (the seed read off the cell id)."""
+    return {
+        int(cid.rsplit("-seed", 1)[1]): float(m["final_distinct_states"])
+        for cid, m in metrics.items()
+        if m.get("method") == method
+    }
+
+
 def claims(config: ExplorationConfig, metrics: dict[str, Metrics]) -> list[Claim]:
-    """Fig 3.3's ordering of the final coverage."""
+    """Fig 3.3's ordering of the final coverage, decided by the 95% bootstrap intervals of
+    the per-seed differences fast - BBE and BBE - uniform."""
     cov = {}
     for m in METHODS:
         vals = [v["final_distinct_states"] for v in metrics.values() if v.get("method") == m]
         cov[m] = float(np.mean(vals)) if vals else float("nan")
+    by = {m: per_seed(metrics, m) for m in METHODS}
+    seeds = sorted(set(by["uniform"]) & set(by["bbe"]) & set(by["fast"]))
+    u, b, f = (np.asarray([by[m][s] for s in seeds], np.float64) for m in METHODS)
+    decisive, why, intervals = decide(
+        [compare("fast_minus_bbe_states", f, b), compare("bbe_minus_uniform_states", b, u)]
+    )
     return [
         Claim(
             "coverage-ordering",
             f"Fig 3.3: after {config.episodes} episodes, coverage orders "
             "fast-adapting > BBE > uniform.",
             bool(cov["fast"] > cov["bbe"] > cov["uniform"]),
-            {f"distinct_states_{m}": v for m, v in cov.items()},
+            {**{f"distinct_states_{m}": v for m, v in cov.items()}, **intervals},
+            decisive=decisive,
+            why=why,
+            thesis="Fig 3.3 (curves, no numbers in the text): BBE covers the 40x40 grid much "
+            "faster than uniform actions, BBE with fast adaptation faster still",
         )
     ]
 
@@ -145,4 +182,5 @@ EXPERIMENT = Experiment(
     run_cell=run_cell,
     claims=claims,
     plots=plots,
+    scales=SCALES,
 )

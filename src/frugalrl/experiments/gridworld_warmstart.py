@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from frugalrl.core.errors import InputError
 from frugalrl.envs.gridworld import skilled_action
 from frugalrl.experiments._gridworld_explore import (
     GridMethods,
@@ -30,7 +31,8 @@ from frugalrl.experiments._gridworld_explore import (
     save_panel,
 )
 from frugalrl.explore import run_online
-from frugalrl.runner.experiment import Cell, Claim, Experiment, Metrics
+from frugalrl.runner.evidence import compare, decide, part
+from frugalrl.runner.experiment import SCALES, Cell, Claim, Experiment, Metrics
 
 METHODS = ("ddqn", "bbe", "deep")
 
@@ -55,18 +57,36 @@ class WarmstartConfig:
 
 def make_config(scale: str) -> WarmstartConfig:
     """Quick: 2 seeds, 20 episodes, 2x64 networks, 4 task DDQN updates per env step (for
-    every method); paper: 5 seeds, 100 episodes, 2x512, 1 task update per step.
+    every method); standard: 8 seeds, 100 episodes, the thesis's 2x512 networks and one
+    task update per step; paper: 5 seeds, 100 episodes, 2x512, 1 task update per step.
 
     With one task update per step the task Q (target copied every 50 updates) has not
     carried the goal's value back to the start after 24 episodes, for DDQN and DEEP alike
     (both reach the goal from about episode 30 on); 4 updates per step bring that within
     the quick budget.
+
+    Standard is the paper's App. 3.A setting (Fig 3.7 shows episode 100, by which DDQN
+    and DEEP reach the goal from about episode 30 on) with 8 seeds instead of 5, so that
+    the 95% intervals of the per-seed differences can separate the methods. Timed cell
+    (2x512, pinned to one loaded core): DEEP about 10 CPU-s per episode (10 exploration
+    updates per step dominate), DDQN and BBE about 1.1; 8 x (1000 + 2 x 110) s ~ 2.7
+    CPU-hours, about 1.4 h on 2 workers.
+
+    Raises:
+      InputError: ``scale`` is not one of quick, standard, paper.
     """
+    if scale == "quick":
+        return WarmstartConfig(
+            seeds=2,
+            episodes=20,
+            eval_every=2,
+            methods=GridMethods(hidden=(64, 64), task_updates=4),
+        )
+    if scale == "standard":
+        return WarmstartConfig(seeds=8, episodes=100, eval_every=2, methods=GridMethods())
     if scale == "paper":
         return WarmstartConfig(seeds=5, episodes=100)
-    return WarmstartConfig(
-        seeds=2, episodes=20, eval_every=2, methods=GridMethods(hidden=(64, 64), task_updates=4)
-    )
+    raise InputError(f"scale: must be one of {SCALES}, got {scale!r}")
 
 
 def cells(config: WarmstartConfig) -> list[Cell]:
@@ -112,31 +132,75 @@ def _mean(metrics: dict[str, Metrics], method: str, key: str) -> float:
     return float(np.mean(vals)) if vals else float("nan")
 
 
+def per_seed(metrics: dict[str, Metrics], method: str, key: str) -> dict[int, float]:
+    """``{seed: metrics[key]}`` of one method's cells (the seed read off the cell id)."""
+    return {
+        int(cid.rsplit("-seed", 1)[1]): float(m[key])
+        for cid, m in metrics.items()
+        if m.get("method") == method
+    }
+
+
+def paired(metrics: dict[str, Metrics], key: str, *methods: str) -> list[np.ndarray]:
+    """Per-seed ``key`` of each method on the seeds they all have, in seed order."""
+    by = [per_seed(metrics, m, key) for m in methods]
+    seeds = sorted(set.intersection(*(set(b) for b in by))) if by else []
+    return [np.asarray([b[s] for s in seeds], np.float64) for b in by]
+
+
 def claims(config: WarmstartConfig, metrics: dict[str, Metrics]) -> list[Claim]:
-    """The three claims of Fig 3.2, from the mean over seeds."""
+    """The three claims of Fig 3.2, from the mean over seeds; each is decided by the 95%
+    bootstrap interval of its per-seed (paired) differences."""
     auc = {m: _mean(metrics, m, "eval_auc") for m in METHODS}
     states = {m: _mean(metrics, m, "final_distinct_states") for m in METHODS}
     ev = {f"eval_auc_{m}": v for m, v in auc.items()}
     sv = {f"distinct_states_{m}": v for m, v in states.items()}
+    ddqn, bbe, deep = paired(metrics, "eval_auc", "ddqn", "bbe", "deep")
+    fast = decide(
+        [part("deep_auc_minus_ratio_ddqn_auc", deep - config.auc_ratio * ddqn, 0.0, True)]
+    )
+    lags = decide(
+        [compare("ddqn_minus_bbe_auc", ddqn, bbe), compare("deep_minus_bbe_auc", deep, bbe)]
+    )
+    sddqn, sbbe, sdeep = paired(metrics, "final_distinct_states", "ddqn", "bbe", "deep")
+    more = decide(
+        [
+            compare("deep_minus_ddqn_states", sdeep, sddqn),
+            compare("deep_minus_bbe_states", sdeep, sbbe),
+        ]
+    )
     return [
         Claim(
             "deep-as-fast-as-ddqn",
             f"Fig 3.2a: DEEP's task return rises as fast as DDQN's (area >= "
             f"{config.auc_ratio:.0%} of DDQN's).",
             bool(auc["deep"] >= config.auc_ratio * auc["ddqn"]),
-            ev,
+            {**ev, **fast[2]},
+            decisive=fast[0],
+            why=fast[1],
+            thesis="Fig 3.2a (curves, no numbers in the text): DEEP learns the task policy "
+            "just as rapidly as DDQN alone",
         ),
         Claim(
             "bbe-lags",
             "Fig 3.2a: BBE's task return lags DDQN's and DEEP's.",
             bool(auc["bbe"] < auc["ddqn"] and auc["bbe"] < auc["deep"]),
-            ev,
+            {**ev, **lags[2]},
+            decisive=lags[0],
+            why=lags[1],
+            thesis="Fig 3.2a (curves only): BBE's bias keeps its policy exploring; DDQN "
+            "rapidly converges to the optimal policy",
         ),
         Claim(
             "deep-visits-more",
             "Fig 3.2b: DEEP visits more distinct states than DDQN and BBE.",
             bool(states["deep"] > states["ddqn"] and states["deep"] > states["bbe"]),
-            sv,
+            {**sv, **more[2]},
+            decisive=more[0],
+            why=more[1],
+            thesis="Fig 3.2b / Fig 3.7 (no numbers): DEEP explores far more than BBE; after "
+            "100 episodes DDQN and BBE have visited a small fraction of the 1600 states, "
+            "DEEP most of them",
         ),
     ]
 
@@ -177,4 +241,5 @@ EXPERIMENT = Experiment(
     run_cell=run_cell,
     claims=claims,
     plots=plots,
+    scales=SCALES,
 )
