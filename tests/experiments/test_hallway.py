@@ -126,3 +126,69 @@ def test_task_settings_reject_bad_values():
         hw.TaskSettings(length=0.5)
     with pytest.raises(InputError, match="^task:"):
         hw.task_config(TINY, "nope")
+
+
+def test_standard_config():
+    std = hw.make_config("standard")
+    assert hw.EXPERIMENT.scales == ("quick", "standard", "paper")
+    far, small = (
+        hw.task_config(std, "far-goal-with-distractor"),
+        hw.task_config(std, "small-near-goal"),
+    )
+    assert far.seeds >= 5 and small.seeds >= 5
+    assert (far.length, far.episode_steps, far.frame_skip, far.episodes) == (2.0, 200, 2, 100)
+    assert far.sac.warmup_steps == 5 * far.episode_steps  # the thesis's 5 warm-up episodes
+    assert (small.length, small.episodes, small.sac.warmup_steps) == (2.4, 30, 200)
+    assert small.sac.actor_hidden == far.sac.actor_hidden == (256, 256)  # only warm-up differs
+    assert std.deep == hw.DEEP_PRESETS["fast"] and std.sac.updates_per_step == 1
+    assert std.buffer_size >= far.episodes * far.episode_steps  # the replay never wraps
+    assert len(hw.cells(std)) == 2 * (far.seeds + small.seeds)
+    assert hw.task_config(hw.make_config("quick"), "small-near-goal").sac.warmup_steps == 200
+    with pytest.raises(InputError, match="^scale:"):
+        hw.make_config("huge")
+    with pytest.raises(InputError, match="^warmup_steps:"):
+        hw.TaskSettings(warmup_steps=0)
+
+
+def _seeded(task, method, values):
+    """Cells ``TASK-METHOD-seedS`` with hand-made final / first-hit numbers."""
+    out = {}
+    for s, (final_max, first) in enumerate(values):
+        out[f"{task}-{method}-seed{s}"] = {
+            "task": task,
+            "method": method,
+            "final_max_reward": final_max,
+            "final_reaches_goal": float(final_max >= 0.5),
+            "final_at_distractor": float(0.05 <= final_max < 0.5),
+            "first_goal_episode": float(first),
+            "max_x_reached": 0.0,
+        }
+    return out
+
+
+def test_standard_claims_decisive_both_ways():
+    cfg = hw.make_config("standard")
+    far, small = "far-goal-with-distractor", "small-near-goal"
+    n_far, n_small = cfg.seeds, cfg.small_goal.seeds
+    never = cfg.small_goal.episodes + 1
+    good = {
+        **_seeded(far, "sac", [(0.1, 101)] * n_far),
+        **_seeded(far, "deep", [(1.0, 20)] * (n_far - 1) + [(0.1, 101)]),
+        **_seeded(small, "sac", [(1.0, 1 + s % 3) for s in range(n_small)]),
+        **_seeded(small, "deep", [(1.0, 6 + s % 5) for s in range(n_small)]),
+    }
+    a, b = hw.claims(cfg, good)
+    assert a.reproduced and a.decisive and a.thesis
+    assert b.reproduced and b.decisive and b.thesis
+    assert a.evidence["interval_seeds"] == n_far and b.evidence["interval_seeds"] == n_small
+    # DEEP at the distractor in every seed, and never finding the small goal: decided against
+    bad = dict(good)
+    bad.update(_seeded(far, "deep", [(0.1, 101)] * n_far))
+    bad.update(_seeded(small, "deep", [(0.0, never)] * n_small))
+    a, b = hw.claims(cfg, bad)
+    assert not a.reproduced and a.decisive and not b.reproduced and b.decisive
+    # DEEP at the goal in only 7 of 12 seeds: reproduced, but the interval straddles 0.5
+    close = dict(good)
+    close.update(_seeded(far, "deep", [(1.0, 20)] * 7 + [(0.1, 101)] * (n_far - 7)))
+    a, _ = hw.claims(cfg, close)
+    assert a.reproduced and not a.decisive and "deep_at_goal" in a.why

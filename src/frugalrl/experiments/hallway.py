@@ -40,8 +40,17 @@ from gymnasium.wrappers import RescaleObservation, TimeLimit
 from frugalrl.agents import SACConfig, get_agent
 from frugalrl.core.errors import InputError
 from frugalrl.envs.hallway import TASKS, HallwayEnv, task_goals
-from frugalrl.explore import DEEPConfig, KernelCounter, deep, evaluate, plain, run_online
-from frugalrl.runner.experiment import Cell, Claim, Experiment, Metrics
+from frugalrl.explore import (
+    DEEP_PRESETS,
+    DEEPConfig,
+    KernelCounter,
+    deep,
+    evaluate,
+    plain,
+    run_online,
+)
+from frugalrl.runner.evidence import compare, decide, part
+from frugalrl.runner.experiment import SCALES, Cell, Claim, Experiment, Metrics
 
 METHODS = ("sac", "deep")
 
@@ -60,9 +69,11 @@ class TaskSettings:
     """Training episodes."""
     seeds: int | None = None
     """Seeds per method (``frugalrl run --seeds`` sets the shared value only)."""
+    warmup_steps: int | None = None
+    """Uniform-random warm-up steps of the task SAC (both methods act uniformly for them)."""
 
     def __post_init__(self) -> None:
-        for name in ("episode_steps", "frame_skip", "episodes", "seeds"):
+        for name in ("episode_steps", "frame_skip", "episodes", "seeds", "warmup_steps"):
             v = getattr(self, name)
             if v is not None and (not isinstance(v, int) or isinstance(v, bool) or v < 1):
                 raise InputError(f"{name}: must be None or a positive integer, got {v!r}")
@@ -71,7 +82,7 @@ class TaskSettings:
 
     def changes(self) -> dict[str, Any]:
         """The settings this replaces: ``{field: value}`` for every field that is not ``None``."""
-        names = ("length", "episode_steps", "frame_skip", "episodes", "seeds")
+        names = ("length", "episode_steps", "frame_skip", "episodes", "seeds", "warmup_steps")
         return {n: getattr(self, n) for n in names if getattr(self, n) is not None}
 
 
@@ -124,7 +135,12 @@ def task_config(config: HallwayConfig, task: str) -> HallwayConfig:
     if task not in TASKS:
         raise InputError(f"task: unknown hallway task {task!r}; choose from {list(TASKS)}")
     if task == "small-near-goal":
-        return replace(config, **config.small_goal.changes())
+        changes = config.small_goal.changes()
+        warmup = changes.pop("warmup_steps", None)
+        out = replace(config, **changes)
+        if warmup is not None:
+            out = replace(out, sac=replace(out.sac, warmup_steps=warmup))
+        return out
     return config
 
 
@@ -142,9 +158,62 @@ def make_config(scale: str) -> HallwayConfig:
     is 0.12 from the start and which method hits it first is luck. At 2.4 the goal (0.24
     away) is about 0.7 of a tanh-Gaussian random walk's spread over an episode and the
     hallway 0.3 of the farthest an episode can travel (thesis: about 1.0 and 0.2).
+
+    Standard (the thesis's task SAC and DEEP ``paper`` Q do not fit 2 CPU cores: 2x1024 /
+    batch 1024 and the 2x512 Q over 64 candidates cost ~0.25 s per env step here)
+    departs from the paper as follows. Far-goal-with-distractor: a 2-long hallway with
+    200-step episodes of frame skip 2 (distractor 0.4 from the start, 1.2 of a uniform
+    random walk's spread over an episode, goal 1.7 away, 5 spreads; the hallway is 0.25
+    of the farthest an episode can travel; thesis: 2.5 and 10 spreads, 0.2), 100 episodes
+    (20k steps; thesis 500k), 12 seeds (thesis 4; the 95% interval of a fraction over 12
+    seeds lies above one half from 10 of 12 on, over 10 seeds only from 9 of 10); the
+    thesis's SAC (the ``deep-paper`` preset: alpha0 0.1, tau 0.005, target every 2
+    updates, 1 update per step, 5 warm-up episodes) with 2x256 networks, batch 256 and
+    lr 3e-4; DEEP's ``fast`` preset (2x128 exploration Q, 16 / 32 candidates; the
+    ``deep-presets`` experiment checks it keeps the ``paper`` preset's coverage) and a
+    2^13-entry table (the thesis found small tables, with many evictions, practically
+    indistinguishable from unlimited ones, App. 3.B.1; a full 2^13 table costs 15 ms per
+    step here, a 2^15 table holding 16k entries about 70). Small-near-goal: quick's
+    2.4-long hallway with 200-step episodes, 30 episodes, 16 seeds, and a one-episode
+    (200-step) SAC warm-up: both methods act identically (uniformly) during the warm-up,
+    and a uniform walk there hits the goal within 5 episodes in 86% of 100 simulated
+    seeds, so a 5-episode warm-up would tie most seeds. Timed cells (one loaded core,
+    CPU-s per 200-step episode after the warm-up): SAC 1.8 (1.5 on the small-goal task),
+    SAC+DEEP 5.0 with a full table. Cost: 12 x (175 + 490) s + 16 x (47 + 120) s ~ 3.0
+    CPU-hours, about 1.5 h on 2 workers.
+
+    Raises:
+      InputError: ``scale`` is not one of quick, standard, paper.
     """
     if scale == "paper":
         return HallwayConfig()
+    if scale == "standard":
+        return HallwayConfig(
+            seeds=12,
+            episodes=100,
+            length=2.0,
+            episode_steps=200,
+            frame_skip=2,
+            eval_every=10,
+            sac=replace(
+                get_agent("sac").preset("deep-paper"),
+                actor_hidden=(256, 256),
+                critic_hidden=(256, 256),
+                batch_size=256,
+                warmup_steps=1000,
+                actor_lr=3e-4,
+                critic_lr=3e-4,
+                temperature_lr=3e-4,
+            ),
+            deep=DEEP_PRESETS["fast"],
+            counter_capacity=2**13,
+            buffer_size=100_000,
+            small_goal=TaskSettings(
+                length=2.4, episode_steps=200, episodes=30, seeds=16, warmup_steps=200
+            ),
+        )
+    if scale != "quick":
+        raise InputError(f"scale: must be one of {SCALES}, got {scale!r}")
     return HallwayConfig(
         seeds=2,
         episodes=12,
@@ -320,6 +389,29 @@ def _mean(runs: list[Metrics], key: str) -> float:
     return float(np.mean([r[key] for r in runs])) if runs else float("nan")
 
 
+def _seed(cell_id: str) -> int | None:
+    tail = cell_id.rsplit("-seed", 1)
+    return int(tail[1]) if len(tail) == 2 and tail[1].isdigit() else None
+
+
+def paired(metrics: dict[str, Metrics], task: str, key: str) -> tuple[np.ndarray, np.ndarray]:
+    """``(SAC, DEEP)`` per-seed values of ``key`` on ``task``, paired by seed (by the seed
+    in the cell id; by sorted cell id where the ids carry none), on the shared seeds."""
+    by: dict[str, dict[Any, float]] = {}
+    for method in METHODS:
+        items = sorted(
+            (cid, m) for cid, m in metrics.items() if m["task"] == task and m["method"] == method
+        )
+        seeds = [_seed(cid) for cid, _ in items]
+        keys: list[Any] = seeds if None not in seeds else list(range(len(items)))
+        by[method] = {k: float(m[key]) for k, (_, m) in zip(keys, items, strict=True)}
+    common = sorted(set(by["sac"]) & set(by["deep"]))
+    return (
+        np.asarray([by["sac"][k] for k in common], np.float64),
+        np.asarray([by["deep"][k] for k in common], np.float64),
+    )
+
+
 def _found(runs: list[Metrics], episodes: int) -> float:
     """Fraction of runs whose training hit the 1.0 goal at least once."""
     if not runs:
@@ -350,6 +442,15 @@ def claims(config: HallwayConfig, metrics: dict[str, Metrics]) -> list[Claim]:
             and ev["deep_frac_at_goal"] >= 0.5
             and ev["deep_frac_at_goal"] > ev["sac_frac_at_goal"]
         )
+        sac_dis, _ = paired(metrics, "far-goal-with-distractor", "final_at_distractor")
+        sac_goal, deep_goal = paired(metrics, "far-goal-with-distractor", "final_reaches_goal")
+        decisive, why, intervals = decide(
+            [
+                part("sac_at_distractor", sac_dis, 0.5, above=True),
+                part("deep_at_goal", deep_goal, 0.5, above=True),
+                compare("deep_minus_sac_at_goal", deep_goal, sac_goal),
+            ]
+        )
         out.append(
             Claim(
                 "distractor-sac-stuck-deep-reaches-goal",
@@ -357,7 +458,12 @@ def claims(config: HallwayConfig, metrics: dict[str, Metrics]) -> list[Claim]:
                 "SAC+DEEP reaches the far 1.0 goal (final evaluations: >= half of SAC's seeds "
                 "at the distractor, >= half of DEEP's at the goal, DEEP's fraction above SAC's).",
                 bool(ok),
-                ev,
+                {**ev, **intervals},
+                decisive=decisive,
+                why=why,
+                thesis="Fig 3.4a (curves, 4 seeds, no numbers in the text): SAC gets stuck at "
+                "the 0.1 distractor; SAC+DEEP finds it, moves on and quickly reaches the far "
+                "1.0 goal",
             )
         )
     if "small-near-goal" in config.tasks:
@@ -378,6 +484,13 @@ def claims(config: HallwayConfig, metrics: dict[str, Metrics]) -> list[Claim]:
             ev["sac_mean_first_hit_episode"] < ev["deep_mean_first_hit_episode"]
             and ev["deep_frac_found"] >= 0.5
         )
+        sac_first, deep_first = paired(metrics, "small-near-goal", "first_goal_episode")
+        decisive, why, intervals = decide(
+            [
+                compare("deep_minus_sac_first_hit", deep_first, sac_first),
+                part("deep_found", deep_first <= tc.episodes, 0.5, above=True),
+            ]
+        )
         out.append(
             Claim(
                 "small-goal-sac-first-deep-eventually",
@@ -385,7 +498,11 @@ def claims(config: HallwayConfig, metrics: dict[str, Metrics]) -> list[Claim]:
                 "(earlier mean first training episode with a goal hit) and SAC+DEEP finds it "
                 "eventually (in >= half of its seeds).",
                 bool(ok),
-                ev,
+                {**ev, **intervals},
+                decisive=decisive,
+                why=why,
+                thesis="Fig 3.4b (curves, no numbers in the text): SAC discovers the small "
+                "near goal faster than SAC+DEEP, though DEEP does eventually find it as well",
             )
         )
     return out
@@ -436,4 +553,5 @@ EXPERIMENT = Experiment(
     run_cell=run_cell,
     claims=claims,
     plots=plots,
+    scales=SCALES,
 )
