@@ -183,3 +183,42 @@ def test_tiny_cells_in_a_fresh_interpreter(tmp_path, fresh_interpreter):
         tmp_path / "_shared" / "dyne-pixel-data"
     ).is_dir()  # one data set, shared by both models
     assert [c[0] for c in m["claims"]] == ["dyne-pixels-ranking", "dyne-beats-deterministic"]
+
+
+def test_standard_scale():
+    standard = exp.make_config("standard")
+    assert exp.EXPERIMENT.scales == ("quick", "standard", "paper")
+    assert standard.seeds >= 5 and standard.frame_size == 64
+    assert standard.methods == exp.STANDARD_METHODS and "pixel-td3" not in standard.methods
+    assert exp.td3_config(standard.td3).actor_hidden == (400, 300)
+    assert len(exp.cells(standard)) == len(standard.tasks) * 5 * standard.seeds
+
+
+def test_decisive_from_paired_per_seed_differences():
+    five = replace(ALL, seeds=5)
+    base = {
+        "pixel-td3": -60.0,
+        "vae": -50.0,
+        "s-deterministic": -30.0,
+        "s-dyne": -20.0,
+        "sa-deterministic": -15.0,
+        "sa-dyne": -10.0,
+    }
+    noise = [0.0, 1.0, -1.0, 2.0, -2.0]
+    finals = {m: [v + n for n in noise] for m, v in base.items()}
+    ranking, ablation = exp.claims(five, _metrics(finals))
+    assert ranking.decisive and ablation.decisive and "claimed side" in ablation.why
+    assert ablation.evidence["ReacherVertical/s-dyne-minus-s-deterministic_ci_low"] == 10.0
+    assert "Fig 5.6" in ranking.thesis
+    # without pixel TD3 the ranking can be decided only against
+    no_pix = replace(five, methods=exp.STANDARD_METHODS)
+    without = _metrics({m: v for m, v in finals.items() if m != "pixel-td3"})
+    ranking, _ = exp.claims(no_pix, without)
+    assert ranking.reproduced and not ranking.decisive and "pixel-td3" in ranking.why
+    worse = dict(finals, vae=[-5.0 + n for n in noise])  # the VAE beats S-DynE on every seed
+    ranking, _ = exp.claims(no_pix, _metrics({m: v for m, v in worse.items() if m != "pixel-td3"}))
+    assert not ranking.reproduced and ranking.decisive and "wrong side" in ranking.why
+    # S-DynE ahead of its ablation on some seeds only: open
+    mixed = dict(finals, **{"s-deterministic": [-20.0 + 3 * n for n in noise]})
+    _, ablation = exp.claims(five, _metrics(mixed))
+    assert not ablation.decisive and "straddles" in ablation.why

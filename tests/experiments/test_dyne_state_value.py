@@ -227,3 +227,29 @@ def test_tiny_cell_in_a_fresh_interpreter(tmp_path, fresh_interpreter):
     for name in ("state", "dyne", "pixels", "pixel_dyne"):
         assert 0.0 <= m[f"knn_var_ratio_{name}"] < 2.0
         assert m["tsne_lengths"][f"tsne_{name}_x"] == 50
+
+
+def test_standard_scale_runs_the_pixel_claim():
+    standard = make_config("standard")
+    assert EXPERIMENT.scales == ("quick", "standard", "paper")
+    assert standard.seeds >= 5 and standard.pixel_dyne and standard.pixel_preset == "quick"
+    assert standard.random_episodes == 100 and standard.policy_episodes == 0  # 10K states
+    assert standard.dyne_hidden == (400, 400) and standard.td3_preset == "paper"
+    assert [c.id for c in cells(standard)] == [f"seed{s}" for s in range(standard.seeds)]
+
+
+def test_claims_are_decided_by_paired_per_seed_intervals():
+    cfg = replace(TINY, seeds=5, pixel_dyne=True)
+    jitter = [0.0, 0.01, -0.01, 0.02, -0.02]
+    clear = {f"seed{s}": _metrics(0.3 + j, 0.2 + j, 0.5, pixel_dyne=0.1 + j) for s, j in
+             enumerate(jitter)}  # fmt: skip
+    state_claim, pixel_claim = claims(cfg, clear)
+    assert pixel_claim.reproduced and pixel_claim.decisive and "claimed side" in pixel_claim.why
+    assert pixel_claim.evidence["state_minus_pixel_dyne_ratio_ci_low"] == pytest.approx(0.1)
+    assert not state_claim.reproduced and state_claim.decisive  # beaten by the state on each
+    assert "Fig 5.4" in pixel_claim.thesis
+    mixed = {f"seed{s}": _metrics(0.2 + 5 * j, 0.2, 0.5) for s, j in enumerate(jitter)}
+    (open_,) = claims(replace(cfg, pixel_dyne=False), mixed)
+    assert not open_.decisive and "state_minus_dyne_ratio" in open_.why
+    (short,) = claims(replace(cfg, pixel_dyne=False), {"a": _metrics(0.1, 0.2, 0.5)})
+    assert short.reproduced and not short.decisive

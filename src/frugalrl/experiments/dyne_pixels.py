@@ -41,6 +41,12 @@ S pair of ``dyne-beats-deterministic`` and not ``dyne-pixels-ranking``. Without 
 renderer no cell can run (``rendering_available = 0``) and both claims are NOT
 REPRODUCED.
 
+Whether a run decides a claim (``decisive``, :mod:`frugalrl.runner.evidence`) comes from
+each tested comparison's per-seed difference of final returns (paired by seed: both
+methods' representations are trained on the same data set), on every task: decided when
+every 95% bootstrap interval over >= 5 seeds lies above 0, or one lies below. A claim
+with an untested comparison can be decided against but never for.
+
 Departures: the pixel models have no batch normalisation (see
 :mod:`frugalrl.dyne.pixel_model`); DARLA is not run (the claims do not need it); the
 text does not give Fig 5.6's training length, the paper scale trains 1M steps per cell
@@ -69,6 +75,8 @@ from frugalrl.core.errors import InputError
 from frugalrl.core.io import arrays_computed_once
 from frugalrl.dyne.pixel_td3 import PixelEncoderConfig
 from frugalrl.experiments.dyne_td3 import TD3Settings, curve_metrics, td3_config
+from frugalrl.runner.evidence import compare as paired_difference
+from frugalrl.runner.evidence import decide
 from frugalrl.runner.experiment import SCALES, Cell, Claim, Experiment, Metrics
 from frugalrl.runner.rundir import shared_dir
 
@@ -174,11 +182,40 @@ class DynEPixelsConfig:
     """Data-set cache; ``None``: the run's shared folder (``rundir.shared_dir``)."""
 
 
+STANDARD_MODEL = PixelModelSettings(
+    state_embed_dim=16,
+    base_channels=8,
+    hidden=64,
+    learning_rate=1e-3,
+    batch_size=32,
+    steps=2_000,
+    decoder_steps=2_000,
+)
+"""The standard scale's pixel models: ``PIXEL_PRESETS["quick"]``'s sizes (about 80 ms per
+update on 64x64 frames on one CPU core; 50 updates of the authors' sizes did not finish
+in 4 CPU-minutes)."""
+
+STANDARD_METHODS = ("vae", "s-deterministic", "s-dyne", "sa-deterministic", "sa-dyne")
+"""Every method but ``pixel-td3``, whose twin conv critics cost about 0.9 s per update on
+one CPU core (32x32 frames), 100 times a flat TD3 update."""
+
+
 def make_config(scale: str) -> DynEPixelsConfig:
     """Quick: ReacherVertical, 1 seed, 16x16 frames, tiny models, S-DynE and
     S-Deterministic only, 1k steps. Paper: the 3 Reacher tasks, all 6 methods, 8 seeds,
     64x64 frames, 100K random steps, the authors' pixel models, the TD3 code's defaults,
     1M steps per cell.
+
+    Standard: ReacherVertical, 5 seeds, the thesis's 64x64 frames and TD3 defaults (400-300
+    networks, 10k random steps), 30k steps per cell evaluated every 2k over 10 episodes,
+    every method but pixel TD3 (:data:`STANDARD_METHODS`), pixel models of
+    :data:`STANDARD_MODEL` trained for 2k updates on 20K random steps. Departures from
+    paper, to fit about 2.5 hours on 2 cores: one task, 5 seeds, small pixel models, 30k
+    steps, and no pixel TD3 (so ``dyne-pixels-ranking``'s S-DynE > pixel TD3 is untested
+    and that claim can only be decided against). Timed on one core (CPU seconds): a
+    pixel-model update 80 ms, an S-DynE TD3 step 9.8 ms with rendering, encoding and an
+    evaluation every 1k steps (2k -> 4k steps), 2.2 ms per rendered frame of data; about
+    450 s per cell, 11,300 s in all, 1.6 hours on 2 workers.
 
     Raises:
       InputError: unknown scale.
@@ -196,6 +233,19 @@ def make_config(scale: str) -> DynEPixelsConfig:
             pixel_encoder=PixelEncoderConfig(),
             steps=1_000_000,
             eval_every=5_000,
+            eval_episodes=10,
+            td3=TD3Settings(preset="paper"),
+        )
+    if scale == "standard":
+        return DynEPixelsConfig(
+            seeds=5,
+            tasks=("ReacherVertical",),
+            methods=STANDARD_METHODS,
+            frame_size=64,
+            data_steps=20_000,
+            model=STANDARD_MODEL,
+            steps=30_000,
+            eval_every=2_000,
             eval_episodes=10,
             td3=TD3Settings(preset="paper"),
         )
@@ -468,6 +518,62 @@ def compare(
     return bool(tested and holds), tested, untested, evidence
 
 
+def _seed_finals(metrics: dict[str, Metrics], task: str, method: str) -> dict[int, float]:
+    """``{seed: final return}`` of one method on one task (seed read from the cell id)."""
+    return {
+        int(cid.rsplit("-seed", 1)[1]): float(m["final_return"])
+        for cid, m in metrics.items()
+        if m.get("task") == task and m.get("method") == method and "final_return" in m
+        and "-seed" in cid
+    }  # fmt: skip
+
+
+def decision(
+    config: DynEPixelsConfig,
+    metrics: dict[str, Metrics],
+    comparisons: tuple[tuple[str, str, str], ...],
+    tested: list[str],
+    untested: list[str],
+) -> tuple[bool, str, dict[str, float]]:
+    """``(decisive, why, intervals)`` of the tested comparisons, paired by seed, per task.
+
+    Untested comparisons are open: with any, the claim can be decided only against.
+    """
+    if not tested:
+        return False, "no comparison of this claim ran completely", {}
+    parts = []
+    for better, rule, worse in comparisons:
+        if f"{better} {rule} {worse}" not in tested:
+            continue
+        for task in config.tasks:
+            b, w = _seed_finals(metrics, task, better), _seed_finals(metrics, task, worse)
+            seeds = sorted(set(b) & set(w))
+            parts.append(
+                paired_difference(
+                    f"{task}/{better}-minus-{worse}", [b[s] for s in seeds], [w[s] for s in seeds]
+                )
+            )
+    decisive, why, intervals = decide(parts)
+    against = decisive and not all(p.holds for p in parts)
+    if untested and not against:
+        return False, f"not run: {'; '.join(untested)} (and: {why})", intervals
+    return decisive, why, intervals
+
+
+THESIS = {
+    "dyne-pixels-ranking": (
+        "Fig 5.6, 8 seeds per task: TD3 from pixels diverges on all three tasks, VAE and "
+        "DARLA learn gradually at best, S-DynE and S-Deterministic far better, SA-DynE "
+        "best, nearly TD3 from states (curves only; no number in the text)"
+    ),
+    "dyne-beats-deterministic": (
+        "Fig 5.6: S-DynE and SA-DynE outperform their deterministic ablations (curves only; "
+        "no number in the text)"
+    ),
+}
+"""What the thesis shows for each claim."""
+
+
 def _note(tested: list[str], untested: list[str]) -> str:
     if not untested:
         return ""
@@ -501,6 +607,7 @@ def claims(config: DynEPixelsConfig, metrics: dict[str, Metrics]) -> list[Claim]
     ):
         ok, tested, untested, ev = compare(config, metrics, comparisons)
         ev["rendering_available"] = render_ok
+        decisive, why, intervals = decision(config, metrics, comparisons, tested, untested)
         out.append(
             Claim(
                 id=claim_id,
@@ -509,7 +616,10 @@ def claims(config: DynEPixelsConfig, metrics: dict[str, Metrics]) -> list[Claim]
                     + _note(tested, untested)
                 ),
                 reproduced=ok,
-                evidence=ev,
+                evidence=ev | intervals,
+                decisive=decisive,
+                why=why,
+                thesis=THESIS[claim_id],
             )
         )
     return out
@@ -569,4 +679,5 @@ EXPERIMENT = Experiment(
     run_cell=run_cell,
     claims=claims,
     plots=plots,
+    scales=SCALES,
 )

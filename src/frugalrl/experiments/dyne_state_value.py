@@ -49,6 +49,10 @@ embedding's ratio is lower than both the low-d state's and the pixels'; and, whe
 embedding. Without rendering the pixel representations are skipped (``pixels_available
 = 0`` in the evidence) and the claims, which need them, are NOT REPRODUCED. Plot:
 ``dyne_state_value_tsne.png``, t-SNE of each representation coloured by value (Fig 5.4).
+Whether a run decides a claim (``decisive``, :mod:`frugalrl.runner.evidence`) comes from
+the per-seed differences ``ratio_state - ratio_X`` and ``ratio_pixels - ratio_X`` (paired
+within a cell): decided when both 95% bootstrap intervals over >= 5 seeds lie above 0,
+or one lies below.
 
 Departures: Fig 5.4 shows the DynE embedding of state images (Fig 5.4a), the low-d states
 and pixels; a DynE embedding of low-d states is not in it, so the quick claim
@@ -77,6 +81,7 @@ from scipy.stats import spearmanr
 
 import frugalrl.dyne.pixels  # noqa: F401  (chooses EGL before MuJoCo loads, so cells can render)
 from frugalrl.core.errors import InputError
+from frugalrl.runner.evidence import compare, decide
 from frugalrl.runner.experiment import SCALES, Cell, Claim, Experiment, Metrics
 
 ENV_ID = "frugalrl/ReacherVertical-v0"
@@ -152,6 +157,19 @@ def make_config(scale: str) -> DynEStateValueConfig:
     pixel DynE. Paper: 3 seeds, TD3 with the TD3 code's defaults for 200k steps, 10K
     random-policy states (the thesis), App. 5.B's DynE sizes, the pixel S-DynE model.
 
+    Standard: 5 seeds; the thesis's 10K random-policy states; TD3 with the TD3 code's
+    defaults for 100k steps (paper: 200k; at quick scale TD3's evaluation return was
+    already -18.2 after 4k steps and -16.7 after 20k); App. 5.B's low-d DynE; and the
+    pixel S-DynE model of Fig 5.4a, so that the thesis's own claim
+    (``pixel-dyne-smoothest-value``) is tested, sized for a CPU: the ``quick`` pixel
+    preset (z_s = 16, 8 base channels, 64-unit layers, batch 32, Adam 1e-3; the paper
+    preset's 50 updates did not finish in 4 CPU-minutes here) for 6k updates on 30K
+    random frames. t-SNE (the plot only) uses 2k of the states. Timed pieces (CPU
+    seconds on one core): TD3 6.1 ms per step, the low-d DynE 160 s, the pixel model
+    80 ms per update, rendering 2.2 ms per frame, and at 2k states 13.6 s of Monte-Carlo
+    values and 7 s of pixel nearest neighbours (x25 at 10K); about 1,650 s per seed, one
+    cell each, so 1.4 hours on 2 workers (3 rounds of cells).
+
     Raises:
       InputError: unknown scale.
     """
@@ -173,6 +191,25 @@ def make_config(scale: str) -> DynEStateValueConfig:
             pixel_preset="paper",
             pixel_data_steps=100_000,
             tsne_points=10_000,
+            tsne_iterations=1_000,
+        )
+    if scale == "standard":
+        return DynEStateValueConfig(
+            seeds=5,
+            td3_preset="paper",
+            td3_steps=100_000,
+            td3_warmup=10_000,
+            policy_episodes=0,
+            random_episodes=100,
+            dyne_data_steps=100_000,
+            dyne_hidden=(400, 400),
+            dyne_steps=50_000,
+            dyne_learning_rate=1e-4,
+            pixel_dyne=True,
+            pixel_preset="quick",
+            pixel_steps=6_000,
+            pixel_data_steps=30_000,
+            tsne_points=2_000,
             tsne_iterations=1_000,
         )
     return DynEStateValueConfig()
@@ -545,6 +582,25 @@ def _mean(metrics: dict[str, Metrics], name: str) -> float:
     return float(np.mean(got)) if got else float("nan")
 
 
+THESIS = (
+    "Fig 5.4, t-SNE of 10K random-policy ReacherVertical states coloured by a near-optimal "
+    "TD3 policy's value: the DynE embedding of pixels keeps states of similar value together; "
+    "low-d states have many regions of mixed value, pixels a very complex relation (a "
+    "picture, no number)"
+)
+"""What the thesis shows (for the pixel embedding; it shows no DynE embedding of low-d states)."""
+
+
+def _decision(metrics: dict[str, Metrics], rep: str) -> tuple[bool, str, dict[str, float]]:
+    """Paired per-cell differences of the ratios, rivals minus ``rep``, against 0."""
+    names = [f"knn_var_ratio_{n}" for n in ("state", "pixels", rep)]
+    rows = [m for m in metrics.values() if all(n in m for n in names)]
+    ratio = {n: [float(m[f"knn_var_ratio_{n}"]) for m in rows] for n in ("state", "pixels", rep)}
+    return decide(
+        [compare(f"{r}_minus_{rep}_ratio", ratio[r], ratio[rep]) for r in ("state", "pixels")]
+    )
+
+
 def _smoothest_claim(
     config: DynEStateValueConfig, metrics: dict[str, Metrics], rep: str, claim_id: str, what: str
 ) -> Claim:
@@ -588,6 +644,7 @@ def _smoothest_claim(
         "knn_var_ratio_dyne_with_target": _mean(metrics, "knn_var_ratio_dyne_with_target"),
         "dyne_tip_to_target_r2": _mean(metrics, "dyne_tip_to_target_r2"),
     } if rep == "dyne" else {})  # fmt: skip
+    decisive, why, intervals = _decision(metrics, rep)
     return Claim(
         id=claim_id,
         statement=(
@@ -597,7 +654,10 @@ def _smoothest_claim(
             "values, is lower for it than for both (§5.5.2, Fig 5.4)."
         ),
         reproduced=bool(reproduced),
-        evidence=evidence,
+        evidence=evidence | intervals,
+        decisive=decisive,
+        why=why,
+        thesis=THESIS,
     )
 
 
@@ -672,4 +732,5 @@ EXPERIMENT = Experiment(
     run_cell=run_cell,
     claims=claims,
     plots=plots,
+    scales=SCALES,
 )
