@@ -86,3 +86,37 @@ def test_tiny_end_to_end(tmp_path):
     cell = exp.cells(cfg)[0]
     again = exp.run_cell(cfg, cell, tmp_path / cell.id)
     assert again["eval_return"] == metrics[cell.id]["eval_return"]
+
+
+def test_standard_scale_is_paper():
+    assert exp.EXPERIMENT.scales == ("quick", "standard", "paper")
+    standard = exp.make_config("standard")
+    assert standard == exp.make_config("paper") and standard.seeds >= 5
+    assert not standard.stop_at_threshold
+
+
+def test_claims_are_decided_by_the_per_seed_interval():
+    cfg = exp.make_config("standard")
+    metrics = {}
+    for s, (sac, td3, ddqn) in enumerate(
+        [
+            (-150, -240, 500),
+            (-160, -400, 500),
+            (-140, -180, 500),
+            (-155, -200, 500),
+            (-170, -300, 500),
+        ]
+    ):
+        metrics[f"sac-pendulum-seed{s}"] = _metrics(float(sac))
+        metrics[f"td3-pendulum-seed{s}"] = _metrics(float(td3))
+        metrics[f"ddqn-cartpole-seed{s}"] = _metrics(float(ddqn))
+    claims = {c.id: c for c in exp.claims(cfg, metrics)}
+    assert claims["sac-pendulum"].reproduced and claims["sac-pendulum"].decisive
+    assert claims["sac-pendulum"].evidence["sac_best_eval_return_ci_low"] > -250.0
+    assert (
+        claims["ddqn-cartpole"].decisive and "not a thesis claim" in claims["ddqn-cartpole"].thesis
+    )
+    td3 = claims["td3-pendulum"]  # mean -264 < -250, but the interval straddles it
+    assert not td3.reproduced and not td3.decisive and "straddles" in td3.why
+    del metrics["sac-pendulum-seed4"]
+    assert not {c.id: c for c in exp.claims(cfg, metrics)}["sac-pendulum"].decisive

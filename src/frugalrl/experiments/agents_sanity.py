@@ -16,6 +16,12 @@ reported as not reproduced, never tuned away.
 
 Departures from the presets, all on Pendulum (a 200-step task): TD3 warms up for 1000
 random steps instead of the 25k of its MuJoCo default (25k would exceed the budget).
+
+Standard scale is paper: 5 seeds, the published budgets run to the end. Timed on one core
+(CPU seconds, 2k -> 6k or 8k steps): SAC 6.5 ms, TD3 4.8 ms and DDQN 1.7 ms per step, so
+about 1,800 s for the 15 cells, 15 minutes on 2 workers. A claim is decided
+(``decisive``, :mod:`frugalrl.runner.evidence`) when the 95% bootstrap interval of the
+per-seed best evaluation returns lies wholly on one side of its threshold.
 """
 
 from __future__ import annotations
@@ -28,10 +34,23 @@ from typing import Any
 import numpy as np
 
 from frugalrl.core.errors import InputError
+from frugalrl.runner.evidence import decide, part
 from frugalrl.runner.experiment import SCALES, Cell, Claim, Experiment, Metrics
 
 TASKS: dict[str, str] = {"sac": "Pendulum-v1", "td3": "Pendulum-v1", "ddqn": "CartPole-v1"}
 """Agent -> the environment it is checked on."""
+
+PUBLISHED: dict[str, str] = {
+    "Pendulum-v1": (
+        "not a thesis claim: published baselines (SB3 RL Zoo) reach about -150 to -200 on "
+        "Pendulum-v1 within 20k steps with SAC and TD3"
+    ),
+    "CartPole-v1": (
+        "not a thesis claim: published DQN variants reach CartPole-v1's 500-step maximum "
+        "within 50k-100k steps"
+    ),
+}
+"""What the claim is checked against (the thesis states no such number)."""
 
 
 @dataclass(frozen=True)
@@ -66,15 +85,16 @@ class AgentsSanityConfig:
 
 
 def make_config(scale: str) -> AgentsSanityConfig:
-    """Quick: 1 seed, 10k/10k/25k steps, stopping at the threshold; paper: 5 seeds,
-    20k/20k/50k steps; thresholds -250 / 475.
+    """Quick: 1 seed, 10k/10k/25k steps, stopping at the threshold; standard and paper: 5
+    seeds, 20k/20k/50k steps (the published budgets; about 15 minutes on 2 cores);
+    thresholds -250 / 475.
 
     Raises:
       InputError: unknown scale.
     """
     if scale not in SCALES:
         raise InputError(f"scale: must be one of {SCALES}, got {scale!r}")
-    if scale == "paper":
+    if scale in ("standard", "paper"):
         return AgentsSanityConfig(
             seeds=5,
             sac_steps=20_000,
@@ -182,6 +202,10 @@ def claims(config: AgentsSanityConfig, metrics: dict[str, Metrics]) -> list[Clai
             "budget_steps": float(steps),
             "seeds_finished": float(len(done)),
         }
+        decisive, why, intervals = decide(
+            [part(f"{agent}_best_eval_return", best, threshold, True)]
+        )
+        evidence.update(intervals)
         if done:
             evidence.update(
                 best_eval_return_mean=float(np.mean(best)),
@@ -200,6 +224,9 @@ def claims(config: AgentsSanityConfig, metrics: dict[str, Metrics]) -> list[Clai
                 ),
                 reproduced=len(done) == config.seeds and float(np.mean(best)) >= threshold,
                 evidence=evidence,
+                decisive=decisive,
+                why=why,
+                thesis=PUBLISHED[env],
             )
         )
     return out
@@ -238,4 +265,5 @@ EXPERIMENT = Experiment(
     run_cell=run_cell,
     claims=claims,
     plots=plots,
+    scales=SCALES,
 )
