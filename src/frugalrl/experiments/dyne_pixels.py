@@ -196,8 +196,9 @@ update on 64x64 frames on one CPU core; 50 updates of the authors' sizes did not
 in 4 CPU-minutes)."""
 
 STANDARD_METHODS = ("vae", "s-deterministic", "s-dyne", "sa-deterministic", "sa-dyne")
-"""Every method but ``pixel-td3``, whose twin conv critics cost about 0.9 s per update on
-one CPU core (32x32 frames), 100 times a flat TD3 update."""
+"""Every method but ``pixel-td3``, whose update (a conv encoder in the actor and in each
+twin critic) takes about 0.9 s on one CPU core (32x32 frames, batch 100), over a hundred
+times a flat TD3 step."""
 
 
 def make_config(scale: str) -> DynEPixelsConfig:
