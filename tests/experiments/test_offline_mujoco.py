@@ -6,9 +6,11 @@ import numpy as np
 import pytest
 
 from frugalrl.agents.sac.config import SACConfig
+from frugalrl.core.errors import InputError
 from frugalrl.experiments import offline_mujoco as exp
+from frugalrl.offline import SWEEPS
 from frugalrl.offline.behaviour import GenerateConfig
-from frugalrl.runner.experiment import Cell
+from frugalrl.runner.experiment import SCALES, Cell
 
 
 def test_scales_follow_tables_7_1_to_7_3():
@@ -29,6 +31,31 @@ def test_scales_follow_tables_7_1_to_7_3():
     assert not exp.diagnoses(paper, "Hopper-v5", "medium")
     assert exp.diagnoses(quick, "Hopper-v5", "medium")
     assert not exp.diagnoses(quick, "Hopper-v5", "random")
+
+
+def test_standard_scale_compares_methods_over_five_seeds():
+    std = exp.make_config("standard")
+    assert exp.EXPERIMENT.scales == SCALES and std.scale == "standard"
+    assert std.seeds >= 5 and std.envs == ("HalfCheetah-v5", "Hopper-v5", "Walker2d-v5")
+    assert std.kinds == ("random", "medium") and not std.mixtures
+    assert {"onestep-revkl", "iterative-revkl"} <= set(std.algos)
+    assert set(std.sweeps["revkl"]) <= set(SWEEPS["revkl"][1]) and len(std.sweeps["revkl"]) >= 3
+    assert std.generation.sac_steps == 100_000 and std.generation.dataset_steps == 100_000
+    assert std.preset == "paper" and std.hidden == (256, 256) and std.batch_size == 256
+    assert (std.bc_steps, std.q_steps, std.pi_steps) == (10_000, 20_000, 5_000)
+    assert exp.diagnoses(std, "HalfCheetah-v5", "medium")
+    assert not exp.diagnoses(std, "Hopper-v5", "medium")
+    assert std.mc_rollouts == 3 and exp.heldout_q_steps(std) == 30_000
+    cfg = exp._offline_config(std, "iterative-revkl", "alpha", 1.0)
+    assert cfg.revkl_q == "single" and cfg.lr == 1e-4 and cfg.policy.hidden == (256, 256)
+    quick = exp._offline_config(exp.make_config("quick"), "onestep-revkl", "alpha", 1.0)
+    assert quick.revkl_q == "shared"
+    grid = exp.cells(std)
+    assert len(grid) == 3 * 2 * 5 and len({c.id for c in grid}) == len(grid)
+    # the tasks come innermost, so the first cells generate the three tasks' data side by side
+    assert [c.params["env"] for c in grid[:3]] == list(std.envs)
+    with pytest.raises(InputError, match="scale"):
+        exp.make_config("huge")
 
 
 def _metrics(one, it, one_spread=(0.0, 0.0), it_spread=(0.0, 0.0)):
@@ -60,12 +87,55 @@ def test_claims_read_the_tuned_scores():
     assert flipped["iterative-beats-onestep-random"].reproduced
     assert not flipped["onestep-robust-to-alpha"].reproduced  # equal spreads are not "less"
     assert not any(c.reproduced for c in exp.claims(cfg, {}))
+    assert not any(c.decisive for c in exp.claims(cfg, _metrics(50.0, 40.0)))  # 2 seeds
 
 
-def _diag_metrics(train, heldout, onestep, mse_first, mse_last, kls=(0.1, 1.0)):
-    """Two medium seeds of hand-set diagnostics at alpha 0.1 and 1 (a list per alpha)."""
+def _five_seeds(one, it, spread_one=1.0, spread_it=20.0, task="Hopper-v5"):
+    """Five seeds of medium and random scores: per-seed lists at alpha 1, and alpha 0.1
+    lower by the given spread."""
     rows = {}
-    for s in range(2):
+    for kind in ("medium", "random"):
+        for s in range(5):
+            rows[f"{task}-{kind}-seed{s}"] = {
+                "onestep-revkl@0.1:score": one[s] - spread_one,
+                "onestep-revkl@1:score": one[s],
+                "iterative-revkl@0.1:score": it[s] - spread_it,
+                "iterative-revkl@1:score": it[s],
+            }
+    return rows
+
+
+def test_claims_are_decisive_when_the_seed_interval_clears_zero():
+    cfg = replace(
+        exp.make_config("standard"),
+        envs=("Hopper-v5",),
+        algos=("onestep-revkl", "iterative-revkl"),
+        sweeps={"revkl": (0.1, 1.0)},
+    )
+    got = {
+        c.id: c for c in exp.claims(cfg, _five_seeds([50, 52, 49, 51, 50], [40, 43, 38, 41, 40]))
+    }
+    medium = got["onestep-geq-iterative-medium"]
+    assert medium.reproduced and medium.decisive and "claimed side" in medium.why
+    assert medium.evidence["Hopper-v5:onestep_minus_iterative_ci_low"] > 0
+    assert medium.evidence["interval_seeds"] == 5 and "55.2 vs 51.2" in medium.thesis
+    random = got["iterative-beats-onestep-random"]  # iterative is 10 below: decided against
+    assert not random.reproduced and random.decisive and "wrong side" in random.why
+    robust = got["onestep-robust-to-alpha"]  # spreads 1 vs 20 on every seed
+    assert robust.reproduced and robust.decisive
+    assert robust.evidence["Hopper-v5:iterative_minus_onestep_spread_ci_low"] == pytest.approx(19)
+    noisy = _five_seeds([50, 40, 52, 38, 51], [45, 47, 44, 46, 45], spread_one=5.0, spread_it=5.0)
+    got = {c.id: c for c in exp.claims(cfg, noisy)}
+    assert got["onestep-geq-iterative-medium"].reproduced  # 46.2 vs 45.4 on the means ...
+    assert not got["onestep-geq-iterative-medium"].decisive  # ... but the interval has 0 in it
+    assert "straddle" in got["onestep-geq-iterative-medium"].why
+    assert not got["onestep-robust-to-alpha"].decisive  # equal spreads: exactly 0, not above
+
+
+def _diag_metrics(train, heldout, onestep, mse_first, mse_last, kls=(0.1, 1.0), seeds=2):
+    """Medium seeds of hand-set diagnostics at alpha 0.1 and 1 (a list per alpha)."""
+    rows = {}
+    for s in range(seeds):
         m = {}
         for j, v in enumerate(("0.1", "1")):
             it, one = f"iterative-revkl@{v}", f"onestep-revkl@{v}"
@@ -105,6 +175,23 @@ def test_diagnostic_claims_read_the_seed_means():
             kl = m[f"iterative-revkl@{v}:kl_curve"]
             m[f"iterative-revkl@{v}:heldout_mse_curve"] = [10.0 - x for x in kl]
     assert not {c.id: c for c in exp.claims(cfg, anti)}["kl-mse-correlated"].reproduced
+    # five seeds with the same per-seed differences: every interval is a point
+    five = _diag_metrics((5.0, 1.0), (2.0, 3.0), (0.0, 0.0), (1.0, 2.0), (3.0, 4.0), seeds=5)
+    five = {c.id: c for c in exp.claims(cfg, five)}
+    assert not five["training-q-overestimates-more"].reproduced  # +3 at 0.1, -2 at 1: no majority
+    assert five["training-q-overestimates-more"].decisive
+    assert "no majority is possible" in five["training-q-overestimates-more"].why
+    assert five["iterative-overestimates-more-than-onestep"].decisive
+    assert five["mse-increases-over-training"].reproduced
+    assert five["mse-increases-over-training"].decisive
+    corr = five["kl-mse-correlated"]  # Spearman 0.8 within every seed
+    assert (
+        corr.reproduced
+        and corr.decisive
+        and corr.evidence["spearman_per_seed_ci_low"] == pytest.approx(0.8)
+    )
+    assert not any(c.decisive for c in exp.claims(cfg, _diag_metrics(
+        (5.0, 4.0), (2.0, 3.0), (6.0, 5.0), (3.0, 4.0), (1.0, 2.0))))  # fmt: skip
 
 
 @pytest.mark.slow

@@ -33,7 +33,14 @@ Per cell ``(env, dataset kind, seed)``:
 Algorithms are tuned as in Tables 7.1/7.2: per dataset, the hyperparameter with the
 best mean score over seeds. Quick scale runs Hopper with a weak SAC "expert" (a few
 thousand steps), small networks and the three algorithms the claims need, on a
-three-value subset of the alpha set; paper scale runs the thesis's grid.
+three-value subset of the alpha set; standard scale runs the three tasks' random and
+medium data with a 100k-step SAC expert and 5 seeds (see :func:`make_config`); paper
+scale runs the thesis's grid.
+
+Every claim compares per-seed values (seeds share beta_hat and Q^beta within a cell, so
+the values of two algorithms are paired by seed) and is decided
+(:func:`frugalrl.runner.evidence.decide`) when the 95% bootstrap interval of each
+paired difference it needs lies wholly on one side of 0.
 """
 
 from __future__ import annotations
@@ -48,9 +55,11 @@ import jax.numpy as jnp
 import numpy as np
 
 from frugalrl.agents.sac.config import SACConfig
+from frugalrl.core.errors import InputError
 from frugalrl.offline.bc import policy_sample
 from frugalrl.offline.behaviour import MIX_PROPORTIONS, PRESETS, GenerateConfig
-from frugalrl.runner.experiment import Cell, Claim, Experiment, Metrics
+from frugalrl.runner.evidence import MIN_SEEDS, Part, compare, decide, part
+from frugalrl.runner.experiment import SCALES, Cell, Claim, Experiment, Metrics
 
 PAPER_ALGOS = (
     "bc",
@@ -70,6 +79,13 @@ QUICK_GENERATION = GenerateConfig(
     sac_config=SACConfig(actor_hidden=(64, 64), critic_hidden=(64, 64), buffer_size=8_000),
 )
 """About a minute of SAC on a CPU: a weak expert, so 'medium' is a third of a weak return."""
+
+STANDARD_GENERATION = GenerateConfig(
+    sac_steps=100_000, dataset_steps=100_000, eval_every=5_000, eval_episodes=5
+)
+"""SAC's ``default`` preset (2x256, lr 3e-4, batch 256) for 100k steps per task (D4RL: 1M)
+and 100k transitions per kind (D4RL: 1M): about 15 CPU-minutes per task (SAC timed at 7.6 ms
+per environment step on one core)."""
 
 
 @dataclass(frozen=True)
@@ -151,10 +167,77 @@ class OfflineMujocoConfig:
     """Algorithms whose final policies get an independently trained Q^pi (Fig 7.5)."""
     heldout_curve_algos: tuple[str, ...] = ("iterative-revkl",)
     """Algorithms whose checkpointed policies get one too (Fig 7.3: iterative)."""
+    revkl_q: str = "shared"
+    """Reverse KL's ``E_pi Q`` term (:attr:`frugalrl.offline.drivers.OfflineConfig.revkl_q`):
+    ``"shared"`` (Q over the KL's 10 samples) or ``"single"`` (one sample, the authors'
+    code; the thesis text does not say)."""
+    scale: str = "quick"
+    """The :func:`make_config` scale these settings are (named in the claims' notes)."""
 
 
 def make_config(scale: str) -> OfflineMujocoConfig:
-    """Quick: Hopper random/medium, small nets and budgets; paper: App. 7.C and Table 7.3."""
+    """Quick: Hopper random/medium, small nets and budgets; paper: App. 7.C and Table 7.3.
+
+    ``standard`` (about 2.3 hours on 2 cores, estimated from timed pieces: docs/offline.md)
+    is the smallest grid on which Tables 7.1/7.2's and §7.6's comparisons can be decided:
+
+    - HalfCheetah, Hopper and Walker2d, ``random`` and ``medium`` (6 of Tables 7.1/7.2's 9
+      MuJoCo cells): every claim reads random or medium data only; the 15 medium-replay
+      cells would add about 45 minutes (1.5 CPU-hours), past the budget. No mixtures
+      (Fig 7.6 makes no claim here).
+    - 5 seeds (the thesis: 3), the fewest that :mod:`frugalrl.runner.evidence` lets decide.
+    - Data: SAC's default preset for 100k steps per task and 100k transitions per kind
+      (:data:`STANDARD_GENERATION`; D4RL: 1M and 1M), generated once per task and shared by
+      every cell through the cache; scores are against that SAC's measured expert return.
+    - BC, one-step and iterative reverse KL (the claims' algorithms) over alpha in
+      {0.1, 1, 10}, a two-decade subset of Table 7.3's set (Fig 7.2's axis).
+    - 2x256 networks and batch 256 (the thesis: 2x1024, 512; 2x1024 costs about 16 times
+      as much per step on a CPU). Adam 1e-4 as the thesis. beta_hat 10k steps, Q^beta 20k,
+      5k policy steps for every driver (iterative: 10k more Q steps), i.e. App. 7.C's
+      500k/2M/100k divided by 50, 100 and 20: the policy steps are the dominant cost
+      (timed at 5.5 ms one-step, 10 ms iterative, per step on one core; about 6 minutes
+      per cell with its evaluations).
+    - ``revkl_q="single"`` (the authors' code: Q of one policy sample; the thesis text
+      gives no number) halves the policy step's cost against the default's 10 samples.
+    - 20 evaluation episodes per policy (the thesis: 100), learning curves every 1000 steps.
+    - Fig 7.3/7.5 on halfcheetah-medium, as the thesis: 100 state-actions x 3 rollouts
+      (the thesis: 1000 x 3) of at most 500 steps (gamma^500 = 0.007 of the tail is left
+      out; the same Q_MC is subtracted from both Q's a claim compares), one checkpoint at
+      3000 policy steps and the final policy (the thesis: every 5000 of 100k), and an
+      independent Q^pi trained for the iterative training Q's whole budget (30k FQE steps;
+      the thesis: 1M) on 100k held-out beta_hat transitions: about 7 more minutes per
+      seed, most of it those FQE fits.
+    """
+    if scale == "quick":
+        return OfflineMujocoConfig()
+    if scale == "standard":
+        return OfflineMujocoConfig(
+            seeds=5,
+            envs=("HalfCheetah-v5", "Hopper-v5", "Walker2d-v5"),
+            kinds=("random", "medium"),
+            algos=("bc", "onestep-revkl", "iterative-revkl"),
+            sweeps={
+                "revkl": (0.1, 1.0, 10.0),
+                "easybcq": (2, 10, 50),
+                "expweight": (0.3, 3.0, 30.0),
+            },
+            generation=STANDARD_GENERATION,
+            preset="paper",
+            hidden=(256, 256),
+            batch_size=256,
+            bc_steps=10_000,
+            q_steps=20_000,
+            pi_steps=5_000,
+            multi_q_steps=10_000,
+            eval_episodes=20,
+            curve_every=1_000,
+            diag_envs=("HalfCheetah-v5",),
+            diag_every=2_500,
+            mc_pairs=100,
+            mc_horizon=500,
+            revkl_q="single",
+            scale="standard",
+        )
     if scale == "paper":
         from frugalrl.offline import SWEEPS
 
@@ -180,8 +263,9 @@ def make_config(scale: str) -> OfflineMujocoConfig:
             mc_pairs=1_000,
             heldout_q_steps=1_000_000,
             heldout_algos=("iterative-revkl", "onestep-revkl"),
+            scale="paper",
         )
-    return OfflineMujocoConfig()
+    raise InputError(f"scale: must be one of {SCALES}, got {scale!r}")
 
 
 def _mixture_kind(p: float) -> str:
@@ -193,12 +277,14 @@ def _all_kinds(config: OfflineMujocoConfig) -> list[str]:
 
 
 def cells(config: OfflineMujocoConfig) -> list[Cell]:
-    """One cell per (env, dataset kind, seed)."""
+    """One cell per (env, dataset kind, seed), the tasks innermost: the first cell of each
+    task generates its data (SAC) while the other workers take the next task's, instead of
+    waiting on the first task's lock."""
     return [
         Cell(id=f"{env}-{kind}-seed{s}", params={"env": env, "kind": kind}, seed=s)
-        for env in config.envs
         for kind in _all_kinds(config)
         for s in range(config.seeds)
+        for env in config.envs
     ]
 
 
@@ -238,6 +324,7 @@ def _offline_config(config: OfflineMujocoConfig, algo: str, name: str | None, va
         "pi_steps": config.pi_steps,
         "multi_q_steps": config.multi_q_steps,
         "log_every": max(1, min(1000, config.pi_steps, config.curve_every, config.diag_every)),
+        "revkl_q": config.revkl_q,
     }
     if name is not None:
         overrides[name] = int(value) if name == "M" else float(value)
@@ -489,6 +576,73 @@ def _spread(entry: dict[str, Any]) -> float:
     return float(max(means) - min(means))
 
 
+def _seed_of(cell_id: str) -> int:
+    return int(cell_id.rsplit("-seed", 1)[1])
+
+
+def _by_seed(metrics: dict[str, Metrics], env: str, kind: str, name: str) -> dict[int, float]:
+    """``{seed: value}`` of a scalar metric over the cells of ``(env, kind)``."""
+    return {
+        _seed_of(cid): float(m[name])
+        for cid, m in metrics.items()
+        if cid.startswith(f"{env}-{kind}-seed") and name in m
+    }
+
+
+def _paired_part(name: str, a: dict[int, float], b: dict[int, float]) -> Part | None:
+    """The part "mean of ``a - b`` above 0" over the seeds both have (``None``: none)."""
+    seeds = sorted(set(a) & set(b))
+    if not seeds:
+        return None
+    return compare(name, [a[s] for s in seeds], [b[s] for s in seeds])
+
+
+def _spread_by_seed(
+    metrics: dict[str, Metrics], env: str, kind: str, algo: str, entry: dict[str, Any]
+) -> dict[int, float]:
+    """Per seed: the score at the best minus at the worst alpha (by seed mean): its mean
+    over seeds is :func:`_spread`."""
+    by_value = entry["by_value"]
+    worst = min(by_value, key=lambda v: by_value[v][0])
+    hi = _by_seed(metrics, env, kind, f"{run_key(algo, entry['best'])}:score")
+    lo = _by_seed(metrics, env, kind, f"{run_key(algo, worst)}:score")
+    return {s: hi[s] - lo[s] for s in sorted(set(hi) & set(lo))}
+
+
+Decision = tuple[bool, str, dict[str, float]]
+
+
+def _decide_all(parts: list[Part], unit: str) -> Decision:
+    """:func:`~frugalrl.runner.evidence.decide` of "every part holds"."""
+    if not parts:
+        return False, f"no {unit} tested", {}
+    return decide(parts)
+
+
+def _decide_most(parts: list[Part], unit: str) -> Decision:
+    """Decisiveness of "more than half of the parts hold" (each part's mean on the claimed
+    side of its threshold): decided for when more than half of the 95% intervals lie wholly
+    on the claimed side, against when at least half lie wholly on the wrong side (then no
+    draw of the others can make a majority)."""
+    if not parts:
+        return False, f"no {unit} tested", {}
+    decisive, why, evidence = decide(parts)
+    seeds = int(evidence["interval_seeds"])
+    if seeds < MIN_SEEDS:
+        return decisive, why, evidence
+    n = len(parts)
+    won = sum(p.decided and p.holds for p in parts)
+    lost = sum(p.decided and not p.holds for p in parts)
+    if won > n / 2:
+        why = f"the 95% intervals of {won} of {n} {unit} lie wholly on the claimed side"
+        return True, f"{why} ({seeds} seeds)", evidence
+    if lost >= n / 2:
+        why = f"the 95% intervals of {lost} of {n} {unit} lie wholly on the wrong side"
+        return True, f"{why} ({seeds} seeds): no majority is possible", evidence
+    why = f"{won} of {n} {unit} decided for, {lost} against, {n - won - lost} straddle"
+    return False, f"{why} the threshold over {seeds} seeds", evidence
+
+
 def _diag_datasets(config: OfflineMujocoConfig) -> list[tuple[str, str]]:
     return [(e, k) for e in config.envs for k in _all_kinds(config) if diagnoses(config, e, k)]
 
@@ -555,8 +709,8 @@ def _diag_claims(config: OfflineMujocoConfig, metrics: dict[str, Metrics]) -> li
 
     note = (
         ""
-        if config.preset == "paper"
-        else f" (quick scale: {config.mc_pairs} state-actions x {config.mc_rollouts} "
+        if config.scale == "paper"
+        else f" ({config.scale} scale: {config.mc_pairs} state-actions x {config.mc_rollouts} "
         f"rollouts, independent Q^pi trained {heldout_q_steps(config)} FQE steps, "
         f"Q^beta {config.q_steps})"
     )
@@ -591,7 +745,58 @@ def _diag_claims(config: OfflineMujocoConfig, metrics: dict[str, Metrics]) -> li
         t, w = ev["pairs_tested"], ev["pairs_supporting"]
         return t > 0 and w > t / 2
 
+    def per_alpha(first: tuple[str, str], second: tuple[str, str], label: str) -> Decision:
+        """Per diagnostic dataset and alpha, ``first - second`` paired by seed."""
+        parts = []
+        for env, kind in _diag_datasets(config):
+            for value in config.sweeps["revkl"]:
+                a = _by_seed(metrics, env, kind, f"{run_key(first[0], value)}:{first[1]}")
+                b = _by_seed(metrics, env, kind, f"{run_key(second[0], value)}:{second[1]}")
+                got = _paired_part(f"{env}:{kind}:alpha={value:g}:{label}", a, b)
+                if got is not None:
+                    parts.append(got)
+        return _decide_most(parts, "alphas")
+
+    d_indep = per_alpha((it, "train_overest"), (it, "heldout_overest"),
+                        "training_minus_independent")  # fmt: skip
+    d_vs_one = per_alpha((it, "train_overest"), (one, "train_overest"),
+                         "iterative_minus_onestep")  # fmt: skip
+    rise_parts = []
+    for env, kind in _diag_datasets(config):
+        for value in config.sweeps["revkl"]:
+            name = f"{run_key(it, value)}:heldout_mse_curve"
+            by_seed = {
+                _seed_of(cid): m[name]
+                for cid, m in metrics.items()
+                if cid.startswith(f"{env}-{kind}-seed") and len(m.get(name, ())) >= 2
+            }
+            got = _paired_part(
+                f"{env}:{kind}:alpha={value:g}:final_minus_first_mse",
+                {k: float(c[-1]) for k, c in by_seed.items()},
+                {k: float(c[0]) for k, c in by_seed.items()},
+            )
+            if got is not None:
+                rise_parts.append(got)
+    d_rising = _decide_most(rise_parts, "alphas")
+
     rho = corr.get("spearman", float("nan"))
+    reproduced_corr = len(points) >= 3 and rho > 0
+    rhos = []
+    for seed in sorted({_seed_of(cid) for cid in metrics}):
+        mine = kl_mse_points(config, {c: m for c, m in metrics.items() if _seed_of(c) == seed})
+        if len(mine) >= 3 and len({p[0] for p in mine}) > 1 and len({p[1] for p in mine}) > 1:
+            rhos.append(float(spearmanr([p[0] for p in mine], [p[1] for p in mine]).statistic))
+    if rhos:
+        p_rho = part("spearman_per_seed", rhos, 0.0, above=True)
+        d_corr: Decision = decide([p_rho])
+        if d_corr[0] and p_rho.holds != reproduced_corr:
+            why = "the per-seed rank correlations and the pooled one disagree in sign"
+            d_corr = (False, why, d_corr[2])
+        elif d_corr[0]:
+            d_corr = (True, f"{d_corr[1]} (per-seed Spearman of KL and MSE)", d_corr[2])
+    else:
+        d_corr = (False, "no seed has 3 diagnosed policies with distinct KL and MSE", {})
+    fig75 = "Fig 7.5, halfcheetah-medium, 1000 state-actions x 3 rollouts"
     return [
         Claim(
             id="training-q-overestimates-more",
@@ -603,7 +808,11 @@ def _diag_claims(config: OfflineMujocoConfig, metrics: dict[str, Metrics]) -> li
                 f"same overestimation bias' (§7.6.3, Fig 7.5){note}."
             ),
             reproduced=most(indep),
-            evidence=indep,
+            evidence={**indep, **d_indep[2]},
+            decisive=d_indep[0],
+            why=d_indep[1],
+            thesis=f"{fig75}: the training Q's errors lean to over-estimation, the "
+            "independent Q^pi's do not (histograms; no numbers in the text)",
         ),
         Claim(
             id="iterative-overestimates-more-than-onestep",
@@ -616,7 +825,11 @@ def _diag_claims(config: OfflineMujocoConfig, metrics: dict[str, Metrics]) -> li
                 f"{note}."
             ),
             reproduced=most(vs_one),
-            evidence=vs_one,
+            evidence={**vs_one, **d_vs_one[2]},
+            decisive=d_vs_one[0],
+            why=d_vs_one[1],
+            thesis="§7.6.3: over-estimation is 'particular to multi-step and iterative "
+            "algorithms', one-step's Q^beta error 'has small magnitude' (no numbers)",
         ),
         Claim(
             id="kl-mse-correlated",
@@ -626,8 +839,12 @@ def _diag_claims(config: OfflineMujocoConfig, metrics: dict[str, Metrics]) -> li
                 "trained from scratch on held-out data are positively rank-correlated: "
                 f"'The results show a correlation between KL and MSE' (§7.6.2, Fig 7.3){note}."
             ),
-            reproduced=len(points) >= 3 and rho > 0,
-            evidence=corr,
+            reproduced=reproduced_corr,
+            evidence={**corr, **d_corr[2]},
+            decisive=d_corr[0],
+            why=d_corr[1],
+            thesis="Fig 7.3 left, halfcheetah-medium: 90 iterative policies (alphas, 3 seeds, "
+            "checkpoints), KL and MSE correlated (no coefficient given)",
         ),
         Claim(
             id="mse-increases-over-training",
@@ -638,7 +855,11 @@ def _diag_claims(config: OfflineMujocoConfig, metrics: dict[str, Metrics]) -> li
                 f"increases over training' (§7.6.2, Fig 7.3){note}."
             ),
             reproduced=most(rising),
-            evidence=rising,
+            evidence={**rising, **d_rising[2]},
+            decisive=d_rising[0],
+            why=d_rising[1],
+            thesis="Fig 7.3 centre, halfcheetah-medium, 100k policy steps, 3 seeds: the MSE "
+            "'generally increases over training', least at large alpha (no numbers)",
         ),
     ]
 
@@ -663,7 +884,48 @@ def claims(config: OfflineMujocoConfig, metrics: dict[str, Metrics]) -> list[Cla
         t, s = ev["datasets_tested"], ev["datasets_supporting"]
         return t > 0 and (s == t if all_needed else s > t / 2)
 
-    scale_note = "" if config.preset == "paper" else " (quick scale: a weak SAC expert)"
+    one, it = "onestep-revkl", "iterative-revkl"
+
+    def tuned(env: str, kind: str, entry: dict[str, Any], algo: str) -> dict[int, float]:
+        """Per-seed scores of ``algo`` at its tuned (best seed-mean) alpha."""
+        return _by_seed(metrics, env, kind, f"{run_key(algo, entry[algo]['best'])}:score")
+
+    p_medium, p_random, p_robust = [], [], []
+    for (env, kind), entry in rows.items():
+        if one not in entry or it not in entry:
+            continue
+        if kind == "medium":
+            p_medium.append(
+                _paired_part(
+                    f"{env}:onestep_minus_iterative",
+                    tuned(env, kind, entry, one),
+                    tuned(env, kind, entry, it),
+                )
+            )
+            p_robust.append(
+                _paired_part(
+                    f"{env}:iterative_minus_onestep_spread",
+                    _spread_by_seed(metrics, env, kind, it, entry[it]),
+                    _spread_by_seed(metrics, env, kind, one, entry[one]),
+                )
+            )
+        elif kind == "random":
+            p_random.append(
+                _paired_part(
+                    f"{env}:iterative_minus_onestep",
+                    tuned(env, kind, entry, it),
+                    tuned(env, kind, entry, one),
+                )
+            )
+    d_medium = _decide_all([p for p in p_medium if p is not None], "tasks")
+    d_random = _decide_most([p for p in p_random if p is not None], "tasks")
+    d_robust = _decide_most([p for p in p_robust if p is not None], "tasks")
+
+    scale_note = {"paper": "", "quick": " (quick scale: a weak SAC expert)"}.get(
+        config.scale,
+        f" ({config.scale} scale: a {config.generation.sac_steps}-step SAC expert, "
+        f"{config.pi_steps} policy steps)",
+    )
     return [
         Claim(
             id="onestep-geq-iterative-medium",
@@ -673,7 +935,11 @@ def claims(config: OfflineMujocoConfig, metrics: dict[str, Metrics]) -> list[Cla
                 f"(Table 7.2){scale_note}."
             ),
             reproduced=majority(medium, all_needed=True),
-            evidence=medium,
+            evidence={**medium, **d_medium[2]},
+            decisive=d_medium[0],
+            why=d_medium[1],
+            thesis="Table 7.2, medium, one-step vs iterative rev. KL: halfcheetah 55.2 vs "
+            "51.2, walker2d 85.9 vs 74.8, hopper 83.7 vs 54.7",
         ),
         Claim(
             id="iterative-beats-onestep-random",
@@ -682,7 +948,11 @@ def claims(config: OfflineMujocoConfig, metrics: dict[str, Metrics]) -> list[Cla
                 f"tasks tested (Tables 7.1/7.2, §7.5){scale_note}."
             ),
             reproduced=majority(random, all_needed=False),
-            evidence=random,
+            evidence={**random, **d_random[2]},
+            decisive=d_random[0],
+            why=d_random[1],
+            thesis="Table 7.2, random, iterative vs one-step rev. KL: halfcheetah 21.2 vs "
+            "8.8, hopper 9.7 vs 7.9, walker2d 5.4 vs 6.2",
         ),
         Claim(
             id="onestep-robust-to-alpha",
@@ -692,7 +962,11 @@ def claims(config: OfflineMujocoConfig, metrics: dict[str, Metrics]) -> list[Cla
                 f"§7.6.1){scale_note}."
             ),
             reproduced=majority(robust, all_needed=False),
-            evidence=robust,
+            evidence={**robust, **d_robust[2]},
+            decisive=d_robust[0],
+            why=d_robust[1],
+            thesis="Fig 7.2, halfcheetah-medium, 3 seeds: iterative and multi-step 'degrade "
+            "very rapidly with the wrong setting', one-step is more stable (no numbers)",
         ),
         *_diag_claims(config, metrics),
     ]
@@ -916,4 +1190,5 @@ EXPERIMENT = Experiment(
     run_cell=run_cell,
     claims=claims,
     plots=plots,
+    scales=SCALES,
 )
