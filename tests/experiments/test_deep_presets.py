@@ -145,3 +145,43 @@ def test_claims_from_hand_made_metrics():
     # a missing method decides nothing
     a, b = dp.claims(cfg, {k: v for k, v in good.items() if not k.startswith("s")})
     assert a.reproduced and not b.reproduced
+
+
+def test_standard_config():
+    std = dp.make_config("standard")
+    assert dp.EXPERIMENT.scales == ("quick", "standard", "paper")
+    assert std.seeds >= 5 and std.methods == dp.METHODS and std.episodes == 20
+    assert (std.length, std.bins, std.episode_steps, std.frame_skip) == (4.0, (80, 4), 200, 2)
+    assert std.deep_overrides == {}  # both presets exactly as they are
+    assert dp.deep_config(std, "deep_paper") == dp.deep_config(
+        dp.make_config("paper"), "deep_paper"
+    )
+    assert std.sac.actor_hidden == (256, 256) and std.sac.warmup_steps == 1000
+    assert std.counter_capacity >= std.episodes * std.episode_steps  # never evicts
+    assert len(dp.cells(std)) == 3 * std.seeds
+    with pytest.raises(InputError, match="^scale:"):
+        dp.make_config("huge")
+
+
+def test_standard_claims_decisive_both_ways():
+    cfg = dp.make_config("standard")
+    n = 6
+
+    def cells(paper, fast, sac):
+        out = {}
+        for name, vals in (("deep_paper", paper), ("deep_fast", fast), ("sac", sac)):
+            out.update({f"{name}-seed{s}": _cell(name, v) for s, v in enumerate(vals)})
+        return out
+
+    paper = [0.60, 0.62, 0.58, 0.61, 0.59, 0.60]
+    fast = [0.66, 0.65, 0.67, 0.64, 0.66, 0.65]
+    sac = [0.15, 0.16, 0.14, 0.15, 0.17, 0.15]
+    a, b = dp.claims(cfg, cells(paper, fast, sac))
+    assert a.reproduced and a.decisive and b.reproduced and b.decisive
+    assert a.thesis and b.thesis and b.evidence["interval_seeds"] == n
+    # fast well below paper's interval, SAC above both presets in every seed: decided against
+    a, b = dp.claims(cfg, cells(paper, [0.20] * n, [0.90] * n))
+    assert not a.reproduced and a.decisive and not b.reproduced and b.decisive
+    # fast's interval straddles paper's low end: reproduced but not decided
+    a, _ = dp.claims(cfg, cells(paper, [0.40, 0.80, 0.45, 0.75, 0.50, 0.70], sac))
+    assert a.reproduced and not a.decisive and "straddles" in a.why

@@ -61,7 +61,8 @@ from gymnasium.wrappers import RescaleObservation, TimeLimit, TransformReward
 from frugalrl.agents import SACConfig, get_agent
 from frugalrl.core.errors import InputError
 from frugalrl.envs.hallway import HallwayEnv
-from frugalrl.runner.experiment import Cell, Claim, Experiment, Metrics
+from frugalrl.runner.evidence import compare, decide, part
+from frugalrl.runner.experiment import SCALES, Cell, Claim, Experiment, Metrics
 
 METHODS = ("sac", "deep_paper", "deep_fast")
 """Plain SAC, SAC + DEEP ``paper`` preset, SAC + DEEP ``fast`` preset."""
@@ -125,9 +126,45 @@ def make_config(scale: str) -> DeepPresetsConfig:
     counts, the only fields ``fast`` changes, are kept; the ``paper`` Q on 16 x 64 next
     state / candidate pairs still costs ~14 ms a step on this CPU); a 1024-entry count
     table (never full in 300 steps).
+
+    Standard keeps the paper's 4-long hallway, its 80 x 4 bins, its 20 episodes and 8
+    seeds, and runs both presets exactly as they are (no overrides); it departs in
+    200-step episodes of frame skip 2 (a 0.04 s control step: an episode can travel 8, the
+    paper's 20) and a 2x256 task SAC (the ``deep-paper`` preset with batch 256, lr 3e-4
+    and 1000 warm-up steps: the paper's 5 of 20 episodes acted uniformly). The table
+    (2^15) never fills in 4000 steps. Timed cells (CPU-s per 200-step episode): ``paper``
+    38 on an idle core, up to 50 on a loaded one (its 2x512 Q over 128 x 64 next-state /
+    candidate pairs, twice a step), ``fast`` about 3, SAC about 2 after its warm-up;
+    8 x (1000 + 80 + 30) s ~ 2.5 CPU-hours, about 1.3 h on 2 workers.
+
+    Raises:
+      InputError: ``scale`` is not one of quick, standard, paper.
     """
     if scale == "paper":
         return DeepPresetsConfig()
+    if scale == "standard":
+        return DeepPresetsConfig(
+            seeds=8,
+            episodes=20,
+            episode_steps=200,
+            length=4.0,
+            frame_skip=2,
+            bins=(80, 4),
+            sac=replace(
+                get_agent("sac").preset("deep-paper"),
+                actor_hidden=(256, 256),
+                critic_hidden=(256, 256),
+                batch_size=256,
+                warmup_steps=1000,
+                actor_lr=3e-4,
+                critic_lr=3e-4,
+                temperature_lr=3e-4,
+            ),
+            counter_capacity=2**15,
+            buffer_size=100_000,
+        )
+    if scale != "quick":
+        raise InputError(f"scale: must be one of {SCALES}, got {scale!r}")
     return DeepPresetsConfig(
         seeds=3,
         episodes=3,
@@ -345,6 +382,20 @@ def stats(
     return float(vals.mean()), float(lo), float(hi), int(vals.size)
 
 
+def paired(metrics: dict[str, Metrics], key: str, *methods: str) -> list[np.ndarray]:
+    """Per-seed ``key`` of each method on the seeds they all have, paired by the seed in
+    the cell id (by sorted cell id where the ids carry none)."""
+    by = []
+    for method in methods:
+        items = sorted((cid, m) for cid, m in metrics.items() if m.get("method") == method)
+        tails = [cid.rsplit("-seed", 1) for cid, _ in items]
+        seeds = [int(t[1]) if len(t) == 2 and t[1].isdigit() else None for t in tails]
+        keys: list[Any] = seeds if None not in seeds else list(range(len(items)))
+        by.append({k: float(m[key]) for k, (_, m) in zip(keys, items, strict=True)})
+    common = sorted(set.intersection(*(set(b) for b in by))) if by else []
+    return [np.asarray([b[k] for k in common], np.float64) for b in by]
+
+
 def _median(metrics: dict[str, Metrics], method: str, key: str) -> float:
     vals = [r[key] for r in _runs(metrics, method)]
     return float(np.median(vals)) if vals else float("nan")
@@ -373,20 +424,46 @@ def claims(config: DeepPresetsConfig, metrics: dict[str, Metrics]) -> list[Claim
         f" Reward-free hallway (L = {config.length:g}), coverage of a {config.bins[0]} x "
         f"{config.bins[1]} grid after {config.episodes} episodes of {config.episode_steps} steps."
     )
+    # (a): the threshold is the claim's own, the low end of paper's interval; decided when
+    # fast's interval lies wholly on one side of it
+    fast_cov = np.asarray([r["coverage"] for r in _runs(metrics, "deep_fast")], np.float64)
+    if paper[3] and fast[3]:
+        dec_a = decide([part("deep_fast_coverage_vs_paper_ci_low", fast_cov, paper[1], True)])
+    else:
+        dec_a = (False, "no cells of the fast or the paper preset", {})
+    # (b): per-seed differences of each preset's coverage from SAC's
+    p_cov, f_cov, s_cov = paired(metrics, "coverage", "deep_paper", "deep_fast", "sac")
+    if p_cov.size and s_cov.size:
+        dec_b = decide(
+            [
+                compare("deep_paper_minus_sac_coverage", p_cov, s_cov),
+                compare("deep_fast_minus_sac_coverage", f_cov, s_cov),
+            ]
+        )
+    else:
+        dec_b = (False, "no seed has cells of all three methods", {})
     return [
         Claim(
             "fast-keeps-coverage",
             "DEEP presets (App. 3.E): the `fast` preset keeps the `paper` preset's "
             "coverage: its mean coverage is >= the low end of `paper`'s 95% bootstrap CI." + where,
             bool(ok_a),
-            a_ev,
+            {**a_ev, **dec_a[2]},
+            decisive=dec_a[0],
+            why=dec_a[1],
+            thesis="not in the thesis: App. 3.E gives only the paper Q (2x512, 64 update and "
+            "64 behaviour candidates); the fast preset is this library's",
         ),
         Claim(
             "deep-covers-more-than-sac",
             "Fig 3.3 / §3.5.1 (DEEP covers states quickly): SAC + DEEP with either preset "
             "covers more of the hallway than plain SAC (higher mean coverage)." + where,
             bool(ok_b),
-            ev,
+            {**ev, **dec_b[2]},
+            decisive=dec_b[0],
+            why=dec_b[1],
+            thesis="§3.5.1 / Fig 3.3 (no numbers in the text): DEEP covers states quickly; "
+            "fast-adapting exploration covers the grid-world faster than BBE and uniform",
         ),
     ]
 
@@ -431,4 +508,5 @@ EXPERIMENT = Experiment(
     run_cell=run_cell,
     claims=claims,
     plots=plots,
+    scales=SCALES,
 )
