@@ -132,3 +132,62 @@ def test_claim_rules_on_fixed_numbers():
     for claim in ce.claims(cfg, zeros):
         assert not claim.reproduced and claim.evidence["tasks_tested"] == 0
         assert any(k.endswith("/no_signal") for k in claim.evidence)
+
+
+def test_standard_config():
+    from frugalrl.explore import DEEP_PRESETS
+
+    std = ce.make_config("standard")
+    assert ce.EXPERIMENT.scales == ("quick", "standard", "paper")
+    assert std.seeds >= 5 and {"sac", "sac_deep"} <= set(std.methods)
+    originals = [t for t in std.tasks if t in ce.ORIGINAL_TASKS]
+    explores = [t for t in std.tasks if t in ce.EXPLORE_TASKS]
+    assert originals and explores  # both claims have a task
+    assert all(f"{t}_explore" in explores for t in originals)
+    assert std.episode_steps == 1000 and std.episodes >= 20
+    sc = ce.sac_config(std)
+    assert sc.actor_hidden == (256, 256) and sc.warmup_steps == 5000 and sc.init_temperature == 0.1
+    assert ce.deep_config(std) == DEEP_PRESETS["fast"]
+    assert std.count_bandwidth_samples == 2**15  # the paper table's kernel width
+    assert std.buffer_size >= std.episodes * std.episode_steps
+    assert len(ce.cells(std)) == len(std.tasks) * len(std.methods) * std.seeds
+    with pytest.raises(InputError, match="^scale:"):
+        ce.make_config("huge")
+
+
+def test_standard_claims_decisive_both_ways():
+    cfg = ce.make_config("standard")
+
+    def cells(orig_deep, orig_sac, expl_deep, expl_sac):
+        out = {}
+        for task, method, vals in (
+            ("ball_in_cup-catch", "sac_deep", orig_deep),
+            ("ball_in_cup-catch", "sac", orig_sac),
+            ("ball_in_cup-catch_explore", "sac_deep", expl_deep),
+            ("ball_in_cup-catch_explore", "sac", expl_sac),
+        ):
+            for s, r in enumerate(vals):
+                out[f"{task}-{method}-seed{s}"] = {
+                    "task": task,
+                    "method": method,
+                    "final_return": r,
+                }
+        return out
+
+    sac = [500.0, 700.0, 600.0, 650.0, 550.0, 620.0]
+    deep = [800.0, 850.0, 900.0, 820.0, 880.0, 860.0]
+    zero = [0.0, 0.0, 12.0, 0.0, 0.0, 0.0]
+    orig, expl = ce.claims(cfg, cells(deep, sac, deep, zero))
+    assert orig.reproduced and orig.decisive and orig.thesis
+    assert expl.reproduced and expl.decisive and expl.thesis
+    assert expl.evidence["ball_in_cup-catch_explore/sac_deep_minus_sac_ci_low"] > 0
+    # DEEP far below SAC everywhere: decided against
+    orig, expl = ce.claims(cfg, cells([10.0] * 6, sac, zero, deep))
+    assert not orig.reproduced and orig.decisive and not expl.reproduced and expl.decisive
+    # DEEP ahead in some seeds and behind in others: not decided
+    mixed = [900.0, 0.0, 850.0, 0.0, 880.0, 0.0]
+    _, expl = ce.claims(cfg, cells(deep, sac, mixed, [400.0] * 6))
+    assert expl.reproduced and not expl.decisive and "straddles" in expl.why
+    # every return exactly 0 on the explore task: no signal, nothing decided
+    _, expl = ce.claims(cfg, cells(deep, sac, [0.0] * 6, [0.0] * 6))
+    assert not expl.reproduced and not expl.decisive

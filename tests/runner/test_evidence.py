@@ -70,7 +70,15 @@ def test_standard_run_records_decisiveness_and_provenance(tmp_path):
     assert len(provenance.read_sessions(root)) == 1
 
 
-def test_a_scale_the_experiment_does_not_define_is_refused_before_any_work(tmp_path):
+def test_a_scale_the_experiment_does_not_define_is_refused_before_any_work(tmp_path, monkeypatch):
+    from dataclasses import replace
+
+    from frugalrl.experiments import hallway
+
+    # every built-in experiment defines all three scales now: take one back to two
+    monkeypatch.setattr(
+        hallway, "EXPERIMENT", replace(hallway.EXPERIMENT, scales=("quick", "paper"))
+    )
     with pytest.raises(InputError, match="scale: experiment 'hallway' defines no 'standard'"):
         run_experiment("hallway", scale="standard", out=tmp_path / "h", progress=False)
     assert not (tmp_path / "h").exists()

@@ -40,6 +40,9 @@ and on the three sparse explore variants), so a quick run on them decides nothin
 ball_in_cup quick run gave 0 everywhere). The quick scale thus tests the first
 two claims on that one pair of tasks, after 800 steps, where neither agent has learned
 yet: its verdicts compare barely trained policies over two seeds, not the thesis's result.
+``standard`` (see :func:`make_config`): the ball_in_cup pair, SAC and SAC + DEEP, 8
+seeds, 30 episodes of 1000 steps, a 2x256 task SAC, DEEP's ``fast`` preset, a table of
+4096 entries.
 """
 
 from __future__ import annotations
@@ -53,7 +56,8 @@ import jax
 import numpy as np
 
 from frugalrl.core.errors import InputError
-from frugalrl.runner.experiment import Cell, Claim, Experiment, Metrics
+from frugalrl.runner.evidence import Part, compare, decide, part
+from frugalrl.runner.experiment import SCALES, Cell, Claim, Experiment, Metrics
 
 ORIGINAL_TASKS = (
     "ball_in_cup-catch",
@@ -160,11 +164,62 @@ QUICK_DEEP = {
 """Quick-scale exploration Q: small network, fewer candidates (warm-up 128 as the paper)."""
 
 
+STANDARD_SAC = {
+    "actor_hidden": (256, 256),
+    "critic_hidden": (256, 256),
+    "batch_size": 256,
+    "actor_lr": 3e-4,
+    "critic_lr": 3e-4,
+    "temperature_lr": 3e-4,
+}
+"""Standard-scale SAC: the ``deep-paper`` preset (5000 warm-up steps, alpha0 0.1, tau
+0.005, target every 2 updates) with 2x256 networks, batch 256 and lr 3e-4."""
+
+
 def make_config(scale: str) -> ControlExploreConfig:
     """Paper: 8 tasks x 8 seeds, 100 x 1000 steps, the authors' SAC; quick: the walker pair
-    (dense reward, so the claims are decided), 2 seeds, 8 x 100 steps, small networks."""
+    (dense reward, so the claims are decided), 2 seeds, 8 x 100 steps, small networks.
+
+    Standard: ``ball_in_cup-catch`` and its explore variant, SAC and SAC + DEEP, 8 seeds
+    (Fig 3.5's), 30 episodes of 1000 steps (Fig 3.6 reports 100), evaluation every 5
+    episodes and 5 final evaluation episodes. Why these tasks: ball_in_cup is the
+    cheapest domain (8-d observations, 2-d actions) and the one where a short budget
+    already separates the methods if DEEP works: in a timed cell SAC on the original
+    caught the ball in 4 of its first 10 trained episodes (returns 728-999 from episode
+    10 on, after the 5000 warm-up steps), while on the explore variant DEEP's behaviour
+    caught it in its 2nd and 3rd episodes (returns 24 and 206, 1000 warm-up steps) and
+    SAC's returned 0. SAC is the ``deep-paper`` preset (5000 warm-up steps, alpha0 0.1) with
+    2x256 networks, batch 256 and lr 3e-4 (2x1024 with batch 1024 is ~64x the arithmetic
+    per update); DEEP's ``fast`` preset (2x128 exploration Q, 16 / 32 candidates; the
+    ``paper`` Q costs ~0.2 s per step here); a 4096-entry table (App. 3.B.1: small
+    tables, with many evictions, were practically indistinguishable from unlimited
+    ones; the kernel width stays the 2^15 table's). SAC + BBE (no claim compares it) and
+    SAC 2Q do not fit the budget. Timed cells (CPU-s per 1000-step episode after the
+    warm-up, one loaded core): SAC 10.3, SAC + DEEP about 20 with a full 4096 table (34
+    at 8192, 102 at 2^15). Cost: 16 x (280 + 570) s ~ 3.8 CPU-hours, about 1.9 h on 2
+    workers.
+
+    Raises:
+      InputError: ``scale`` is not one of quick, standard, paper.
+    """
     if scale == "paper":
         return ControlExploreConfig()
+    if scale == "standard":
+        return ControlExploreConfig(
+            seeds=8,
+            tasks=("ball_in_cup-catch", "ball_in_cup-catch_explore"),
+            methods=("sac", "sac_deep"),
+            episodes=30,
+            episode_steps=1000,
+            eval_every=5,
+            final_eval_episodes=5,
+            sac_overrides=dict(STANDARD_SAC),
+            deep_preset="fast",
+            count_capacity=4096,
+            buffer_size=100_000,
+        )
+    if scale != "quick":
+        raise InputError(f"scale: must be one of {SCALES}, got {scale!r}")
     return ControlExploreConfig(
         seeds=2,
         tasks=("walker-walk", "walker-walk_explore"),
@@ -362,6 +417,20 @@ def curve_stats(
     return eps, arr.mean(1), mean_curve_ci(arr, n_boot=n_boot, seed=0)
 
 
+def per_seed(metrics: dict[str, Metrics], task: str, method: str) -> dict[Any, float]:
+    """``{seed: return after N episodes}`` of one (task, method): keyed by the seed in the
+    cell id, or by position in sorted cell-id order where the ids carry none."""
+    items = sorted(
+        (cid, m)
+        for cid, m in metrics.items()
+        if m.get("task") == task and m.get("method") == method
+    )
+    tails = [cid.rsplit("-seed", 1) for cid, _ in items]
+    seeds = [int(t[1]) if len(t) == 2 and t[1].isdigit() else None for t in tails]
+    keys: list[Any] = seeds if None not in seeds else list(range(len(items)))
+    return {k: float(m["final_return"]) for k, (_, m) in zip(keys, items, strict=True)}
+
+
 def _compare(
     config: ControlExploreConfig,
     metrics: dict[str, Metrics],
@@ -369,8 +438,8 @@ def _compare(
     better: str,
     worse: str,
     rule: str,
-) -> tuple[bool, dict[str, float], list[str]]:
-    ok, evidence, tested = True, {}, []
+) -> tuple[bool, dict[str, float], list[str], list[Part]]:
+    ok, evidence, tested, parts = True, {}, [], []
     for t in tasks:
         b = final_stats(metrics, t, better, config.n_boot)
         w = final_stats(metrics, t, worse, config.n_boot)
@@ -384,12 +453,30 @@ def _compare(
             evidence[f"{t}/no_signal"] = 1.0  # both exactly 0: this task cannot decide
             continue
         tested.append(t)
+        pb, pw = per_seed(metrics, t, better), per_seed(metrics, t, worse)
         if rule == "geq_ci_low":
             ok = ok and b[0] >= w[1]
+            # the claim's own threshold, the low end of the worse method's interval
+            parts.append(part(f"{t}/{better}_vs_{worse}_ci_low", list(pb.values()), w[1], True))
         else:  # strictly greater mean
             ok = ok and b[0] > w[0]
+            common = sorted(set(pb) & set(pw))
+            parts.append(
+                compare(
+                    f"{t}/{better}_minus_{worse}",
+                    [pb[k] for k in common],
+                    [pw[k] for k in common],
+                )
+            )
     evidence["tasks_tested"] = float(len(tested))
-    return bool(ok and tested), evidence, tested
+    return bool(ok and tested), evidence, tested, parts
+
+
+def _decide(parts: list[Part]) -> tuple[bool, str, dict[str, float]]:
+    """``decide`` over the tested tasks' parts; no tested task decides nothing."""
+    if not parts:
+        return False, "no task gave a signal (every return exactly 0, or no cells)", {}
+    return decide(parts)
 
 
 def _where(tested: list[str], of: int, evidence: dict[str, float]) -> str:
@@ -401,10 +488,14 @@ def _where(tested: list[str], of: int, evidence: dict[str, float]) -> str:
 
 
 def claims(config: ControlExploreConfig, metrics: dict[str, Metrics]) -> list[Claim]:
-    """Fig 3.5/3.6 (originals, explore variants) and, with SAC 2Q, Fig 3.8."""
+    """Fig 3.5/3.6 (originals, explore variants) and, with SAC 2Q, Fig 3.8; each decided by
+    the 95% bootstrap intervals of its tested tasks (all of them must be decided)."""
     out = []
-    ok, ev, tested = _compare(config, metrics, ORIGINAL_TASKS, "sac_deep", "sac", "geq_ci_low")
+    ok, ev, tested, parts = _compare(
+        config, metrics, ORIGINAL_TASKS, "sac_deep", "sac", "geq_ci_low"
+    )
     ev["seeds"] = float(config.seeds)
+    decisive, why, intervals = _decide(parts)
     out.append(
         Claim(
             "deep-matches-sac-originals",
@@ -413,11 +504,16 @@ def claims(config: ControlExploreConfig, metrics: dict[str, Metrics]) -> list[Cl
             f"{config.episodes} episodes >= the low end of SAC's 95% CI)."
             + _where(tested, len(ORIGINAL_TASKS), ev),
             ok,
-            ev,
+            {**ev, **intervals},
+            decisive=decisive,
+            why=why,
+            thesis="Fig 3.5/3.6 (means, 95% CIs over 8 seeds; no numbers in the text): on "
+            "the originals DEEP gives similar or slightly better performance than SAC",
         )
     )
-    ok, ev, tested = _compare(config, metrics, EXPLORE_TASKS, "sac_deep", "sac", "gt_mean")
+    ok, ev, tested, parts = _compare(config, metrics, EXPLORE_TASKS, "sac_deep", "sac", "gt_mean")
     ev["seeds"] = float(config.seeds)
+    decisive, why, intervals = _decide(parts)
     out.append(
         Claim(
             "deep-beats-sac-explore",
@@ -425,20 +521,29 @@ def claims(config: ControlExploreConfig, metrics: dict[str, Metrics]) -> list[Cl
             f"mean return after {config.episodes} episodes)."
             + _where(tested, len(EXPLORE_TASKS), ev),
             ok,
-            ev,
+            {**ev, **intervals},
+            decisive=decisive,
+            why=why,
+            thesis="Fig 3.5/3.6 (8 seeds; no numbers in the text): on the explore variants "
+            "DEEP learns much faster than SAC and is best after 100 episodes",
         )
     )
     if "sac_2q" in config.methods:
         all_tasks = ORIGINAL_TASKS + EXPLORE_TASKS
-        ok, ev, tested = _compare(config, metrics, all_tasks, "sac_bbe", "sac_2q", "gt_mean")
+        ok, ev, tested, parts = _compare(config, metrics, all_tasks, "sac_bbe", "sac_2q", "gt_mean")
         ev["seeds"] = float(config.seeds)
+        decisive, why, intervals = _decide(parts)
         out.append(
             Claim(
                 "sac2q-worse-than-bbe",
                 "Fig 3.8: SAC 2Q performs worse than SAC + BBE (lower mean return after "
                 f"{config.episodes} episodes on every task)." + _where(tested, len(all_tasks), ev),
                 ok,
-                ev,
+                {**ev, **intervals},
+                decisive=decisive,
+                why=why,
+                thesis="Fig 3.8 / App. 3.F (no numbers in the text): SAC 2Q performs "
+                "uniformly worse than SAC + BBE",
             )
         )
     return out
@@ -505,4 +610,5 @@ EXPERIMENT = Experiment(
     run_cell=run_cell,
     claims=claims,
     plots=plots,
+    scales=SCALES,
 )
