@@ -182,22 +182,22 @@ def make_config(scale: str) -> ControlExploreConfig:
 
     Standard: ``ball_in_cup-catch`` and its explore variant, SAC and SAC + DEEP, 8 seeds
     (Fig 3.5's), 30 episodes of 1000 steps (Fig 3.6 reports 100), evaluation every 5
-    episodes and 5 final evaluation episodes. Why these tasks: ball_in_cup is the
-    cheapest domain (8-d observations, 2-d actions) and the one where a short budget
-    already separates the methods if DEEP works: in a timed cell SAC on the original
-    caught the ball in 4 of its first 10 trained episodes (returns 728-999 from episode
-    10 on, after the 5000 warm-up steps), while on the explore variant DEEP's behaviour
-    caught it in its 2nd and 3rd episodes (returns 24 and 206, 1000 warm-up steps) and
-    SAC's returned 0. SAC is the ``deep-paper`` preset (5000 warm-up steps, alpha0 0.1) with
-    2x256 networks, batch 256 and lr 3e-4 (2x1024 with batch 1024 is ~64x the arithmetic
-    per update); DEEP's ``fast`` preset (2x128 exploration Q, 16 / 32 candidates; the
-    ``paper`` Q costs ~0.2 s per step here); a 4096-entry table (App. 3.B.1: small
-    tables, with many evictions, were practically indistinguishable from unlimited
-    ones; the kernel width stays the 2^15 table's). SAC + BBE (no claim compares it) and
-    SAC 2Q do not fit the budget. Timed cells (CPU-s per 1000-step episode after the
-    warm-up, one loaded core): SAC 10.3, SAC + DEEP about 20 with a full 4096 table (34
-    at 8192, 102 at 2^15). Cost: 16 x (280 + 570) s ~ 3.8 CPU-hours, about 1.9 h on 2
-    workers.
+    episodes and 5 final evaluation episodes. Why these tasks: ball_in_cup is the cheapest
+    domain (8-d observations, 2-d actions) and the one where a short budget already
+    separates the methods if DEEP works: in a timed cell SAC on the original caught the ball
+    in 4 of its first 10 trained episodes (returns 728-999 from episode 10 on, after the
+    5000 warm-up steps), while on the explore variant DEEP's behaviour caught it in its
+    first episode after the warm-up (return 163; 97.9 CPU-s for 7 episodes of this config;
+    with 1000 warm-up steps in its 2nd and 3rd episodes, returns 24 and 206) and SAC's
+    returned 0. SAC is the ``deep-paper`` preset (5000 warm-up steps, alpha0 0.1) with 2x256
+    networks, batch 256 and lr 3e-4 (2x1024 with batch 1024 is ~64x the arithmetic per
+    update); DEEP's ``fast`` preset (2x128 exploration Q, 16 / 32 candidates; the ``paper``
+    Q costs ~0.2 s per step here); a 4096-entry table (App. 3.B.1: small tables, with many
+    evictions, were practically indistinguishable from unlimited ones; the kernel width
+    stays the 2^15 table's). SAC + BBE (no claim compares it) and SAC 2Q do not fit the
+    budget. Timed cells (CPU-s per 1000-step episode after the warm-up, one loaded core):
+    SAC 10.3, SAC + DEEP about 20 with a full 4096 table (34 at 8192, 102 at 2^15). Cost: 16
+    x (280 + 570) s ~ 3.8 CPU-hours, about 1.9 h on 2 workers.
 
     Raises:
       InputError: ``scale`` is not one of quick, standard, paper.
