@@ -189,3 +189,45 @@ def test_report_never_imports_a_module_named_by_a_run_folder(tmp_path, monkeypat
     with pytest.raises(InputError, match="DIR: .*'not-registered', which is not a registered"):
         render(root)
     assert "evil_module" not in sys.modules
+
+
+_INTERRUPTED = """
+from pathlib import Path
+
+from frugalrl.runner import _selftest as base
+from frugalrl.runner.experiment import Experiment
+
+def run_cell(config, cell, workdir):
+    if cell.id in config.fail and Path(config.fail_flag).exists():
+        raise KeyboardInterrupt  # the sitting is cut off here
+    return base.run_cell(config, cell, workdir)
+
+EXPERIMENT = Experiment("interrupted", "Cut off mid-way.", base.make_config, base.cells,
+                        run_cell, base.claims, base.plots,
+                        scales=("quick", "standard", "paper"))
+"""
+
+
+def test_a_sitting_cut_off_mid_way_still_records_its_cost_and_cells(tmp_path, monkeypatch):
+    import textwrap
+
+    from frugalrl.runner import registry as reg
+
+    (tmp_path / "interrupted_toy.py").write_text(textwrap.dedent(_INTERRUPTED))
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.setattr(reg, "_registry", dict(reg._registry))
+    reg.register_experiment("interrupted", "interrupted_toy")
+    root, flag = tmp_path / "run", tmp_path / "cut-off"
+    flag.write_text("")
+    overrides = {"fail": ["s0-seed2"], "fail_flag": str(flag)}
+    kwargs = dict(scale="standard", out=root, workers=1, progress=False, overrides=overrides)
+    with pytest.raises(KeyboardInterrupt):
+        run_experiment("interrupted", **kwargs)
+    (cut,) = provenance.read_sessions(root)
+    assert cut["cells_run"] == 2 and cut["wall_s"] > 0 and cut["command"]
+    # The next sitting (the same command) computes the other 8 and adds its own session.
+    flag.unlink()
+    run_experiment("interrupted", **kwargs)
+    first, second = provenance.read_sessions(root)
+    assert first == cut and second["cells_run"] == 8
+    assert read_json(root / "result.json")["provenance"]["cells_run"] == 10

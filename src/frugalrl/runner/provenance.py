@@ -1,13 +1,14 @@
 """Where a run's numbers came from: code version, command, machine, library versions, cost.
 
 Every invocation of ``frugalrl run`` that computes cells appends one *session* to the run
-directory's ``sessions.json``: the command, the git commit of the code, the start date,
-wall and CPU seconds, the cells it finished, the CPU model, instruction-set features and
-usable cores, the ``XLA_*``/``JAX_*`` environment variables, and the versions of the
-numerical libraries: the facts that, with the same code and seeds, can still change a
-number (docs/determinism.md says which do). A run too long for one sitting is continued by
-rerunning the same command, so a run can hold several sessions; ``result.json``
-summarises them (:func:`summarise`). Re-rendering (``frugalrl report``) adds none.
+directory's ``sessions.json`` as it starts, and keeps it current after each cell: the
+command, the git commit of the code, the start date, wall and CPU seconds, the cells it
+finished, the CPU model, instruction-set features and usable cores, the ``XLA_*``/``JAX_*``
+environment variables, and the versions of the numerical libraries: the facts that, with
+the same code and seeds, can still change a number (docs/determinism.md says which do). A
+run too long for one sitting is continued by rerunning the same command, so a run can hold
+several sessions, a sitting cut off mid-way included; ``result.json`` summarises them
+(:func:`summarise`). Re-rendering (``frugalrl report``) adds none.
 """
 
 from __future__ import annotations
@@ -151,31 +152,44 @@ def _cpu_seconds() -> float:
 
 @dataclass
 class SessionClock:
-    """Measures one session: start it before the cells, :meth:`record` after them."""
+    """Measures one session, kept current in ``sessions.json`` while the cells run.
+
+    :meth:`start` appends the session at once (no cells yet) and :meth:`record` rewrites
+    that entry after every finished cell, so a sitting cut off mid-way (a session's hard
+    end, SIGKILL) still leaves its wall and CPU seconds up to its last finished cell.
+    """
 
     started: str
     wall0: float
     cpu0: float
+    root: Path
+    backend: str
+    workers: int | None
+    slot: int
 
     @classmethod
-    def start(cls) -> SessionClock:
-        """A clock started now."""
+    def start(cls, root: Path, *, backend: str, workers: int | None) -> SessionClock:
+        """A clock started now, its session appended to ``root/sessions.json``."""
         now = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
-        return cls(now, time.perf_counter(), _cpu_seconds())
+        clock = cls(now, time.perf_counter(), _cpu_seconds(), root, backend, workers, 0)
+        clock.slot = len(read_sessions(root))
+        clock.record(cells_run=0)
+        return clock
 
-    def record(self, root: Path, *, backend: str, workers: int | None, cells_run: int) -> None:
-        """Append this session to ``root/sessions.json`` (rewritten atomically)."""
+    def record(self, *, cells_run: int) -> None:
+        """Rewrite this session's entry (atomically) with the time and cells so far."""
         session = {
             "started": self.started,
             "command": command_line(),
             "wall_s": round(time.perf_counter() - self.wall0, 3),
             "cpu_s": round(_cpu_seconds() - self.cpu0, 3),
             "cells_run": int(cells_run),
-            "backend": backend,
-            "workers": workers,
+            "backend": self.backend,
+            "workers": self.workers,
             **environment(),
         }
-        atomic_write_json(root / SESSIONS_FILE, [*read_sessions(root), session])
+        sessions = read_sessions(self.root)[: self.slot]
+        atomic_write_json(self.root / SESSIONS_FILE, [*sessions, session])
 
 
 def read_sessions(root: Path) -> list[dict[str, Any]]:

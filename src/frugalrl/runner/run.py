@@ -234,16 +234,24 @@ def run_experiment(
         rundir.prepare(root, header)
         pending = [c for c in cells if not rundir.is_done(root, c.id)]
         failed: list[str] = []
-        clock = provenance.SessionClock.start()
+        finished = [0]
+        clock = (
+            provenance.SessionClock.start(root, backend=backend, workers=workers)
+            if pending
+            else None
+        )
 
         with _progress_bar(progress, name, len(cells), len(cells) - len(pending)) as advance:
 
             def on_done(outcome: CellOutcome) -> None:
                 if outcome.metrics is not None:
                     rundir.write_cell_metrics(root, outcome.cell_id, outcome.metrics)
+                    finished[0] += 1
                 else:
                     failed.append(outcome.cell_id)
                     rundir.write_cell_error(root, outcome.cell_id, outcome.error or "unknown error")
+                if clock is not None:
+                    clock.record(cells_run=finished[0])
                 if advance is not None:
                     advance(len(failed))
 
@@ -257,10 +265,8 @@ def run_experiment(
                 workers=workers,
                 address=address,
             )
-        if pending:
-            clock.record(
-                root, backend=backend, workers=workers, cells_run=len(pending) - len(failed)
-            )
+        if clock is not None:
+            clock.record(cells_run=finished[0])
         return _finish(root, header, experiment, config)
 
 
