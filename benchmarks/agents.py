@@ -8,16 +8,21 @@ SB3 runs ``model.learn`` on CPU PyTorch. Both first take ``--warmup`` random ste
 ``--settle`` learning steps (compilation, allocator warm-up), untimed; then ``--steps``
 learning steps are timed. Evaluation is not part of either.
 
-Part 2, arithmetic efficiency of one SAC update at the ``deep-paper`` preset (2x1024,
-batch 1024) on HalfCheetah's shapes: matmul FLOPs of one update counted layer by layer
-(see :func:`sac_update_flops`) divided by the measured time of ``update_many`` with
-``U`` fused updates, against this machine's float32 matmul peak (best of a few jitted
-``2048 x 2048`` matmuls).
+Part 2, arithmetic efficiency of one SAC update at the ``default`` preset (2x256, batch 256)
+and the ``deep-paper`` preset (2x1024, batch 1024) on HalfCheetah's shapes: matmul FLOPs of
+one update counted layer by layer (see :func:`sac_update_flops`) divided by the measured
+time of ``update_many`` with ``U`` fused updates, against this machine's float32 matmul
+peak (best of a few jitted ``2048 x 2048`` matmuls). The machine is shared and noisy, so
+the peak and every update variant are measured interleaved in ``--repeats`` rounds and the
+medians of the per-round ratios are reported. At 2x256 the update is also timed as it was
+before the broadcast-input twin critics (``*_shared``: the critics' pass traced with
+:func:`frugalrl.agents._common.apply_ensemble_shared`), with the per-round time ratio
+``*_speedup_vs_shared``; ``--shared-loop`` also times part 1's loop that way.
 
 SB3 and PyTorch are not frugalrl dependencies; install them for this benchmark only:
 
     pip install torch==2.13.0 stable-baselines3
-    python benchmarks/agents.py [--steps 2000] [--skip-sb3]
+    taskset -c 0 python benchmarks/agents.py [--steps 2000] [--skip-sb3] [--shared-loop]
 
 The last line printed is one JSON object.
 """
@@ -31,12 +36,15 @@ import os
 import time
 from collections.abc import Sequence
 from typing import Any
+from unittest import mock
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
-from frugalrl.agents import get_agent
+from frugalrl.agents import _common, get_agent
+from frugalrl.agents.sac import learner as sac_learner
+from frugalrl.agents.td3 import learner as td3_learner
 from frugalrl.core.networks import mlp_flops_per_example
 from frugalrl.core.types import Transition
 from frugalrl.envs import env_spec, make_env
@@ -45,9 +53,29 @@ from frugalrl.loop.train import TrainLoop, run_config
 ENV = "HalfCheetah-v5"
 
 
-def frugalrl_steps_per_s(agent_name: str, steps: int, warmup: int, settle: int) -> float:
-    """Env steps/s of frugalrl's training loop after warm-up and compilation."""
+def frugalrl_steps_per_s(
+    agent_name: str, steps: int, warmup: int, settle: int, ensemble: str = "batched"
+) -> float:
+    """Env steps/s of frugalrl's training loop after warm-up and compilation.
+
+    ``ensemble="shared"`` runs the loop with the update traced with the shared-input twin
+    critics (:func:`frugalrl.agents._common.apply_ensemble_shared`, the old path).
+    """
     agent = get_agent(agent_name)
+    if ensemble == "shared":
+        learner = sac_learner if agent_name == "sac" else td3_learner
+        patch = mock.patch.object(_common, "apply_ensemble", _common.apply_ensemble_shared)
+        patch.start()  # traced on the first update, inside the warm-up below
+        update_many = _common.make_update_fns(learner.update_step)[1]
+        agent = dataclasses.replace(agent, update_many=update_many)
+    try:
+        return _loop_steps_per_s(agent, steps, warmup, settle)
+    finally:
+        if ensemble == "shared":
+            patch.stop()
+
+
+def _loop_steps_per_s(agent: Any, steps: int, warmup: int, settle: int) -> float:
     config = dataclasses.replace(agent.presets["default"], warmup_steps=warmup)
     total = warmup + settle + steps
     run = run_config(agent, config, "default", ENV, total, 0, total, 1)
@@ -173,42 +201,97 @@ def matmul_peak(n: int = 2048, repeats: int = 10) -> float:
     return 2 * n**3 / best
 
 
-def sac_update_time(preset: str, fused: int, repeats: int = 5) -> tuple[float, dict[str, Any]]:
-    """Seconds per SAC update at ``preset`` on HalfCheetah shapes, ``fused`` per call."""
-    agent = get_agent("sac")
-    config = agent.presets[preset]
-    env = make_env(ENV)
-    spec = env_spec(env)
-    env.close()
-    b = config.batch_size
-    assert spec.action_dim is not None
-    key = jax.random.PRNGKey(0)
-    state = agent.init(key, spec, config)
-    rng = np.random.default_rng(0)
-    batch = Transition(
-        obs=rng.standard_normal((fused, b, spec.obs_dim)).astype(np.float32),
-        action=rng.uniform(-1, 1, (fused, b, spec.action_dim)).astype(np.float32),
-        reward=rng.standard_normal((fused, b)).astype(np.float32),
-        next_obs=rng.standard_normal((fused, b, spec.obs_dim)).astype(np.float32),
-        terminated=np.zeros((fused, b), np.float32),
-        truncated=np.zeros((fused, b), np.float32),
-    )
-    state, _ = agent.update_many(state, batch, key)  # compile
-    jax.block_until_ready(state)
-    best = float("inf")
-    for i in range(repeats):
-        t = time.perf_counter()
-        state, _ = agent.update_many(state, batch, jax.random.fold_in(key, i))
-        jax.block_until_ready(state)
-        best = min(best, time.perf_counter() - t)
-    shapes = {
-        "obs": spec.obs_dim,
-        "act": spec.action_dim,
-        "actor": config.actor_hidden,
-        "critic": config.critic_hidden,
-        "batch": b,
-    }
-    return best / fused, shapes
+class UpdateClock:
+    """One compiled ``update_many`` of SAC at ``preset`` on HalfCheetah shapes, ``fused``
+    updates per call, on a fixed random batch; :meth:`seconds` times calls of it.
+
+    ``ensemble="shared"`` traces the update with the twin critics applied by
+    :func:`frugalrl.agents._common.apply_ensemble_shared` (the update as it was before
+    the broadcast-input critics: same math, the first layers merged by XLA into one
+    matmul and transposed) instead of the current ``apply_ensemble``.
+    """
+
+    def __init__(self, preset: str, fused: int, ensemble: str = "batched") -> None:
+        agent = get_agent("sac")
+        config = agent.presets[preset]
+        env = make_env(ENV)
+        spec = env_spec(env)
+        env.close()
+        b = config.batch_size
+        assert spec.action_dim is not None
+        self.key = jax.random.PRNGKey(0)
+        rng = np.random.default_rng(0)
+        self.batch = jax.device_put(
+            Transition(
+                obs=rng.standard_normal((fused, b, spec.obs_dim)).astype(np.float32),
+                action=rng.uniform(-1, 1, (fused, b, spec.action_dim)).astype(np.float32),
+                reward=rng.standard_normal((fused, b)).astype(np.float32),
+                next_obs=rng.standard_normal((fused, b, spec.obs_dim)).astype(np.float32),
+                terminated=np.zeros((fused, b), np.float32),
+                truncated=np.zeros((fused, b), np.float32),
+            )
+        )
+        self.state = agent.init(self.key, spec, config)
+        self.fused = fused
+        if ensemble == "shared":
+            with mock.patch.object(_common, "apply_ensemble", _common.apply_ensemble_shared):
+                many = _common.make_update_fns(sac_learner.update_step)[1]
+                self.fn = many.lower(self.state, self.batch, self.key).compile()
+        else:
+            self.fn = agent.update_many.lower(self.state, self.batch, self.key).compile()
+        self.state, _ = self.fn(self.state, self.batch, self.key)  # allocator warm-up
+        jax.block_until_ready(self.state)
+        self.calls = 0
+        self.shapes = {
+            "obs": spec.obs_dim,
+            "act": spec.action_dim,
+            "actor": config.actor_hidden,
+            "critic": config.critic_hidden,
+            "batch": b,
+        }
+
+    def flops(self) -> int:
+        """Matmul FLOPs of one update (:func:`sac_update_flops`)."""
+        sh = self.shapes
+        return sac_update_flops(sh["obs"], sh["act"], sh["actor"], sh["critic"], sh["batch"])
+
+    def seconds(self, calls: int) -> float:
+        """Best seconds per update over ``calls`` calls."""
+        best = float("inf")
+        for _ in range(calls):
+            self.calls += 1
+            key = jax.random.fold_in(self.key, self.calls)
+            t = time.perf_counter()
+            self.state, _ = self.fn(self.state, self.batch, key)
+            jax.block_until_ready(self.state)
+            best = min(best, time.perf_counter() - t)
+        return best / self.fused
+
+
+def efficiency(
+    clocks: dict[str, UpdateClock], repeats: int, calls: int
+) -> tuple[dict[str, dict[str, float]], dict[str, list[float]]]:
+    """Fractions of matmul peak, measured interleaved: each of ``repeats`` rounds measures
+    the peak and then every clock (best of ``calls``), so a round's ratios share one state
+    of the (shared, noisy) machine. Returns the medians over rounds per clock and each
+    clock's seconds per update, round by round (for paired ratios)."""
+    times: dict[str, list[float]] = {name: [] for name in clocks}
+    fractions: dict[str, list[float]] = {name: [] for name in clocks}
+    for _ in range(repeats):
+        peak = matmul_peak(repeats=3)
+        for name, clock in clocks.items():
+            seconds = clock.seconds(calls)
+            times[name].append(seconds)
+            fractions[name].append(clock.flops() / seconds / peak)
+    out = {}
+    for name, clock in clocks.items():
+        seconds = float(np.median(times[name]))
+        out[name] = {
+            "ms_per_update": seconds * 1e3,
+            "gflops": clock.flops() / seconds / 1e9,
+            "fraction_of_peak": float(np.median(fractions[name])),
+        }
+    return out, times
 
 
 def main() -> None:
@@ -218,8 +301,15 @@ def main() -> None:
     ap.add_argument("--settle", type=int, default=200, help="untimed learning steps")
     ap.add_argument("--agents", default="sac,td3")
     ap.add_argument("--fused", type=int, default=8, help="updates per update_many call")
+    ap.add_argument("--repeats", type=int, default=9, help="interleaved rounds of part 2")
     ap.add_argument("--skip-sb3", action="store_true")
+    ap.add_argument(
+        "--shared-loop",
+        action="store_true",
+        help="also time the loop with the old shared-input twin critics",
+    )
     ap.add_argument("--skip-throughput", action="store_true")
+    ap.add_argument("--skip-deep-paper", action="store_true", help="time only the 2x256 update")
     ap.add_argument(
         "--torch-threads",
         default="1",
@@ -232,6 +322,7 @@ def main() -> None:
     result: dict[str, Any] = {
         "env": ENV,
         "cpu_count": os.cpu_count(),
+        "cpus_usable": len(os.sched_getaffinity(0)),
         "load_avg_1min": os.getloadavg()[0],
         "jax": jax.__version__,
     }
@@ -240,6 +331,13 @@ def main() -> None:
             ours = frugalrl_steps_per_s(name, args.steps, args.warmup, args.settle)
             result[f"{name}_frugalrl_steps_per_s"] = round(ours, 1)
             print(f"{name}: frugalrl {ours:.1f} env-steps/s", flush=True)
+            shared = 0.0
+            if args.shared_loop:
+                shared = frugalrl_steps_per_s(name, args.steps, args.warmup, args.settle, "shared")
+                result[f"{name}_frugalrl_shared_steps_per_s"] = round(shared, 1)
+                print(
+                    f"{name}: frugalrl, shared-input critics {shared:.1f} env-steps/s", flush=True
+                )
             if not args.skip_sb3:
                 import torch
 
@@ -252,33 +350,37 @@ def main() -> None:
                     best = max(best, theirs)
                 result[f"{name}_sb3_steps_per_s"] = round(best, 1)
                 result[f"{name}_speedup_vs_sb3"] = round(ours / best, 2)
+                if shared:
+                    result[f"{name}_shared_speedup_vs_sb3"] = round(shared / best, 2)
                 print(f"{name}: frugalrl / best SB3 = x{ours / best:.2f}", flush=True)
-    peak = matmul_peak()
-    result["matmul_peak_gflops"] = round(peak / 1e9, 1)
-    print(f"float32 matmul peak: {peak / 1e9:.1f} GFLOP/s", flush=True)
-    for preset in ("deep-paper", "default"):
-        for fused in sorted({1, args.fused}):
-            seconds, shapes = sac_update_time(preset, fused)
-            flops = sac_update_flops(
-                shapes["obs"], shapes["act"], shapes["actor"], shapes["critic"], shapes["batch"]
-            )
-            tag = f"sac_{preset.replace('-', '_')}_u{fused}"
-            result[f"{tag}_ms_per_update"] = round(seconds * 1e3, 3)
-            result[f"{tag}_gflops"] = round(flops / seconds / 1e9, 1)
-            result[f"{tag}_fraction_of_peak"] = round(flops / seconds / peak, 3)
-            result[f"sac_{preset.replace('-', '_')}_gflop_per_update"] = round(flops / 1e9, 3)
+    fused = sorted({1, args.fused})
+    groups = {"default": [(u, e) for u in fused for e in ("batched", "shared")]}
+    if not args.skip_deep_paper:
+        groups["deep-paper"] = [(u, "batched") for u in fused]
+    for preset, cases in groups.items():
+        tag = f"sac_{preset.replace('-', '_')}"
+        clocks = {
+            f"{tag}_u{u}{'_shared' if e == 'shared' else ''}": UpdateClock(preset, u, e)
+            for u, e in cases
+        }
+        big = preset == "deep-paper"
+        stats, times = efficiency(clocks, 3 if big else args.repeats, 2 if big else 5)
+        result[f"{tag}_gflop_per_update"] = round(next(iter(clocks.values())).flops() / 1e9, 3)
+        for name, st in stats.items():
+            result[f"{name}_ms_per_update"] = round(st["ms_per_update"], 3)
+            result[f"{name}_gflops"] = round(st["gflops"], 1)
+            result[f"{name}_fraction_of_peak"] = round(st["fraction_of_peak"], 3)
             print(
-                f"SAC {preset} U={fused}: {seconds * 1e3:.2f} ms/update, "
-                f"{flops / seconds / 1e9:.1f} GFLOP/s = {flops / seconds / peak:.0%} of "
-                f"{peak / 1e9:.0f} GFLOP/s peak",
+                f"{name}: {st['ms_per_update']:.2f} ms/update, {st['gflops']:.1f} GFLOP/s, "
+                f"{st['fraction_of_peak']:.0%} of matmul peak (medians of interleaved rounds)",
                 flush=True,
             )
-    # the machine may be shared: measure the peak again and keep the higher one
-    peak2 = matmul_peak()
-    if peak2 > peak:
-        result["matmul_peak_gflops"] = round(peak2 / 1e9, 1)
-        for key in [k for k in result if k.endswith("_fraction_of_peak")]:
-            result[key] = round(result[key] * peak / peak2, 3)
+        if preset == "default":
+            for u in fused:
+                old, new = times[f"{tag}_u{u}_shared"], times[f"{tag}_u{u}"]
+                rel = float(np.median(np.array(old) / np.array(new)))
+                result[f"{tag}_u{u}_speedup_vs_shared"] = round(rel, 3)
+                print(f"{tag}_u{u}: shared / broadcast-input update time {rel:.3f}", flush=True)
     print(json.dumps(result))
 
 

@@ -37,6 +37,17 @@ def init_ensemble(key: jax.Array, sizes: Sequence[int], n: int) -> MLPParams:
 def apply_ensemble(params: MLPParams, x: jax.Array, activation: str = "relu") -> jax.Array:
     """Apply stacked MLPs with scalar output to shared inputs in one batched pass.
 
+    Every layer is one batched matmul over the ``n`` members (``(n, B, d) @ (n, d, h)``).
+    The shared input is first broadcast to ``(n, ..., d_in)`` behind an
+    ``optimization_barrier``: left shared, XLA merges the members' first layers into one
+    ``(B, d_in) @ (d_in, n h)`` matmul whose ``(B, n h)`` output (and, backwards, the
+    gradient) it then transposes to and from ``(n, B, h)`` for the next layer, two copies
+    of every first-layer activation per pass. The broadcast copies only the small input
+    instead (measured ~5% faster for the 2x256 SAC update on HalfCheetah shapes, see
+    ``benchmarks/agents.py``). Each member computes exactly the products
+    :func:`apply_ensemble_shared` does; the values agree with it to float32 rounding
+    (a few 1e-6 relative, from the different matmul kernels), the math is unchanged.
+
     Args:
       params: stacked parameters with leading ensemble axis ``n``.
       x: inputs ``(..., d_in)``, shared by every member.
@@ -45,6 +56,16 @@ def apply_ensemble(params: MLPParams, x: jax.Array, activation: str = "relu") ->
     Returns:
       ``(n, ...)`` outputs (the last, size-1 axis squeezed).
     """
+    n = jax.tree.leaves(params)[0].shape[0]
+    xs = jax.lax.optimization_barrier(jnp.broadcast_to(x, (n, *jnp.shape(x))))
+    out = jax.vmap(lambda p, xi: mlp_apply(p, xi, activation))(params, xs)
+    return out[..., 0]
+
+
+def apply_ensemble_shared(params: MLPParams, x: jax.Array, activation: str = "relu") -> jax.Array:
+    """:func:`apply_ensemble` as it was before the broadcast input: ``vmap`` over the
+    members with ``x`` shared (unbatched). Same outputs; kept as the reference the tests
+    and ``benchmarks/agents.py`` compare against."""
     out = jax.vmap(lambda p: mlp_apply(p, x, activation))(params)
     return out[..., 0]
 

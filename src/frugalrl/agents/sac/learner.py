@@ -12,7 +12,11 @@ This is the order of pytorch_sac and jaxrl. Randomness: one draw
 ``noise = jax.random.normal(key, (2, B, |A|))`` per step; ``noise[0]`` gives
 ``a' ~ pi(.|s')`` in the critic target, ``noise[1]`` the reparameterised ``a~ ~ pi(.|s)`` of
 the actor (one PRNG kernel instead of two: cheaper to run and to compile). Both twin
-critics are evaluated in one vmapped pass on parameters stacked on a leading axis of size 2.
+critics are evaluated in one vmapped pass on parameters stacked on a leading axis of size 2,
+every layer one batched matmul over the pair (``frugalrl.agents._common.apply_ensemble``:
+the shared input is broadcast to both members, which keeps XLA from merging their first
+layers into one matmul and transposing its output; same math, values equal to the
+shared-input pass up to float32 rounding, a few 1e-6 relative).
 """
 
 from __future__ import annotations
