@@ -23,10 +23,21 @@ times ``K`` candidate actions shared by every state) and ``per_state(state, obs,
 
 Speed: the Gaussian kernel factorises over state and action dimensions,
 ``k([s, a], x_i) = k_s(s, s_i) k_a(a, a_i)``, so the state part is computed once per
-state and shared by all its actions. ``grid`` is then one ``(M, T) @ (T, K)`` matmul of
-``w_i k_s`` against ``k_a`` (T = table entries) — DEEP's query pattern of 128 next states
-times 64 uniform candidates on a full 2^15 table (see ``benchmarks/counts.py``). Squared
-distances use ``|x|^2 + |y|^2 - 2 x.y`` on centred, bandwidth-scaled keys (float32).
+state and shared by all its actions. ``grid`` is then ``counts = (K_s * w) @ K_a^T``:
+one ``(M, T) @ (T, K)`` matmul of ``w_i k_s`` against ``k_a`` (T = table entries) —
+DEEP's query pattern of 128 next states times 64 uniform candidates on a full 2^15 table
+(see ``benchmarks/counts.py``). Every query walks the table in chunks of a few hundred to
+a few thousand rows (``lax.scan``) so that the kernel factors of one chunk stay in cache,
+and accumulates its counts over the chunks; each factor entry costs one ``exp``. For a
+batch of states (more than 8 key dimensions, at least 8 rows) the log2 of a factor is
+one matmul of augmented keys, ``[x, -|x|^2/2, 1] . [y, 1, -|y|^2/2] = -|x - y|^2/2``
+(scaled by ``log2 e``), clamped at 0; the actions (few dimensions) and single states sum
+their squared differences directly in the fused ``exp`` pass. The ``exp`` is a degree-6
+polynomial ``2^z`` (relative error ~1e-7; factors below ``2^-126.5`` are 0, as float32
+flushes them anyway). Squared distances through ``|x|^2 + |y|^2 - 2 x.y`` cancel in
+float32 when the keys are far from the origin, so the keys of every query are first
+re-centred on the mean of its query keys (distances do not change): the cancellation
+error is then set by the spread of the queries, not by where they are.
 """
 
 from __future__ import annotations
@@ -81,10 +92,142 @@ def check_finite(x: Any, name: str) -> None:
             raise InputError(f"{name}: contains NaN or inf (first at index {bad})")
 
 
-def _sqdist(x: Array, y: Array) -> Array:
-    """``|x_m - y_i|^2`` for ``x (M, d)``, ``y (T, d)`` via one matmul, clamped at 0."""
-    d = jnp.sum(x * x, axis=-1)[:, None] + jnp.sum(y * y, axis=-1)[None, :] - 2.0 * (x @ y.T)
-    return jnp.maximum(d, 0.0)
+_LOG2E = 1.4426950408889634
+# 2^f on [-1/2, 1/2]: least-squares fit of the relative error at Chebyshev nodes (max
+# relative error 1.9e-9 in exact arithmetic), lowest degree first.
+_EXP2_COEFFS = (
+    1.0000000005920204,
+    0.6931472056005106,
+    0.24022646608713902,
+    0.055503289975178886,
+    0.009618519534355316,
+    0.0013399860363039558,
+    0.00015337576831086252,
+)
+_EXP2_MIN = -127.0
+# kernel-factor entries of one table chunk per query row set (~512 KiB of float32)
+_CHUNK_ENTRIES = 2**17
+_MIN_CHUNK, _MAX_CHUNK = 256, 4096
+# a kernel factor sums squared differences directly up to this many key dimensions, or
+# for fewer query rows than _MATMUL_MIN_ROWS (a matmul would be too thin to run fast)
+_DIRECT_MAX_DIM = 8
+_MATMUL_MIN_ROWS = 8
+
+
+def _exp2_nonpositive(z: Array) -> Array:
+    """``2^min(z, 0)`` in float32 (0 below ``2^-126.5``), one fused elementwise pass.
+
+    ``2^z = 2^n 2^f`` with ``n = round(z)``, ``f = z - n`` exact, ``2^f`` a degree-6
+    polynomial and ``2^n`` built from its exponent bits (``n = -127`` gives exactly 0).
+    Cheaper than XLA's ``exp``, which also handles overflow, NaN and the whole real line.
+    """
+    zc = jnp.clip(z, _EXP2_MIN, 0.0)
+    n = jnp.round(zc)
+    f = zc - n
+    p = jnp.full_like(f, _EXP2_COEFFS[-1])
+    for c in _EXP2_COEFFS[-2::-1]:
+        p = p * f + c
+    scale = jax.lax.bitcast_convert_type((n.astype(jnp.int32) + 127) << 23, jnp.float32)
+    return p * scale
+
+
+def _centre(x: Array) -> Array:
+    """Mean of the query keys ``x (M, d)`` (zeros when there are none)."""
+    if x.shape[0] == 0:
+        return jnp.zeros((x.shape[-1],), x.dtype)
+    return jnp.mean(x, axis=0)
+
+
+def _augment_keys(y: Array) -> Array:
+    """``[y, 1, -|y|^2/2]``: ``(T, d) -> (T, d + 2)``."""
+    sq = y[:, 0] * y[:, 0]
+    for j in range(1, y.shape[1]):  # unrolled: fuses with the centring and the concat
+        sq = sq + y[:, j] * y[:, j]
+    half = (-0.5 * sq)[:, None]
+    return jnp.concatenate([y, jnp.ones_like(half), half], axis=-1)
+
+
+class _Factor(NamedTuple):
+    """One Gaussian kernel factor ``exp(-|x_m - y_i|^2 / 2)`` over ``M`` query keys.
+
+    ``c`` = the mean query key. A ``matmul`` factor (``d > _DIRECT_MAX_DIM`` and ``M >=
+    _MATMUL_MIN_ROWS``: batches of states) holds ``log2(e) [x - c, -|x - c|^2/2, 1]``;
+    per table chunk one ``(M, d + 2) @ (d + 2, T_c)`` against ``[y - c, 1, -|y - c|^2/2]``
+    gives ``-log2(e) |x - y|^2 / 2``, and its values are ``(M, T_c)``. Otherwise (the
+    actions, single states) the squared differences are summed directly in the same fused
+    pass as the ``exp`` (no cancellation, and no matmul too short or too thin to run
+    fast), and the values are ``(T_c, M)`` (XLA's CPU loops in a ``scan`` body ran
+    several times slower with the queries on the minor axis).
+    """
+
+    queries: Array
+    centre: Array
+    matmul: bool
+
+    @classmethod
+    def of(cls, x: Array) -> _Factor:
+        """The factor of query keys ``x (M, d)``."""
+        centre = _centre(x)
+        xc = x - centre
+        if x.shape[-1] <= _DIRECT_MAX_DIM or x.shape[0] < _MATMUL_MIN_ROWS:
+            return cls(xc.T, centre, False)
+        half = -0.5 * jnp.sum(xc * xc, axis=-1, keepdims=True)
+        return cls(_LOG2E * jnp.concatenate([xc, half, jnp.ones_like(half)], -1), centre, True)
+
+    def subscripts(self, q: str) -> str:
+        """``einsum`` subscripts of :meth:`values` with query axis ``q``, table axis ``t``."""
+        return q + "t" if self.matmul else "t" + q
+
+    def values(self, chunk: Array) -> Array:
+        """Kernel values against table keys ``chunk (T_c, d)``: ``(M, T_c)`` or ``(T_c, M)``
+        (see :meth:`subscripts`). Centring and augmenting the chunk here, in cache, is
+        faster than doing it for the whole table once per query."""
+        chunk = chunk - self.centre
+        if self.matmul:
+            return _exp2_nonpositive(self.queries @ _augment_keys(chunk).T)
+        d2 = jnp.zeros((chunk.shape[0], self.queries.shape[1]), jnp.float32)
+        for j in range(chunk.shape[1]):
+            d2 = d2 + (chunk[:, j : j + 1] - self.queries[j][None, :]) ** 2
+        return _exp2_nonpositive((-0.5 * _LOG2E) * d2)
+
+    def weighted(self, values: Array, w: Array) -> Array:
+        """``values`` times the entry weights ``w (T_c,)`` along the table axis."""
+        return values * (w[None, :] if self.matmul else w[:, None])
+
+
+def _chunk_size(table_rows: int, query_rows: int) -> int:
+    """Table rows per chunk: ``~_CHUNK_ENTRIES / query_rows``, a power of two in
+    ``[_MIN_CHUNK, _MAX_CHUNK]``, or the whole table when that is smaller."""
+    target = _CHUNK_ENTRIES // max(int(query_rows), 1)
+    target = min(max(target, _MIN_CHUNK), _MAX_CHUNK)
+    tc = 1 << (target.bit_length() - 1)
+    return max(min(tc, table_rows), 1)
+
+
+def _table_sum(body: Callable[..., Array], tables: list[Array], query_rows: int) -> Array:
+    """``sum_chunks body(*chunks)`` over chunks of table rows.
+
+    ``tables``: arrays with the table entries on axis 0; ``body`` gets their chunks (the
+    same rows) in order. Full chunks run in a ``lax.scan``; a remainder, if the table
+    size is not a multiple of the chunk, is one more call.
+    """
+    rows = int(tables[0].shape[0])
+    tc = _chunk_size(rows, query_rows)
+    n_full = rows // tc
+    full = n_full * tc
+    if n_full == 1:
+        total = body(*[a[:tc] for a in tables])
+    else:
+
+        def step(acc: Array, chunks: tuple[Array, ...]) -> tuple[Array, None]:
+            return acc + body(*chunks), None
+
+        xs = tuple(jnp.reshape(a[:full], (n_full, tc, *a.shape[1:])) for a in tables)
+        shape = jax.eval_shape(body, *[x[0] for x in xs])
+        total, _ = jax.lax.scan(step, jnp.zeros(shape.shape, shape.dtype), xs)
+    if rows % tc:
+        total = total + body(*[a[full:] for a in tables])
+    return total
 
 
 class KernelCountState(NamedTuple):
@@ -362,13 +505,11 @@ class KernelCounter:
         )
 
     # ----- queries -----
-    def _state_part(self, state: KernelCountState, obs: Array) -> Array:
-        """``w_i k_s(s_m, s_i)``: ``(M, T)``."""
-        sk = self.state_key(obs)
-        return state.weights[None, :] * jnp.exp(-0.5 * _sqdist(sk, state.state_keys))
-
     def pairs(self, state: KernelCountState, obs: Array, action: Array) -> Array:
         """Pseudo-counts ``N([s_m, a_m])`` at ``M`` pairs (eq. 3.8).
+
+        Per table chunk: one kernel value per pair and entry over the concatenated key
+        ``[s~, a~]``, and one matrix-vector product with the weights.
 
         Args:
           state: count table.
@@ -380,17 +521,24 @@ class KernelCounter:
         """
         check_finite(obs, "obs")
         obs = jnp.asarray(obs, jnp.float32)
-        sk = self.state_key(obs)
-        d2 = _sqdist(sk, state.state_keys)
+        q = self.state_key(obs)
         if self.action_dim:
             ak = self.action_key(jnp.reshape(action, (obs.shape[0], self.action_dim)))
-            d2 = d2 + _sqdist(ak, state.action_keys)
-        return jnp.exp(-0.5 * d2) @ state.weights
+            q = jnp.concatenate([q, ak], axis=-1)
+        f = _Factor.of(q)
+        sub = f.subscripts("m") + ",t->m"
+
+        def body(y: Array, w: Array) -> Array:
+            return jnp.einsum(sub, f.values(y), w)
+
+        keys = jnp.concatenate([state.state_keys, state.action_keys], axis=-1)
+        return _table_sum(body, [keys, state.weights], q.shape[0])
 
     def grid(self, state: KernelCountState, obs: Array, actions: Array) -> Array:
         """Counts at every ``(s_m, a_k)``: ``M`` states times ``K`` shared candidate actions.
 
-        ``N(s_m, a_k) = sum_i [w_i k_s(s_m, s_i)] k_a(a_k, a_i)``: one ``(M, T) @ (T, K)``.
+        ``N(s_m, a_k) = sum_i w_i k_s(s_m, s_i) k_a(a_k, a_i)``: per table chunk, one
+        ``exp`` per state factor and per action factor, and one ``(M, T_c) @ (T_c, K)``.
 
         Args:
           state: count table.
@@ -401,15 +549,32 @@ class KernelCounter:
           ``(M, K)`` counts.
         """
         check_finite(obs, "obs")
-        u = self._state_part(state, jnp.asarray(obs, jnp.float32))
+        obs = jnp.asarray(obs, jnp.float32)
+        m, k = obs.shape[0], actions.shape[0]
         if not self.action_dim:
-            return jnp.broadcast_to(jnp.sum(u, axis=-1)[:, None], (u.shape[0], actions.shape[0]))
-        ak = self.action_key(jnp.reshape(actions, (-1, self.action_dim)))
-        ka = jnp.exp(-0.5 * _sqdist(ak, state.action_keys))  # (K, T)
-        return u @ ka.T
+            n = self.pairs(state, obs, jnp.zeros((m, 0), jnp.float32))
+            return jnp.broadcast_to(n[:, None], (m, k))
+        fs = _Factor.of(self.state_key(obs))
+        fa = _Factor.of(self.action_key(jnp.reshape(actions, (k, self.action_dim))))
+        sub = f"{fs.subscripts('m')},{fa.subscripts('k')}->mk"
+        weigh_states = m <= k  # the weights multiply the smaller factor
+
+        def body(ys: Array, ya: Array, w: Array) -> Array:
+            ks, ka = fs.values(ys), fa.values(ya)
+            if weigh_states:
+                ks = fs.weighted(ks, w)
+            else:
+                ka = fa.weighted(ka, w)
+            return jnp.einsum(sub, ks, ka)
+
+        tables = [state.state_keys, state.action_keys, state.weights]
+        return _table_sum(body, tables, max(m, k))
 
     def per_state(self, state: KernelCountState, obs: Array, actions: Array) -> Array:
         """Counts at ``K`` candidate actions per state (the state part shared per state).
+
+        ``N(s_m, a_mk) = sum_i [w_i k_s(s_m, s_i)] k_a(a_mk, a_i)``: per table chunk, one
+        ``exp`` per state factor and per action factor and a batched matrix-vector product.
 
         Args:
           state: count table.
@@ -421,15 +586,24 @@ class KernelCounter:
         """
         check_finite(obs, "obs")
         obs = jnp.asarray(obs, jnp.float32)
-        u = self._state_part(state, obs)  # (M, T)
+        m = obs.shape[0]
         if not self.action_dim:
-            return jnp.broadcast_to(jnp.sum(u, axis=-1)[:, None], actions.shape[:2])
-        ak = self.action_key(jnp.reshape(actions, (obs.shape[0], -1, self.action_dim)))
+            n = self.pairs(state, obs, jnp.zeros((m, 0), jnp.float32))
+            return jnp.broadcast_to(n[:, None], actions.shape[:2])
+        ak = self.action_key(jnp.reshape(actions, (m, -1, self.action_dim)))
+        k = ak.shape[1]
+        fs = _Factor.of(self.state_key(obs))
+        fa = _Factor.of(jnp.reshape(ak, (m * k, self.action_dim)))
+        sub = f"{fs.subscripts('m')},{'mkt' if fa.matmul else 'tmk'}->mk"
 
-        def one(ui: Array, aki: Array) -> Array:
-            return jnp.exp(-0.5 * _sqdist(aki, state.action_keys)) @ ui
+        def body(ys: Array, ya: Array, w: Array) -> Array:
+            ks = fs.weighted(fs.values(ys), w)
+            ka = fa.values(ya)
+            ka = ka.reshape((m, k, -1) if fa.matmul else (-1, m, k))
+            return jnp.einsum(sub, ks, ka)
 
-        return jax.lax.map(lambda xs: one(*xs), (u, ak))
+        tables = [state.state_keys, state.action_keys, state.weights]
+        return _table_sum(body, tables, m * k)
 
 
 class TabularCountState(NamedTuple):
