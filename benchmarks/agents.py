@@ -3,7 +3,7 @@
 Part 1, throughput (1 gradient update per env step, same hyperparameters: 2x256 MLPs,
 batch 256, Adam 3e-4, tau 0.005; TD3 policy delay 2, target noise 0.2 clip 0.5,
 exploration noise 0.1). frugalrl runs its real training loop
-(:class:`frugalrl.loop.train.TrainLoop`: act, env step, replay add, sample, fused update);
+(:class:`frugalrl.loop.online.OnlineLoop`: act, env step, replay add, sample, fused update);
 SB3 runs ``model.learn`` on CPU PyTorch. Both first take ``--warmup`` random steps and
 ``--settle`` learning steps (compilation, allocator warm-up), untimed; then ``--steps``
 learning steps are timed. Evaluation is not part of either.
@@ -48,7 +48,9 @@ from frugalrl.agents.td3 import learner as td3_learner
 from frugalrl.core.networks import mlp_flops_per_example
 from frugalrl.core.types import Transition
 from frugalrl.envs import env_spec, make_env
-from frugalrl.loop.train import TrainLoop, run_config
+from frugalrl.loop.learner import AgentLearner
+from frugalrl.loop.online import OnlineLoop
+from frugalrl.loop.train import run_config
 
 ENV = "HalfCheetah-v5"
 
@@ -80,7 +82,7 @@ def _loop_steps_per_s(agent: Any, steps: int, warmup: int, settle: int) -> float
     total = warmup + settle + steps
     run = run_config(agent, config, "default", ENV, total, 0, total, 1)
     env, eval_env = make_env(ENV), make_env(ENV)
-    loop = TrainLoop(agent, config, env_spec(env), env, eval_env, run, None, 0)
+    loop = OnlineLoop(AgentLearner(agent, config), env_spec(env), env, eval_env, run, None, 0)
     for _ in range(warmup + settle):
         loop.step()
     jax.block_until_ready(loop.state)

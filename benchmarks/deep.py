@@ -26,8 +26,8 @@ import numpy as np
 
 from frugalrl.agents import get_agent
 from frugalrl.core.replay import ReplayBuffer
-from frugalrl.envs import make_env
-from frugalrl.explore import DEEP_PRESETS, KernelCounter, deep, plain, spec_of
+from frugalrl.envs import env_spec, make_env
+from frugalrl.explore import DEEP_PRESETS, KernelCounter, deep, plain
 
 PHASES = ("act", "env", "observe", "add", "train")
 
@@ -73,7 +73,7 @@ def time_method(method: Any, env_id: str, prefill: int, steps: int, repeats: int
                 seed: int) -> dict[str, Any]:  # fmt: skip
     """Median seconds per env step, per phase, over ``repeats`` blocks of ``steps``."""
     env = make_env(env_id)
-    spec = spec_of(env)
+    spec = env_spec(env)
     key = jax.random.PRNGKey(seed)
     key, k0 = jax.random.split(key)
     state = method.init(k0, spec)
@@ -94,7 +94,7 @@ def time_method(method: Any, env_id: str, prefill: int, steps: int, repeats: int
         spent = dict.fromkeys(PHASES, 0.0)
         clock = time.perf_counter
         for _ in range(n):
-            key, k_act, k_obs, k_train = jax.random.split(key, 4)
+            key, k_act, k_obs, k_sample, k_update = jax.random.split(key, 5)
             t0 = clock()
             a = np.asarray(_ready(method.act(state, np.asarray(obs, np.float32), k_act)))
             t1 = clock()
@@ -104,7 +104,10 @@ def time_method(method: Any, env_id: str, prefill: int, steps: int, repeats: int
             t3 = clock()
             replay.add(obs, a, logged, nxt, float(term), float(trunc))
             t4 = clock()
-            state, _ = _ready(method.train(state, replay, k_train))
+            learned = method.learn(
+                state, replay, k_sample, k_update, step=len(replay), episodes_done=1
+            )
+            state = _ready(learned.state)
             t5 = clock()
             for phase, dt in zip(PHASES, (t1 - t0, t2 - t1, t3 - t2, t4 - t3, t5 - t4),
                                  strict=True):  # fmt: skip

@@ -135,7 +135,9 @@ def td3_rates(s1: int, s2: int, warmup: int, repeats: int) -> dict[str, float] |
     from frugalrl.agents import get_agent
     from frugalrl.dyne.td3 import DYNE_TD3_PRESETS, train_dyne_td3
     from frugalrl.envs import env_spec, make_env
-    from frugalrl.loop.train import TrainLoop, run_config
+    from frugalrl.loop.learner import AgentLearner
+    from frugalrl.loop.online import OnlineLoop
+    from frugalrl.loop.train import run_config
 
     windows = collect_random_windows(TimeLimit(PointMassEnv(), 100), num_steps=2000, k=4)
     model, _ = train_dyne(windows, jax.random.key(0), DynEConfig(hidden=(64, 64), steps=100))
@@ -157,7 +159,8 @@ def td3_rates(s1: int, s2: int, warmup: int, repeats: int) -> dict[str, float] |
         def run() -> Any:
             run_cfg = run_config(agent, cfg, "quick", env_id, steps, 0, steps, 1)
             env, eval_env = make_env(env_id), make_env(env_id)
-            loop = TrainLoop(agent, cfg, env_spec(env), env, eval_env, run_cfg, None, 0)
+            learner = AgentLearner(agent, cfg)
+            loop = OnlineLoop(learner, env_spec(env), env, eval_env, run_cfg, None, 0)
             for _ in range(steps):
                 loop.step()
             return loop.state

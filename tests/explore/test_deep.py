@@ -20,8 +20,8 @@ from frugalrl.explore import (
     optimism_weight,
     optimistic_value,
     plain,
-    run_online,
 )
+from frugalrl.loop import run_online
 
 
 def test_bonus_clipped_to_unit_interval():
@@ -222,11 +222,11 @@ def test_task_learner_trains_on_logged_task_rewards_like_the_plain_agent():
         replay.add(encode((x, y), size), a, logged, encode((min(x + 1, 4), y), size), 0.0, 0.0)
     key = jax.random.PRNGKey(7)
     for _ in range(5):
-        key, k = jax.random.split(key)
-        st, _ = m.train(st, replay, k)
-        k_t = jax.random.split(k, 3)[0]
+        key, k_s, k_u = jax.random.split(key, 3)
+        st = m.learn(st, replay, k_s, k_u, step=40, episodes_done=1).state
+        k_t = jax.random.split(k_s)[0]
         batch = replay.sample_many(k_t, tc.updates_per_step, tc.batch_size)
-        alone, _ = ddqn.update_many(alone, batch, k)
+        alone, _ = ddqn.update_many(alone, batch, k_u)
     assert int(st.task.step) == int(alone.step) == 10
     for a, b in zip(jax.tree.leaves(st.task.q), jax.tree.leaves(alone.q), strict=True):
         np.testing.assert_allclose(a, b, rtol=1e-5, atol=1e-6)

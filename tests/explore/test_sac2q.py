@@ -13,8 +13,9 @@ from frugalrl.core.errors import InputError
 from frugalrl.core.replay import ReplayBuffer
 from frugalrl.core.types import EnvSpec
 from frugalrl.envs.pointmass import PointMassEnv
-from frugalrl.explore import SAC2Q, KernelCounter, run_online, sac2q
+from frugalrl.explore import SAC2Q, KernelCounter, sac2q
 from frugalrl.explore.sac2q import sum_q_actor_loss
+from frugalrl.loop import run_online
 
 SPEC = EnvSpec(obs_dim=2, action_dim=2)
 TINY = SACConfig(
@@ -67,13 +68,15 @@ def test_runs_in_the_loop_and_trains_both_critics():
     before = method.init(jax.random.PRNGKey(0), EnvSpec(obs_dim=4, action_dim=2))
     res = run_online(method, env, episodes=2, seed=0, eval_every=1, buffer_size=200)
     assert isinstance(method, SAC2Q) and np.all(np.isfinite(res.eval_return))
-    assert int(res.state.inserted) == 40 and int(res.state.sac.step) == 40 - 16 + 1
+    steps = sum(res.visits.values()) - 2  # every step's state and the 2 start states
+    assert steps > 16 and int(res.state.inserted) == steps
+    assert int(res.state.sac.step) == steps - 16 + 1
     changed = jax.tree.map(
         lambda a, b: bool(jnp.any(a != b)), res.state.explore_critic, before.explore_critic
     )
     assert any(jax.tree.leaves(changed))
-    b = np.asarray(res.state.bonuses)[:40]
-    assert np.all((b > 0) & (b <= 1)) and np.all(np.asarray(res.state.bonuses)[40:] == 0)
+    b = np.asarray(res.state.bonuses)[:steps]
+    assert np.all((b > 0) & (b <= 1)) and np.all(np.asarray(res.state.bonuses)[steps:] == 0)
 
 
 def _box(n: int):
@@ -95,9 +98,17 @@ def test_bad_input():
     with pytest.raises(InputError, match="^spec"):
         method.init(jax.random.PRNGKey(0), EnvSpec(obs_dim=2, num_actions=3))
     state = method.init(jax.random.PRNGKey(0), SPEC)
+    keys = jax.random.split(jax.random.PRNGKey(0))
+    # a smaller replay is fine until its slots wrap, then the bonus ring no longer lines up
+    small, seen = ReplayBuffer.for_spec(SPEC, 4), state
+    for i in range(5):
+        seen, r = method.observe_transition(seen, np.zeros(2), np.zeros(2), 0.0, keys[0])
+        small.add(np.zeros(2), np.zeros(2), r, np.zeros(2), 0.0, 0.0)
+        if i == 3:
+            assert method.learn(seen, small, *keys, step=4).updates == 0  # still warming up
     with pytest.raises(InputError, match="^replay: capacity"):
-        method.train(state, ReplayBuffer.for_spec(SPEC, 16), jax.random.PRNGKey(0))
+        method.learn(seen, small, *keys, step=5)
     replay = ReplayBuffer.for_spec(SPEC, 8)
     replay.add(np.zeros(2), np.zeros(2), 0.0, np.zeros(2), 0.0, 0.0)  # not observed
     with pytest.raises(InputError, match="^replay: holds"):
-        method.train(state, replay, jax.random.PRNGKey(0))
+        method.learn(state, replay, *keys, step=1)

@@ -27,9 +27,9 @@ from frugalrl.explore import (
     bbe,
     deep,
     plain,
-    run_online,
     sac2q,
 )
+from frugalrl.loop import run_online
 
 WARMUP = 400
 BIG_BATCH = 2048  # larger than any run below: no update is ever due, only acting compiles

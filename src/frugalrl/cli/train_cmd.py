@@ -1,4 +1,4 @@
-"""``frugalrl train AGENT --env ID`` and ``frugalrl envs``: online training from the shell."""
+"""``frugalrl train LEARNER --env ID`` and ``frugalrl envs``: online training from the shell."""
 
 from __future__ import annotations
 
@@ -8,7 +8,9 @@ from typing import Any
 
 from frugalrl.cli import _args
 
-AGENTS = ("sac", "td3", "ddqn")
+LEARNER_NAMES = ("sac", "td3", "ddqn", "deep-sac", "deep-ddqn", "bbe-sac", "bbe-ddqn", "sac2q")
+"""The names of :data:`frugalrl.loop.learners.LEARNERS` (kept here so ``--help`` imports no
+JAX; a test checks the two agree)."""
 
 
 def _int(minimum: int) -> Any:
@@ -27,8 +29,25 @@ def _int(minimum: int) -> Any:
 
 
 def _train(args: argparse.Namespace) -> int:
+    from frugalrl.core.errors import InputError
     from frugalrl.core.paths import check_output_dir
     from frugalrl.loop import train
+    from frugalrl.loop.learners import AGENT_NAMES, LearnerOptions
+
+    explore = args.agent not in AGENT_NAMES
+    flags = (("--explore-preset", args.explore_preset), ("--bonus-scale", args.bonus_scale))
+    given = [flag for flag, value in flags if value is not None]
+    if given and not explore:
+        raise InputError(f"{given[0]}: only the exploration learners take it, not {args.agent}")
+    options = (
+        LearnerOptions(
+            preset=args.preset or "default",
+            explore_preset=args.explore_preset or "paper",
+            bonus_scale=1.0 if args.bonus_scale is None else args.bonus_scale,
+        )
+        if explore
+        else None
+    )
 
     out = (
         Path(args.out)
@@ -49,8 +68,9 @@ def _train(args: argparse.Namespace) -> int:
         checkpoint_every=args.checkpoint_every,
         resume=args.resume,
         progress=not args.no_progress,
-        preset=args.preset,
+        preset=None if explore else args.preset,
         stop_at_return=args.stop_at_return,
+        options=options,
     )
     stopped = " (reached --stop-at-return)" if metrics["stopped_early"] else ""
     print(
@@ -92,11 +112,31 @@ def _envs(args: argparse.Namespace) -> int:
 
 def register(sub: argparse._SubParsersAction[Any]) -> None:
     """Add ``train`` and ``envs`` to ``sub``."""
-    p = sub.add_parser("train", help="train an off-policy agent (SAC, TD3, DDQN) on an env")
-    p.add_argument("agent", choices=AGENTS, help="the agent")
+    p = sub.add_parser(
+        "train",
+        help="train a learner (SAC, TD3, DDQN; DEEP, BBE around SAC or DDQN; SAC 2Q) on an env",
+    )
+    p.add_argument(
+        "agent",
+        metavar="LEARNER",
+        choices=LEARNER_NAMES,
+        help=f"the learner: {', '.join(LEARNER_NAMES)}",
+    )
     p.add_argument("--env", required=True, type=_args.text, help="Gymnasium id or dmc:DOMAIN-TASK")
     p.add_argument(
-        "--preset", type=_args.text, help="agent preset (default: default; sac also: deep-paper)"
+        "--preset",
+        type=_args.text,
+        help="the (task) agent's preset (default: default; sac also: deep-paper)",
+    )
+    p.add_argument(
+        "--explore-preset",
+        type=_args.text,
+        help="deep-*: DEEP's preset, paper, fast or gridworld (default paper)",
+    )
+    p.add_argument(
+        "--bonus-scale",
+        type=float,
+        help="bbe-*: the bonus scale; sac2q: the exploration value's weight (default 1)",
     )
     p.add_argument("--steps", type=_int(1), default=100_000, help="env steps (default 100000)")
     p.add_argument(

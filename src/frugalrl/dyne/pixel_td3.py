@@ -43,7 +43,7 @@ from frugalrl.core.networks import mlp_apply, mlp_init
 from frugalrl.core.types import Transition
 from frugalrl.dyne.pixel_model import check_size, conv_encoder_apply, init_conv_encoder
 from frugalrl.loop.evaluate import EVAL, TRAIN, episode_seed
-from frugalrl.loop.train import StepKeys
+from frugalrl.loop.online import StepKeys
 
 Params = dict[str, Any]
 

@@ -56,8 +56,8 @@ from frugalrl.dyne.td3_losses import (
     plan_targets,
 )
 from frugalrl.loop.evaluate import EVAL, TRAIN, episode_seed
+from frugalrl.loop.online import StepKeys
 from frugalrl.loop.outputs import ProgressBar
-from frugalrl.loop.train import StepKeys
 
 DYNE_TD3_PRESETS: dict[str, TD3Config] = {
     "paper": TD3_PRESETS["paper"],

@@ -2,7 +2,7 @@
 explore variants (thesis §3.5.2, Fig 3.5, 3.6, 3.8; App. 3.D-3.F).
 
 Each cell trains one method on one task for ``episodes`` episodes with
-:func:`frugalrl.explore.run_online`, evaluating the task policy (deterministic; DEEP: the
+:func:`frugalrl.loop.run_online`, evaluating the task policy (deterministic; DEEP: the
 task policy alone) every ``eval_every`` episodes, and finally for ``final_eval_episodes``
 episodes: their mean is the cell's **return after N episodes** (Fig 3.6). Curves and
 final returns are averaged over seeds with 95% percentile-bootstrap intervals (Fig 3.5).
@@ -342,7 +342,7 @@ def make_task_env(task: str, episode_steps: int) -> Any:
 
 def run_cell(config: ControlExploreConfig, cell: Cell, workdir: Path) -> Metrics:
     """Train one method on one task; evaluate along the way and at the end."""
-    from frugalrl.explore import evaluate, run_online
+    from frugalrl.loop import evaluate_episode, run_online
 
     task, name = str(cell.params["task"]), str(cell.params["method"])
     env = make_task_env(task, config.episode_steps)
@@ -363,7 +363,7 @@ def run_cell(config: ControlExploreConfig, cell: Cell, workdir: Path) -> Metrics
     for i in range(config.final_eval_episodes):
         key, k = jax.random.split(key)
         finals.append(
-            evaluate(method, res.state, eval_env, k, seed=1_000_003 * (cell.seed + 1) + i)
+            evaluate_episode(method, res.state, eval_env, k, seed=1_000_003 * (cell.seed + 1) + i)
         )
     env.close()
     eval_env.close()

@@ -1,7 +1,7 @@
 """``deep-presets``: DEEP's ``fast`` preset keeps the coverage result of the ``paper`` preset
 (thesis §3.4.3, §3.5.1, Fig 3.3, App. 3.C/3.E).
 
-Per (method, seed) one cell trains online with :func:`frugalrl.explore.run_online` on a
+Per (method, seed) one cell trains online with :func:`frugalrl.loop.run_online` on a
 **reward-free Hallway** (:class:`frugalrl.envs.hallway.HallwayEnv`, the
 ``far-goal-with-distractor`` geometry with every reward replaced by 0, so this is the
 pure-exploration setting of Fig 3.3 on the continuous task of §3.5.1). Methods:
@@ -325,7 +325,7 @@ def cells(config: DeepPresetsConfig) -> list[Cell]:
 
 def run_cell(config: DeepPresetsConfig, cell: Cell, workdir: Path) -> Metrics:
     """Train one method reward-free; the coverage and distance of its behaviour."""
-    from frugalrl.explore import run_online
+    from frugalrl.loop import run_online
 
     name = str(cell.params["method"])
     env = make_env(config)

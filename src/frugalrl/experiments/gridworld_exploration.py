@@ -20,7 +20,7 @@ import numpy as np
 
 from frugalrl.core.errors import InputError
 from frugalrl.experiments._gridworld_explore import GridMethods, env, make_method, position
-from frugalrl.explore import run_online
+from frugalrl.loop import Learned, run_online
 from frugalrl.runner.evidence import compare, decide
 from frugalrl.runner.experiment import SCALES, Cell, Claim, Experiment, Metrics
 
@@ -29,11 +29,14 @@ METHODS = ("uniform", "bbe", "fast")
 
 @dataclass(frozen=True, eq=False)
 class Uniform:
-    """Uniformly random actions (undirected exploration), with the loop's interface."""
+    """Uniformly random actions (undirected exploration), a learner that learns nothing."""
 
     num_actions: int = 4
     """Number of actions."""
+    name = "uniform"
     discrete = True
+    random_steps = 0
+    buffer_size = 1
 
     def init(self, key: jax.Array, spec: Any) -> jax.Array:
         """No learnable state."""
@@ -47,9 +50,10 @@ class Uniform:
         """Nothing to count."""
         return state, reward
 
-    def train(self, state: Any, replay: Any, key: Any, episodes_done: int = 0) -> tuple[Any, dict]:
+    def learn(self, state: Any, replay: Any, sample_key: Any, update_key: Any, *, step: int,
+              episodes_done: int = 0) -> Learned:  # fmt: skip
         """Nothing to learn."""
-        return state, {}
+        return Learned(state, {}, 0)
 
 
 @dataclass(frozen=True)

@@ -30,7 +30,7 @@ from frugalrl.experiments._gridworld_explore import (
     position,
     save_panel,
 )
-from frugalrl.explore import run_online
+from frugalrl.loop import run_online
 from frugalrl.runner.evidence import compare, decide, part
 from frugalrl.runner.experiment import SCALES, Cell, Claim, Experiment, Metrics
 

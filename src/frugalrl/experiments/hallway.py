@@ -1,6 +1,6 @@
 """``hallway``: SAC vs SAC+DEEP on the two Hallway reward structures (thesis §3.5.1, Fig 3.4).
 
-Per (task, method, seed): train online with :func:`frugalrl.explore.run_online` and
+Per (task, method, seed): train online with :func:`frugalrl.loop.run_online` and
 evaluate the task policy (deterministic; DEEP: the task policy alone) every
 ``eval_every`` episodes and after the last one. Every episode records its return, the
 largest single-step reward and the farthest ``x`` reached. A step reward of at least
@@ -45,10 +45,9 @@ from frugalrl.explore import (
     DEEPConfig,
     KernelCounter,
     deep,
-    evaluate,
     plain,
-    run_online,
 )
+from frugalrl.loop import evaluate_episode, run_online
 from frugalrl.runner.evidence import compare, decide, part
 from frugalrl.runner.experiment import SCALES, Cell, Claim, Experiment, Metrics
 
@@ -358,7 +357,7 @@ def run_cell(config: HallwayConfig, cell: Cell, workdir: Path) -> Metrics:
     returns = [float(r) for r in res.eval_return[~np.isnan(res.eval_return)]]
     if not episodes or episodes[-1] != config.episodes:  # always evaluate the final policy
         key = jax.random.PRNGKey(cell.seed + 1)
-        returns.append(evaluate(method, res.state, eval_env, key, seed=cell.seed + 7919))
+        returns.append(evaluate_episode(method, res.state, eval_env, key, seed=cell.seed + 7919))
         episodes.append(config.episodes)
     eval_max = np.asarray(eval_env.max_reward, float)
     train_max = np.asarray(env.max_reward, float)

@@ -3,11 +3,12 @@
 - :class:`TabularCounter`, :class:`KernelCounter`: visit counts and kernel pseudo-counts
   (App. 3.B) as pure-JAX pytree states with jittable ``insert`` and queries.
 - :func:`count_bonus`, :func:`optimism_weight`, :func:`optimistic_value` (eq. 3.1, 3.3).
-- :func:`bbe` (Alg. 1), :func:`deep` (Alg. 2), :func:`plain`; :func:`run_online` runs any
-  of them on a Gymnasium env.
+- :func:`bbe` (Alg. 1), :func:`deep` (Alg. 2), :func:`plain`, :func:`sac2q`: learners of
+  the one online loop; :func:`frugalrl.loop.run_online` runs any of them for a number of
+  episodes on a Gymnasium env, :func:`frugalrl.loop.train` for a number of steps.
 """
 
-from frugalrl.explore.bbe import BBE, BBE_SCALES, BBEState, Plain, bbe, plain
+from frugalrl.explore.bbe import BBE, BBE_SCALES, BBEState, bbe, plain
 from frugalrl.explore.bonuses import count_bonus, optimism_weight, optimistic_value
 from frugalrl.explore.counts import (
     KernelCounter,
@@ -27,7 +28,6 @@ from frugalrl.explore.deep import (
     deep,
     exploration_target,
 )
-from frugalrl.explore.loop import RunResult, evaluate, run_online, spec_of
 from frugalrl.explore.sac2q import SAC2Q, SAC2QState, sac2q
 
 __all__ = [
@@ -42,8 +42,6 @@ __all__ = [
     "ExploreQState",
     "KernelCountState",
     "KernelCounter",
-    "Plain",
-    "RunResult",
     "SAC2Q",
     "SAC2QState",
     "TabularCountState",
@@ -52,13 +50,10 @@ __all__ = [
     "brute_force_counts",
     "count_bonus",
     "deep",
-    "evaluate",
     "exploration_target",
     "optimism_weight",
     "optimistic_value",
     "plain",
     "rule_of_thumb_bandwidth",
-    "run_online",
     "sac2q",
-    "spec_of",
 ]

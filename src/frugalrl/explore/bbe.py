@@ -2,12 +2,8 @@
 
 BBE adds ``scale * R+(s, a)`` to the reward *when the transition is collected* (the
 count before the visit is added, Alg. 1 lines 4-7) and trains one agent on the sum;
-the thesis sweeps ``scale`` in ``{1e-2, 1e-1, 1, 10}`` and uses 1. :class:`Plain` is the
-wrapped agent alone, with the same loop interface.
-
-Both expose ``init(key, spec)``, ``observe_transition(state, obs, action, reward, key) ->
-(state, logged_reward)``, ``train(state, replay, key)`` (the agent's updates of one env
-step after its warm-up) and ``act(state, obs, key, deterministic)``.
+the thesis sweeps ``scale`` in ``{1e-2, 1e-1, 1, 10}`` and uses 1. :func:`plain` is the
+wrapped agent alone. Both are :class:`frugalrl.loop.learner.Learner` s of the online loop.
 """
 
 from __future__ import annotations
@@ -24,6 +20,7 @@ from frugalrl.core.errors import InputError
 from frugalrl.core.replay import ReplayBuffer
 from frugalrl.core.types import EnvSpec
 from frugalrl.explore.bonuses import count_bonus
+from frugalrl.loop.learner import AgentLearner, Learned
 
 Array = jax.Array
 
@@ -36,53 +33,6 @@ def _resolve(agent: Any, config: Any) -> tuple[Any, Any]:
 
     agent = get_agent(agent) if isinstance(agent, str) else agent
     return agent, agent.preset("default") if config is None else config
-
-
-@dataclass(frozen=True, eq=False)
-class Plain:
-    """An agent alone (no exploration bonus), with the exploration loop's interface."""
-
-    agent: Any
-    """The :class:`frugalrl.agents.Agent`."""
-    config: Any
-    """Its config."""
-    name = "plain"
-
-    @property
-    def discrete(self) -> bool:
-        """Whether the agent is discrete."""
-        return bool(self.agent.discrete)
-
-    @property
-    def random_steps(self) -> int:
-        """Env steps acted uniformly at random at the start (the agent's ``warmup_steps``)."""
-        return int(self.config.warmup_steps)
-
-    def init(self, key: Array, spec: EnvSpec) -> Any:
-        """The agent's initial state."""
-        return self.agent.init(key, spec, self.config)
-
-    def act(self, state: Any, obs: Array, key: Array, deterministic: bool = False) -> Array:
-        """The agent's action."""
-        return self.agent.act(state, obs, key, deterministic)
-
-    def observe_transition(
-        self, state: Any, obs: Any, action: Any, reward: float, key: Array
-    ) -> tuple[Any, float]:
-        """Nothing to count; the logged reward is the task reward."""
-        return state, reward
-
-    def train(
-        self, state: Any, replay: ReplayBuffer, key: Array, episodes_done: int = 0
-    ) -> tuple[Any, Any]:
-        """``updates_per_step`` fused agent steps once the replay holds its warm-up."""
-        c = self.config
-        if len(replay) < max(c.warmup_steps, c.batch_size):
-            return state, {}
-        k1, k2 = jax.random.split(key)
-        return self.agent.update_many(
-            state, replay.sample_many(k1, c.updates_per_step, c.batch_size), k2
-        )
 
 
 class BBEState(struct.PyTreeNode):
@@ -118,6 +68,11 @@ class BBE:
         """Env steps acted uniformly at random at the start (the agent's ``warmup_steps``)."""
         return int(self.config.warmup_steps)
 
+    @property
+    def buffer_size(self) -> int:
+        """The agent's ``buffer_size``."""
+        return int(self.config.buffer_size)
+
     def init(self, key: Array, spec: EnvSpec) -> BBEState:
         """Agent state and empty counts."""
         return BBEState(self.agent.init(key, spec, self.config), self.counter.init())
@@ -140,17 +95,21 @@ class BBE:
         )
         return state.replace(counts=counts), float(reward) + self.scale * float(bonus)
 
-    def train(
-        self, state: BBEState, replay: ReplayBuffer, key: Array, episodes_done: int = 0
-    ) -> tuple[Any, Any]:
+    def learn(
+        self,
+        state: BBEState,
+        replay: ReplayBuffer,
+        sample_key: Array,
+        update_key: Array,
+        *,
+        step: int,
+        episodes_done: int = 0,
+    ) -> Learned:
         """The agent's updates on the logged (bonus-augmented) rewards."""
-        c = self.config
-        if len(replay) < max(c.warmup_steps, c.batch_size):
-            return state, {}
-        k1, k2 = jax.random.split(key)
-        batch = replay.sample_many(k1, c.updates_per_step, c.batch_size)
-        agent_state, info = self.agent.update_many(state.agent, batch, k2)
-        return state.replace(agent=agent_state), info
+        learned = AgentLearner(self.agent, self.config).learn(
+            state.agent, replay, sample_key, update_key, step=step
+        )
+        return learned._replace(state=state.replace(agent=learned.state))
 
 
 def bbe(agent: Any, counter: Any, *, config: Any = None, scale: float = 1.0) -> BBE:
@@ -171,7 +130,7 @@ def bbe(agent: Any, counter: Any, *, config: Any = None, scale: float = 1.0) -> 
     return BBE(agent, config, counter, float(scale))
 
 
-def plain(agent: Any, *, config: Any = None) -> Plain:
-    """The agent alone, with the exploration loop's interface."""
+def plain(agent: Any, *, config: Any = None) -> AgentLearner:
+    """The agent alone, as a learner of the online loop (the no-bonus baseline)."""
     agent, config = _resolve(agent, config)
-    return Plain(agent, config)
+    return AgentLearner(agent, config)

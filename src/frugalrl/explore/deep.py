@@ -43,6 +43,7 @@ from frugalrl.core.networks import ACTIVATIONS, MLPParams, mlp_apply, mlp_init
 from frugalrl.core.replay import ReplayBuffer
 from frugalrl.core.types import EnvSpec, Transition, bootstrap_mask
 from frugalrl.explore.bonuses import OPTIMISM_FORMS, count_bonus, optimistic_value
+from frugalrl.loop.learner import Learned
 
 Array = jax.Array
 
@@ -232,7 +233,7 @@ class DEEP:
     """A task agent wrapped with DEEP; exposes ``init / update / act`` like an agent.
 
     Build it with :func:`deep`. Per env step the loop calls :meth:`observe` (count the
-    new transition, Alg. 2 line 8) and :meth:`train` (task and exploration updates).
+    new transition, Alg. 2 line 8) and :meth:`learn` (task and exploration updates).
     """
 
     task_agent: Any
@@ -257,6 +258,11 @@ class DEEP:
         if self.config.warmup == "authors":
             return int(self.config.warmup_steps)
         return int(self.task_config.warmup_steps)
+
+    @property
+    def buffer_size(self) -> int:
+        """The task agent's ``buffer_size`` (one replay serves both learners)."""
+        return int(self.task_config.buffer_size)
 
     # ----- networks -----
     def _features(self, spec: EnvSpec, action: Array) -> Array:
@@ -506,35 +512,46 @@ class DEEP:
         return cand[idx]
 
     # ----- loop glue -----
-    def train(
-        self, state: DEEPState, replay: ReplayBuffer, key: Array, episodes_done: int = 0
-    ) -> tuple[Any, Any]:
+    def learn(
+        self,
+        state: DEEPState,
+        replay: ReplayBuffer,
+        sample_key: Array,
+        update_key: Array,
+        *,
+        step: int,
+        episodes_done: int = 0,
+    ) -> Learned:
         """All updates of one env step, gated by each learner's warm-up (sampled here).
 
         ``episodes_done`` (finished episodes, from the loop) gates the task agent under
         the authors' schedule: its updates start at the end of the first episode.
         """
-        k_t, k_e, k_u = jax.random.split(key, 3)
+        k_t, k_e = jax.random.split(sample_key)
         n = len(replay)
         tc = self.task_config
         if self.config.warmup == "authors":
             task_on = episodes_done >= 1 and n >= tc.batch_size
         else:
-            task_on = n >= max(tc.warmup_steps, tc.batch_size)
+            task_on = step >= tc.warmup_steps and n >= tc.batch_size
         explore_on = n >= max(self.config.warmup_steps, self.config.batch_size)
+        task_updates = int(tc.updates_per_step) if task_on else 0
         if task_on and explore_on:
             batch = DEEPBatch(
                 replay.sample_many(k_t, tc.updates_per_step, tc.batch_size),
                 replay.sample_many(k_e, self.config.updates_per_step, self.config.batch_size),
             )
-            return self.update(state, batch, k_u)
+            new_state, info = self.update(state, batch, update_key)
+            return Learned(new_state, info, task_updates)
         if explore_on:
             b = replay.sample_many(k_e, self.config.updates_per_step, self.config.batch_size)
-            return self._update_explore_only(state, b, k_u)
+            new_state, info = self._update_explore_only(state, b, update_key)
+            return Learned(new_state, info, 0)
         if task_on:
             b = replay.sample_many(k_t, tc.updates_per_step, tc.batch_size)
-            return self._update_task_jit(state, b, k_u)
-        return state, {}
+            new_state, info = self._update_task_jit(state, b, update_key)
+            return Learned(new_state, info, task_updates)
+        return Learned(state, {}, 0)
 
     def observe_transition(
         self, state: DEEPState, obs: Any, action: Any, reward: float, key: Array
@@ -560,7 +577,7 @@ def deep(
       config: a :class:`DEEPConfig` or a preset name (``"paper"``, ``"fast"``, ``"gridworld"``).
 
     Returns:
-      A :class:`DEEP` with ``init / observe / update / act / train``.
+      A :class:`DEEP` with ``init / observe / update / act / learn``.
     """
     from frugalrl.agents import get_agent
 

@@ -44,6 +44,7 @@ from frugalrl.core.replay import ReplayBuffer
 from frugalrl.core.targets import periodic_update
 from frugalrl.core.types import EnvSpec, Transition
 from frugalrl.explore.bonuses import count_bonus
+from frugalrl.loop.learner import Learned
 
 Array = jax.Array
 
@@ -113,7 +114,7 @@ class SAC2Q:
     """SAC with a task critic and a bonus critic, one policy on their sum (App. 3.F).
 
     Build it with :func:`sac2q`. Same loop interface as :class:`~frugalrl.explore.BBE`:
-    ``init / act / observe_transition / train``.
+    ``init / act / observe_transition / learn``.
     """
 
     config: SACConfig
@@ -123,7 +124,7 @@ class SAC2Q:
     scale: float = 1.0
     """Weight of the exploration value in the actor's objective (authors: bonus scale 1)."""
     buffer_size: int = 100_000
-    """Capacity of the bonus ring; must equal the replay's (``run_online(buffer_size=)``)."""
+    """Capacity of the bonus ring and of the replay the loop gives it."""
     name = "sac2q"
     discrete = False
 
@@ -275,36 +276,43 @@ class SAC2Q:
         """Env steps acted uniformly at random at the start (the config's ``warmup_steps``)."""
         return int(self.config.warmup_steps)
 
-    def train(
-        self, state: SAC2QState, replay: ReplayBuffer, key: Array, episodes_done: int = 0
-    ) -> tuple[Any, Any]:
+    def learn(
+        self,
+        state: SAC2QState,
+        replay: ReplayBuffer,
+        sample_key: Array,
+        update_key: Array,
+        *,
+        step: int,
+        episodes_done: int = 0,
+    ) -> Learned:
         """``updates_per_step`` fused steps once the replay holds its warm-up.
 
         Raises:
           InputError: the replay is not the one this method's ring is aligned with
-            (another capacity, or transitions added without :meth:`observe_transition`).
+            (another capacity whose slots wrap, or transitions added without
+            :meth:`observe_transition`).
         """
-        if replay.capacity != self.buffer_size:
-            raise InputError(
-                f"replay: capacity {replay.capacity} differs from SAC 2Q's buffer_size "
-                f"{self.buffer_size}; pass the same buffer_size to sac2q and run_online"
-            )
         inserted = int(state.inserted)
-        if len(replay) != min(inserted, self.buffer_size) or replay.pointer != (
-            inserted % self.buffer_size
-        ):
+        cap = replay.capacity
+        if cap != self.buffer_size and inserted > min(cap, self.buffer_size):
+            raise InputError(
+                f"replay: capacity {cap} differs from SAC 2Q's buffer_size "
+                f"{self.buffer_size}; run it with a replay of the same capacity"
+            )
+        if len(replay) != min(inserted, cap) or replay.pointer != inserted % cap:
             raise InputError(
                 f"replay: holds {len(replay)} transitions but SAC 2Q observed {inserted}; every "
                 "added transition must go through observe_transition first"
             )
         c = self.config
-        if len(replay) < max(c.warmup_steps, c.batch_size):
-            return state, {}
-        k1, k2 = jax.random.split(key)
+        if step < c.warmup_steps or len(replay) < min(c.batch_size, cap):
+            return Learned(state, {}, 0)
         u, b = c.updates_per_step, c.batch_size
-        idx = replay.sample_indices(k1, u * b).reshape(u, b)
+        idx = replay.sample_indices(sample_key, u * b).reshape(u, b)
         batch = replay.gather(idx)  # the slots are needed to look up the logged bonuses
-        return self.update_many(state, batch, jnp.asarray(idx), k2)
+        new_state, info = self.update_many(state, batch, jnp.asarray(idx), update_key)
+        return Learned(new_state, info, u)
 
 
 def sac2q(
@@ -320,11 +328,10 @@ def sac2q(
       counter: a :class:`KernelCounter` (or :class:`TabularCounter`) over ``[s, a]``.
       config: SAC hyperparameters (``SACConfig()`` if ``None``), shared by both critics.
       scale: weight ``> 0`` of the exploration value in the policy objective.
-      buffer_size: capacity of the replay the method is run with (``run_online``'s
-        ``buffer_size``, default 100000).
+      buffer_size: capacity of the replay the method is run with (default 100000).
 
     Returns:
-      A :class:`SAC2Q` with ``init / act / observe_transition / train``.
+      A :class:`SAC2Q` with ``init / act / observe_transition / learn``.
     """
     config = SACConfig() if config is None else config
     if not isinstance(config, SACConfig):

@@ -1,7 +1,10 @@
-"""The online training loop: warm-up, fused updates, evaluation, exact checkpoint/resume.
+"""The one online loop: warm-up, updates, evaluation, exact checkpoint/resume.
 
-See :func:`frugalrl.loop.train` for the loop and how resuming reproduces an
-uninterrupted run exactly, :mod:`frugalrl.loop.outputs` for the run directory.
+:class:`OnlineLoop` runs any :class:`Learner` (an agent through :class:`AgentLearner`,
+DEEP, BBE, SAC 2Q); :func:`train` runs one for a number of steps with a run directory,
+:func:`run_online` for a number of episodes with per-episode records.
+:mod:`frugalrl.loop.online` says how resuming reproduces an uninterrupted run exactly,
+:mod:`frugalrl.loop.outputs` what the run directory holds.
 """
 
 from frugalrl.loop.checkpoint import (
@@ -11,11 +14,23 @@ from frugalrl.loop.checkpoint import (
     restore_agent_state,
     save_checkpoint,
 )
+from frugalrl.loop.episodic import RunResult, VisitCounter, evaluate_episode, run_online
 from frugalrl.loop.evaluate import EvalResult, episode_seed, evaluate
+from frugalrl.loop.learner import AgentLearner, Learned, Learner
+from frugalrl.loop.online import OnlineLoop, StepKeys
 from frugalrl.loop.train import TIMING_KEYS, load_trained_agent, train
 
 __all__ = [
     "CHECKPOINT_FILE",
+    "AgentLearner",
+    "Learned",
+    "Learner",
+    "OnlineLoop",
+    "RunResult",
+    "StepKeys",
+    "VisitCounter",
+    "evaluate_episode",
+    "run_online",
     "TIMING_KEYS",
     "Checkpoint",
     "EvalResult",

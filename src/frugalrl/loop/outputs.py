@@ -179,7 +179,12 @@ def write_report(
 ) -> None:
     """Write ``plots/learning_curve.png``, the CSV tables and ``report.md`` (atomic)."""
     write_tables(root, evals, episodes)
-    title = f"{run['agent']} ({run['preset']}) on {run['env']}, seed {run['seed']}"
+    if "learner" in run:  # an exploration learner built by name: its options, its config
+        who, preset = str(run["learner"]), str((run["options"] or {}).get("preset", "custom"))
+        config = run["learner_config"]
+    else:
+        who, preset, config = str(run["agent"]), str(run["preset"]), run["agent_config"]
+    title = f"{who} ({preset}) on {run['env']}, seed {run['seed']}"
     atomic_write_bytes(
         root / "plots" / "learning_curve.png", plot_learning_curve(evals, episodes, title)
     )
@@ -188,8 +193,8 @@ def write_report(
         "",
         "| run | |",
         "|---|---|",
-        f"| agent | `{run['agent']}` |",
-        f"| preset | `{run['preset']}` |",
+        f"| learner | `{who}` |",
+        f"| preset | `{preset}` |",
         f"| environment | `{run['env']}` |",
         f"| seed | {run['seed']} |",
         f"| env steps | {metrics['steps']} |",
@@ -212,11 +217,11 @@ def write_report(
             for e in evals
         ),
         "",
-        "<details><summary>Agent config</summary>",
+        "<details><summary>Config</summary>",
         "",
         "| field | value |",
         "|---|---|",
-        *(f"| {k} | `{json.dumps(v)}` |" for k, v in run["agent_config"].items()),
+        *(f"| {k} | `{json.dumps(v)}` |" for k, v in config.items()),
         "",
         "</details>",
         "",

@@ -1,41 +1,16 @@
-"""The online training loop: act, step, store, update; evaluate; checkpoint; resume exactly.
+"""``train``: run an off-policy agent online, with a run directory, checkpoints and exact resume.
 
-One environment step ``t`` (0-based) of :func:`train`:
-
-1. action: uniform random for ``t < warmup_steps`` (drawn from the step's JAX key), else
-   ``agent.act(state, obs, key, deterministic=False)``; continuous actions are clipped to
-   ``[-1, 1]``;
-2. ``env.step``; a non-finite observation or reward stops the run with an error naming
-   the step; the transition goes to the replay buffer with ``terminated`` and
-   ``truncated`` kept apart (a time-limit end still bootstraps);
-3. once ``t + 1 >= warmup_steps`` (and the buffer holds a batch): ``updates_per_step``
-   gradient steps fused in one ``agent.update_many`` call on a ``(U, B)`` batch;
-4. every ``eval_every`` steps (and at the end): deterministic evaluation over
-   ``eval_episodes`` episodes on a separate environment; one row of ``metrics.csv``;
-5. every ``checkpoint_every`` steps: an atomic checkpoint.
-
-**Randomness is a function of (seed, counters) only**, which is what makes resume exact:
-the keys of step ``t`` are ``split(fold_in(fold_in(PRNGKey(seed), 1), t), 3)`` (act,
-sample, update); training episode ``k`` resets with ``episode_seed(seed, TRAIN, k)`` and
-evaluation episode ``j`` with ``episode_seed(seed, EVAL, j)``. A checkpoint (at any step,
-mid-episode included) stores the agent state (parameters, targets, optimiser states,
-counters), the replay buffer, the loop counters, the metric rows so far and the actions
-taken since the current episode's reset. Resuming re-creates the environment, resets it
-with the episode's seed and replays those actions, then checks that the observation
-reached is bit-identical to the one saved (a non-deterministic environment is reported,
-not silently resumed). From there every input of every step is the same as in the
-uninterrupted run, so the final metrics are exactly equal (same machine, same versions).
+The loop itself is :class:`frugalrl.loop.online.OnlineLoop` (its module doc gives one
+env step, the key schedule and how resuming reproduces an uninterrupted run exactly);
+this module resolves the agent, its config and the run directory around it.
 """
 
 from __future__ import annotations
 
 import contextlib
 import dataclasses
-import hashlib
-import json
 import math
-import time
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -43,19 +18,16 @@ import jax
 import numpy as np
 
 from frugalrl._version import __version__
-from frugalrl.core.distributions import uniform_action
 from frugalrl.core.errors import DamagedFileError, InputError
 from frugalrl.core.io import atomic_write_json, read_json, to_jsonable
 from frugalrl.core.paths import check_output_dir
-from frugalrl.core.replay import ReplayBuffer
 from frugalrl.envs import env_spec, make_env
 from frugalrl.loop import checkpoint as ckpt
-from frugalrl.loop import outputs
-from frugalrl.loop.evaluate import TRAIN, check_finite, episode_seed, evaluate
+from frugalrl.loop.learner import AgentLearner, Learner
+from frugalrl.loop.learners import AGENT_NAMES, LEARNERS, LearnerOptions, build_learner
+from frugalrl.loop.online import SUMMARY_FILE, OnlineLoop
 
 CONFIG_FILE = "config.json"
-SUMMARY_FILE = "summary.json"
-KEY_CHUNK = 1024
 TIMING_KEYS = ("wall_s", "env_steps_per_s")
 """Keys of :func:`train`'s result that measure time (not reproducible); all others are."""
 
@@ -125,13 +97,51 @@ def run_config(
     return run
 
 
-def config_hash(run: Mapping[str, Any]) -> str:
-    """SHA-256 of the canonical JSON of a run config."""
-    return hashlib.sha256(json.dumps(to_jsonable(run), sort_keys=True).encode()).hexdigest()
+def describe(obj: Any) -> Any:
+    """The JSON form of a learner's configuration (hashed into its run's config).
+
+    Dataclasses field by field, an agent by its name, a function by its qualified name.
+    """
+    if hasattr(obj, "presets") and hasattr(obj, "name") and hasattr(obj, "update_many"):
+        return obj.name  # an Agent: its code is named, its config described beside it
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        return {f.name: describe(getattr(obj, f.name)) for f in dataclasses.fields(obj) if f.init}
+    if callable(obj):
+        return f"{getattr(obj, '__module__', '?')}.{getattr(obj, '__qualname__', repr(obj))}"
+    return to_jsonable(obj)
+
+
+def learner_run_config(
+    name: str,
+    options: LearnerOptions | None,
+    learner: Any,
+    env_id: str,
+    steps: int,
+    seed: int,
+    eval_every: int,
+    eval_episodes: int,
+    stop_at_return: float | None = None,
+) -> dict[str, Any]:
+    """:func:`run_config` of a learner built by name (with its ``options``) or in Python
+    (``options=None``: the run cannot be rebuilt from its directory alone)."""
+    run = {
+        "learner": name,
+        "options": None if options is None else options.to_dict(),
+        "learner_config": describe(learner),
+        "env": env_id,
+        "steps": steps,
+        "seed": seed,
+        "eval_every": eval_every,
+        "eval_episodes": eval_episodes,
+    }
+    if stop_at_return is not None:
+        run["stop_at_return"] = float(stop_at_return)
+    return run
 
 
 def check_fit(agent: Any, env: Any, env_id: str) -> Any:
-    """The env's :class:`EnvSpec`; raises InputError naming ``agent`` if it cannot act there."""
+    """The env's :class:`EnvSpec`; raises InputError naming ``agent`` (an agent or a
+    learner) if it cannot act there."""
     spec = env_spec(env)
     if spec.discrete != bool(agent.discrete):
         need = "discrete (Discrete(n))" if agent.discrete else "continuous (Box)"
@@ -228,33 +238,6 @@ def prepare_run_dir(out: Path, run: dict[str, Any], resume: bool) -> bool:
     return False
 
 
-@jax.jit
-def _key_table(base: jax.Array, steps: jax.Array) -> jax.Array:
-    return jax.vmap(lambda t: jax.random.split(jax.random.fold_in(base, t), 3))(steps)
-
-
-class StepKeys:
-    """``keys(t)``: the three keys ``split(fold_in(base, t), 3)`` of step ``t`` (act, sample,
-    update), computed ``KEY_CHUNK`` steps at a time as one numpy table; shared by every
-    online loop (TD3/SAC/DDQN here, DynE-TD3 per plan, pixel TD3)."""
-
-    def __init__(self, base: jax.Array) -> None:
-        self._base = base
-        self._start = -1
-        self._table = np.zeros((0, 3, 2), np.uint32)
-
-    def __call__(self, t: int) -> np.ndarray:
-        if not self._start <= t < self._start + len(self._table):
-            self._start = t
-            steps = np.arange(t, t + KEY_CHUNK, dtype=np.uint32)
-            self._table = np.asarray(_key_table(self._base, steps))
-        return self._table[t - self._start]
-
-
-def _env_action(action: np.ndarray, discrete: bool) -> Any:
-    return int(action) if discrete else np.clip(action, -1.0, 1.0).astype(np.float32)
-
-
 def train(
     agent: Any,
     config: Any = None,
@@ -271,11 +254,15 @@ def train(
     preset: str | None = None,
     tensorboard: bool = True,
     stop_at_return: float | None = None,
+    options: LearnerOptions | None = None,
 ) -> dict[str, Any]:
-    """Train an off-policy agent online; optionally write a run directory and checkpoints.
+    """Train a learner online; optionally write a run directory and checkpoints.
 
     Args:
-      agent: ``"sac"``, ``"td3"``, ``"ddqn"`` or an ``Agent`` (``frugalrl.agents``).
+      agent: ``"sac"``, ``"td3"``, ``"ddqn"`` or an ``Agent`` (``frugalrl.agents``); or an
+        exploration learner by name: ``"deep-sac"``, ``"deep-ddqn"``, ``"bbe-sac"``,
+        ``"bbe-ddqn"``, ``"sac2q"`` (:mod:`frugalrl.loop.learners`); or any
+        :class:`~frugalrl.loop.learner.Learner` object (e.g. ``deep("sac", counter, ...)``).
       config: the agent's config; ``None`` uses ``preset`` (default ``"default"``).
       env_id: Gymnasium id or ``"dmc:DOMAIN-TASK"`` (:func:`frugalrl.envs.make_env`).
       steps: environment steps to train for.
@@ -293,6 +280,9 @@ def train(
       tensorboard: also log evaluation rows to ``out/tb`` when ``tensorboardX`` is installed.
       stop_at_return: stop at the first evaluation whose mean return is at least this
         (``None``: always run ``steps``); ``steps`` in the result says where it stopped.
+      options: an exploration learner's :class:`~frugalrl.loop.learners.LearnerOptions`
+        (its task agent's preset, DEEP's preset, the bonus scale); ``preset`` alone sets
+        the task agent's preset.
 
     Returns:
       Flat metrics: ``steps`` (taken), ``stopped_early``, ``episodes``, ``updates``,
@@ -307,8 +297,6 @@ def train(
         bad counts, an ``out`` holding something else, ``resume`` without a checkpoint or
         with different arguments, a non-finite observation or reward (names the step).
     """
-    agent = resolve_agent(agent)
-    config, preset_name = resolve_config(agent, config, preset)
     steps = _check_positive("steps", steps)
     eval_every = _check_positive("eval_every", eval_every)
     eval_episodes = _check_positive("eval_episodes", eval_episodes)
@@ -318,14 +306,46 @@ def train(
         raise InputError(f"stop_at_return: must be a finite number, got {stop_at_return!r}")
     if (checkpoint_every or resume) and out is None:
         raise InputError("out: checkpoints and --resume need a run directory (--out)")
+    named = isinstance(agent, str) and agent in LEARNERS and agent not in AGENT_NAMES
+    built = isinstance(agent, Learner) and not named  # a learner built in Python
+    if built:
+        if config is not None or options is not None or preset is not None:
+            raise InputError("config: a learner object carries its own configuration")
+    elif named:
+        if config is not None:
+            raise InputError(f"config: {agent} is configured by options, not an agent config")
+        options = options or LearnerOptions(preset=preset or "default")
+        if preset is not None and options.preset != preset:
+            raise InputError("preset: give the preset in options or as preset, not both")
+    else:
+        if options is not None:
+            raise InputError(f"options: only the exploration learners take options, not {agent}")
+        agent = resolve_agent(agent)
+        config, preset_name = resolve_config(agent, config, preset)
     root = check_output_dir(out, "--out") if out is not None else None
-    run = run_config(
-        agent, config, preset_name, env_id, steps, seed, eval_every, eval_episodes, stop_at_return
-    )
     env = make_env(env_id)
     eval_env = make_env(env_id)
     try:
-        spec = check_fit(agent, env, env_id)
+        if built:
+            learner: Any = agent
+            run = learner_run_config(
+                learner.name, None, learner, env_id, steps, seed, eval_every, eval_episodes,
+                stop_at_return,
+            )  # fmt: skip
+        elif named:
+            assert options is not None
+            learner = build_learner(str(agent), env_id, env, options)
+            run = learner_run_config(
+                str(agent), options, learner, env_id, steps, seed, eval_every, eval_episodes,
+                stop_at_return,
+            )  # fmt: skip
+        else:
+            learner = AgentLearner(agent, config)
+            run = run_config(
+                agent, config, preset_name, env_id, steps, seed, eval_every, eval_episodes,
+                stop_at_return,
+            )  # fmt: skip
+        spec = check_fit(learner, env, env_id)
         if root is not None:
             _precheck(root, resume)  # refuse a foreign folder before the lock writes into it
         with _locked(root):
@@ -334,7 +354,7 @@ def train(
                 finished = _finished_metrics(root / SUMMARY_FILE)
                 if finished is not None:
                     return finished
-            loop = TrainLoop(agent, config, spec, env, eval_env, run, root, checkpoint_every)
+            loop = OnlineLoop(learner, spec, env, eval_env, run, root, checkpoint_every)
             if load:
                 loop.restore()
             return loop.run(progress=progress, tensorboard=tensorboard)
@@ -380,252 +400,6 @@ def _finished_metrics(path: Path) -> dict[str, Any] | None:
     return dict(metrics) if isinstance(metrics, dict) else None
 
 
-class TrainLoop:
-    """The mutable edge of a training run (env, buffer, counters); see :func:`train`."""
-
-    def __init__(
-        self,
-        agent: Any,
-        config: Any,
-        spec: Any,
-        env: Any,
-        eval_env: Any,
-        run: dict[str, Any],
-        root: Path | None,
-        checkpoint_every: int,
-        on_evaluate: Callable[[TrainLoop, dict[str, Any]], None] | None = None,
-    ) -> None:
-        self.agent, self.config, self.spec = agent, config, spec
-        self.env, self.eval_env, self.run_cfg, self.root = env, eval_env, run, root
-        self.seed, self.steps = int(run["seed"]), int(run["steps"])
-        self.env_id = str(run["env"])
-        self.checkpoint_every = checkpoint_every
-        self.on_evaluate = on_evaluate  # called after each evaluation with (loop, row)
-        base = jax.random.PRNGKey(self.seed)
-        self.keys = StepKeys(jax.random.fold_in(base, 1))
-        self.eval_key = jax.random.fold_in(base, 2)
-        self.state = agent.init(jax.random.fold_in(base, 0), spec, config)
-        capacity = max(1, min(int(config.buffer_size), self.steps))
-        self.buffer = ReplayBuffer.for_spec(spec, capacity)
-        self.t = 0
-        self.stopped = False
-        self.episode = 0
-        self.updates = 0
-        self.ep_return = 0.0
-        self.ep_actions: list[np.ndarray] = []
-        self.episodes: list[dict[str, Any]] = []
-        self.evals: list[dict[str, Any]] = []
-        self.last_info: dict[str, float] = {}
-        self.wall_s = 0.0
-        self._info: Any = {}
-        self._info_fresh = False
-        self.obs, _ = env.reset(seed=episode_seed(self.seed, TRAIN, 0))
-
-    # -- checkpointing ---------------------------------------------------------------
-    def _meta(self) -> dict[str, Any]:
-        return {
-            "config_hash": config_hash(self.run_cfg),
-            "t": self.t,
-            "stopped": self.stopped,
-            "episode": self.episode,
-            "updates": self.updates,
-            "ep_return": self.ep_return,
-            "episodes": self.episodes,
-            "evals": self.evals,
-            "last_info": self.last_info,
-            "wall_s": self.wall_s,
-        }
-
-    def save(self) -> None:
-        """Write the checkpoint (atomic)."""
-        assert self.root is not None
-        shape = (len(self.ep_actions), *self.buffer.action_shape)
-        actions = (
-            np.stack(self.ep_actions) if self.ep_actions else np.zeros(shape, np.float32)
-        ).astype(self.buffer.action_dtype)
-        ckpt.save_checkpoint(
-            self.root / ckpt.CHECKPOINT_FILE,
-            self.state,
-            self.buffer.state_dict(),
-            {"obs": self.obs, "ep_actions": actions},
-            self._meta(),
-        )
-
-    def restore(self) -> None:
-        """Load the checkpoint and rebuild the environment by replaying the episode."""
-        assert self.root is not None
-        path = self.root / ckpt.CHECKPOINT_FILE
-        c = ckpt.load_checkpoint(path)
-        m = c.meta
-        if m.get("config_hash") != config_hash(self.run_cfg):
-            raise InputError(
-                f"--resume: the checkpoint in {self.root} was written by a different config"
-            )
-        try:
-            self.state = ckpt.restore_agent_state(self.state, c.agent_leaves)
-            self.buffer.load_state_dict(c.buffer)
-            self.t, self.episode, self.updates = int(m["t"]), int(m["episode"]), int(m["updates"])
-            self.stopped = bool(m.get("stopped", False))
-            self.ep_return = float(m["ep_return"])
-            self.episodes, self.evals = list(m["episodes"]), list(m["evals"])
-            self.last_info = {k: float(v) for k, v in m["last_info"].items()}
-            self.wall_s = float(m["wall_s"])
-            actions = c.arrays["ep_actions"]
-            if not 0 <= self.t <= self.steps or len(actions) > self.t:
-                raise ValueError(f"step {self.t} and {len(actions)} episode actions")
-        except InputError:
-            raise
-        except (KeyError, TypeError, ValueError, AttributeError) as err:
-            raise InputError(
-                f"--resume: {path} is damaged ({ckpt.describe(err)}); cannot resume from it: "
-                "delete it to restart the run from step 0, or choose another --out"
-            ) from None
-        obs, _ = self.env.reset(seed=episode_seed(self.seed, TRAIN, self.episode))
-        self.ep_actions = [a.copy() for a in actions]
-        for action in self.ep_actions:
-            obs, *_ = self.env.step(_env_action(action, self.spec.discrete))
-        if not np.array_equal(obs, c.arrays["obs"]):
-            raise InputError(
-                f"--resume: {self.env_id} did not reproduce its state from the episode seed "
-                "and actions (the environment is not deterministic); cannot resume exactly"
-            )
-        self.obs = obs
-
-    # -- the loop --------------------------------------------------------------------
-    @property
-    def finished(self) -> bool:
-        """All ``steps`` taken, or an evaluation reached ``stop_at_return``."""
-        return self.stopped or self.t >= self.steps
-
-    def _act(self, key: np.ndarray) -> np.ndarray:
-        if self.t < int(self.config.warmup_steps):
-            return uniform_action(self.spec, key)
-        return np.asarray(self.agent.act(self.state, self.obs, key, False))
-
-    def step(self) -> None:
-        """One environment step (act, env.step, store) and, after warm-up, its updates."""
-        k_act, k_sample, k_update = self.keys(self.t)
-        action = self._act(k_act)
-        env_action = _env_action(action, self.spec.discrete)
-        next_obs, reward, terminated, truncated, _ = self.env.step(env_action)
-        check_finite(next_obs, reward, step=self.t, env_id=self.env_id)
-        stored = np.asarray(env_action, self.buffer.action_dtype)
-        self.buffer.add(self.obs, stored, reward, next_obs, terminated, truncated)
-        self.ep_actions.append(stored)
-        self.ep_return += float(reward)
-        self.t += 1
-        if terminated or truncated:
-            self.episodes.append(
-                {
-                    "episode": self.episode,
-                    "step": self.t,
-                    "return": self.ep_return,
-                    "length": len(self.ep_actions),
-                }
-            )
-            self.episode += 1
-            self.ep_return, self.ep_actions = 0.0, []
-            next_obs, _ = self.env.reset(seed=episode_seed(self.seed, TRAIN, self.episode))
-        self.obs = next_obs
-        batch = int(self.config.batch_size)
-        if self.t >= int(self.config.warmup_steps) and len(self.buffer) >= min(batch, self.steps):
-            u = int(self.config.updates_per_step)
-            sample = self.buffer.sample_many(k_sample, u, batch)
-            self.state, self._info = self.agent.update_many(self.state, sample, k_update)
-            self.updates += u
-            self._info_fresh = True
-
-    def _evaluate(self) -> dict[str, Any]:
-        key = self.eval_key
-
-        def act(state: Any, obs: np.ndarray) -> Any:
-            return self.agent.act(state, obs, key, True)
-
-        result = evaluate(
-            act,
-            self.state,
-            self.eval_env,
-            episodes=int(self.run_cfg["eval_episodes"]),
-            seed=self.seed,
-            env_id=self.env_id,
-        )
-        if self._info_fresh:
-            self.last_info = {k: float(v) for k, v in jax.device_get(self._info).items()}
-            self._info_fresh = False
-        last_eval = self.evals[-1]["step"] if self.evals else 0
-        recent = [e["return"] for e in self.episodes if e["step"] > last_eval]
-        row = {
-            "step": self.t,
-            "episodes": self.episode,
-            "updates": self.updates,
-            **result.summary(),
-            "train_return": float(np.mean(recent)) if recent else math.nan,
-            **{f"train/{k}": v for k, v in sorted(self.last_info.items())},
-        }
-        self.evals.append(row)
-        return row
-
-    def run(self, *, progress: bool, tensorboard: bool) -> dict[str, Any]:
-        """Train until ``steps`` env steps, evaluating and checkpointing on the way."""
-        writer = outputs.tensorboard_writer(self.root) if tensorboard and self.root else None
-        eval_every = int(self.run_cfg["eval_every"])
-        stop_at = self.run_cfg.get("stop_at_return")
-        bar = outputs.ProgressBar(self.steps, self.t, enabled=progress, title=self.run_cfg["agent"])
-        try:
-            start = time.perf_counter()
-            while not self.finished:
-                self.step()
-                bar.advance(self.t)
-                if self.t % eval_every == 0 or self.t == self.steps:
-                    row = self._evaluate()
-                    if self.on_evaluate is not None:
-                        self.on_evaluate(self, row)
-                    bar.set_eval(row["eval_return"])
-                    if self.root is not None:
-                        outputs.write_tables(self.root, self.evals, self.episodes)
-                    if writer is not None:
-                        outputs.log_tensorboard(writer, row)
-                    if stop_at is not None and row["eval_return"] >= float(stop_at):
-                        self.stopped = True
-                at_checkpoint = self.checkpoint_every and self.t % self.checkpoint_every == 0
-                if self.root is not None and (at_checkpoint or self.finished):
-                    now = time.perf_counter()
-                    self.wall_s += now - start
-                    start = now
-                    self.save()
-            self.wall_s += time.perf_counter() - start
-        finally:
-            bar.close()
-            if writer is not None:
-                writer.close()
-        metrics = self.metrics()
-        if self.root is not None:
-            atomic_write_json(self.root / SUMMARY_FILE, {"metrics": metrics})
-            outputs.write_report(self.root, self.run_cfg, self.evals, self.episodes, metrics)
-        return metrics
-
-    def metrics(self) -> dict[str, Any]:
-        """The flat result of the run (see :func:`train`)."""
-        evals = self.evals
-        returns = [e["eval_return"] for e in evals]
-        last_train = [e["return"] for e in self.episodes[-10:]]
-        return {
-            "steps": self.t,
-            "stopped_early": self.stopped,
-            "episodes": self.episode,
-            "updates": self.updates,
-            "final_eval_return": returns[-1] if returns else math.nan,
-            "best_eval_return": max(returns) if returns else math.nan,
-            "final_train_return": float(np.mean(last_train)) if last_train else math.nan,
-            "eval_step": [e["step"] for e in evals],
-            "eval_return": returns,
-            "eval_return_std": [e["eval_return_std"] for e in evals],
-            **{f"train/{k}": v for k, v in sorted(self.last_info.items())},
-            "wall_s": self.wall_s,
-            "env_steps_per_s": self.t / self.wall_s if self.wall_s > 0 else math.nan,
-        }
-
-
 def config_from_dict(agent: Any, fields: Mapping[str, Any]) -> Any:
     """Rebuild an agent config from its ``config.json`` form (lists become tuples again)."""
     cls = type(agent.presets["default"])
@@ -645,6 +419,9 @@ def load_trained_agent(out: str | Path) -> tuple[Any, Any, Any]:
 
     Returns:
       ``(agent, config, state)``; e.g. ``agent.act(state, obs, key, True)`` acts greedily.
+      For an exploration learner's run (``deep-sac``, ...): ``(learner, options, state)``,
+      and ``learner.act(state, obs, key, True)`` is its evaluated policy (DEEP: the task
+      policy alone).
 
     Raises:
       InputError: ``out`` is not a training run or has no checkpoint.
@@ -653,13 +430,24 @@ def load_trained_agent(out: str | Path) -> tuple[Any, Any, Any]:
     if not (root / CONFIG_FILE).is_file():
         raise InputError(f"out: {root} is not a frugalrl training run (no {CONFIG_FILE})")
     run = read_json(root / CONFIG_FILE)["run"]
-    agent = resolve_agent(run["agent"])
-    config = config_from_dict(agent, run["agent_config"])
     env = make_env(run["env"])
     try:
         spec = env_spec(env)
+        if "learner" in run:
+            if run.get("options") is None:
+                raise InputError(
+                    f"out: the learner of {root} was built in Python; rebuild it and restore "
+                    "its state with load_checkpoint and restore_agent_state"
+                )
+            options = LearnerOptions.from_dict(run["options"])
+            learner = build_learner(run["learner"], run["env"], env, options)
+            template = learner.init(jax.random.PRNGKey(0), spec)
+            c = ckpt.load_checkpoint(root / ckpt.CHECKPOINT_FILE)
+            return learner, options, ckpt.restore_agent_state(template, c.agent_leaves)
     finally:
         env.close()
+    agent = resolve_agent(run["agent"])
+    config = config_from_dict(agent, run["agent_config"])
     template = agent.init(jax.random.PRNGKey(0), spec, config)
     c = ckpt.load_checkpoint(root / ckpt.CHECKPOINT_FILE)
     return agent, config, ckpt.restore_agent_state(template, c.agent_leaves)

@@ -220,7 +220,9 @@ class _SAC:
 
     def __init__(self, env_id: str, seed: int, config: GenerateConfig, root: Path) -> None:
         from frugalrl.agents import get_agent
-        from frugalrl.loop.train import TrainLoop, check_fit, prepare_run_dir, run_config
+        from frugalrl.loop.learner import AgentLearner
+        from frugalrl.loop.online import OnlineLoop
+        from frugalrl.loop.train import check_fit, prepare_run_dir, run_config
 
         agent = get_agent("sac")
         if config.sac_config is not None:
@@ -245,7 +247,7 @@ class _SAC:
         env, eval_env = make_env(env_id), make_env(env_id)
         snapshots: list[tuple[int, float, Any]] = []
 
-        def snapshot(loop: TrainLoop, row: dict[str, Any]) -> None:
+        def snapshot(loop: OnlineLoop, row: dict[str, Any]) -> None:
             ret = float(row["eval_return"])
             if not snapshots or ret > snapshots[-1][1]:  # a first crossing is a record
                 policy = loop.state.actor if hasattr(loop.state, "actor") else loop.state
@@ -254,7 +256,8 @@ class _SAC:
         try:
             spec = check_fit(agent, env, env_id)
             prepare_run_dir(root, run, False)
-            self.loop = TrainLoop(agent, sac_cfg, spec, env, eval_env, run, root, 0, snapshot)
+            learner = AgentLearner(agent, sac_cfg)
+            self.loop = OnlineLoop(learner, spec, env, eval_env, run, root, 0, snapshot)
             self.metrics = self.loop.run(progress=False, tensorboard=False)
         finally:
             env.close()

@@ -1,0 +1,165 @@
+"""What the online loop needs from a learner, and the adapter that makes an agent one.
+
+The loop (:class:`frugalrl.loop.online.OnlineLoop`) runs anything with this shape: plain
+SAC/TD3/DDQN (through :class:`AgentLearner`), DEEP and BBE around them, SAC 2Q. The loop
+owns the environment, the replay buffer, the keys, evaluation and checkpoints; the
+learner owns its state and decides, each env step, whether and how to update.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, NamedTuple, Protocol, runtime_checkable
+
+import jax
+
+from frugalrl.core.replay import ReplayBuffer
+from frugalrl.core.types import EnvSpec
+
+Array = jax.Array
+
+
+class Learned(NamedTuple):
+    """What one env step's :meth:`Learner.learn` returns."""
+
+    state: Any
+    """The learner's new state."""
+    info: Any
+    """Scalars of the last update (``{}`` when none ran)."""
+    updates: int
+    """Gradient steps taken (0 before the warm-up ends)."""
+
+
+@runtime_checkable
+class Learner(Protocol):
+    """An online learner the loop can run.
+
+    ``state`` is a JAX pytree (it is checkpointed leaf by leaf and restored into the
+    structure :meth:`init` gives); every method is pure in it.
+    """
+
+    @property
+    def name(self) -> str:
+        """A short name (run configs, progress bars, error messages)."""
+        ...
+
+    @property
+    def discrete(self) -> bool:
+        """Whether it acts in a ``Discrete(n)`` space (else a ``[-1, 1]`` box)."""
+        ...
+
+    @property
+    def random_steps(self) -> int:
+        """Env steps the loop acts uniformly at random first (the warm-up)."""
+        ...
+
+    @property
+    def buffer_size(self) -> int:
+        """Replay capacity it expects (the loop caps it at the run's steps)."""
+        ...
+
+    def init(self, key: Array, spec: EnvSpec) -> Any:
+        """The initial state for ``spec``."""
+        ...
+
+    def act(self, state: Any, obs: Any, key: Any, deterministic: bool = False) -> Any:
+        """An action; ``deterministic=True`` is the policy that is evaluated."""
+        ...
+
+    def observe_transition(
+        self, state: Any, obs: Any, action: Any, reward: float, key: Any
+    ) -> tuple[Any, float]:
+        """See one transition before it is stored; returns the reward to store."""
+        ...
+
+    def learn(
+        self,
+        state: Any,
+        replay: ReplayBuffer,
+        sample_key: Any,
+        update_key: Any,
+        *,
+        step: int,
+        episodes_done: int,
+    ) -> Learned:
+        """This env step's updates (none during the warm-up), sampled from ``replay``.
+
+        ``step`` counts the env steps taken so far (this one included), ``episodes_done``
+        the episodes finished before this step.
+        """
+        ...
+
+
+@dataclass(frozen=True, eq=False)
+class AgentLearner:
+    """An off-policy agent (SAC, TD3, DDQN) as a :class:`Learner`.
+
+    After its ``warmup_steps``, and once the replay holds a batch (or is full, for a run
+    shorter than a batch), each env step runs ``updates_per_step`` gradient steps fused
+    in one ``agent.update_many`` call on a ``(U, B)`` batch.
+    """
+
+    agent: Any
+    """The :class:`frugalrl.agents.Agent`."""
+    config: Any
+    """Its config."""
+
+    @property
+    def name(self) -> str:
+        """The agent's name (``sac``, ``td3``, ``ddqn``)."""
+        return str(self.agent.name)
+
+    @property
+    def discrete(self) -> bool:
+        """Whether the agent is discrete."""
+        return bool(self.agent.discrete)
+
+    @property
+    def random_steps(self) -> int:
+        """The agent's ``warmup_steps``."""
+        return int(self.config.warmup_steps)
+
+    @property
+    def buffer_size(self) -> int:
+        """The agent's ``buffer_size``."""
+        return int(self.config.buffer_size)
+
+    def init(self, key: Array, spec: EnvSpec) -> Any:
+        """The agent's initial state."""
+        return self.agent.init(key, spec, self.config)
+
+    def act(self, state: Any, obs: Array, key: Array, deterministic: bool = False) -> Array:
+        """The agent's action."""
+        return self.agent.act(state, obs, key, deterministic)
+
+    def observe_transition(
+        self, state: Any, obs: Any, action: Any, reward: float, key: Array
+    ) -> tuple[Any, float]:
+        """Nothing to count; the stored reward is the task reward."""
+        return state, reward
+
+    def ready(self, replay: ReplayBuffer, step: int) -> bool:
+        """Whether the warm-up is over and the replay holds a batch (or is full)."""
+        c = self.config
+        return step >= int(c.warmup_steps) and len(replay) >= min(
+            int(c.batch_size), replay.capacity
+        )
+
+    def learn(
+        self,
+        state: Any,
+        replay: ReplayBuffer,
+        sample_key: Array,
+        update_key: Array,
+        *,
+        step: int,
+        episodes_done: int = 0,
+    ) -> Learned:
+        """``updates_per_step`` fused agent steps once :meth:`ready`."""
+        if not self.ready(replay, step):
+            return Learned(state, {}, 0)
+        c = self.config
+        u = int(c.updates_per_step)
+        batch = replay.sample_many(sample_key, u, int(c.batch_size))
+        new_state, info = self.agent.update_many(state, batch, update_key)
+        return Learned(new_state, info, u)
