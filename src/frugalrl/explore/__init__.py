@@ -9,7 +9,7 @@
 """
 
 from frugalrl.explore.bbe import BBE, BBE_SCALES, BBEState, bbe, plain
-from frugalrl.explore.bonuses import count_bonus, optimism_weight, optimistic_value
+from frugalrl.explore.bonuses import Bonus, count_bonus, optimism_weight, optimistic_value
 from frugalrl.explore.counts import (
     KernelCounter,
     KernelCountState,
@@ -33,6 +33,7 @@ from frugalrl.explore.sac2q import SAC2Q, SAC2QState, sac2q
 __all__ = [
     "BBE",
     "BBE_SCALES",
+    "Bonus",
     "DEEP",
     "DEEP_PRESETS",
     "BBEState",

@@ -19,7 +19,7 @@ from flax import struct
 from frugalrl.core.errors import InputError
 from frugalrl.core.replay import ReplayBuffer
 from frugalrl.core.types import EnvSpec
-from frugalrl.explore.bonuses import count_bonus
+from frugalrl.explore.bonuses import Bonus, count_bonus
 from frugalrl.loop.learner import AgentLearner, Learned
 
 Array = jax.Array
@@ -56,6 +56,8 @@ class BBE:
     """A :class:`KernelCounter` or :class:`TabularCounter`."""
     scale: float = 1.0
     """Bonus scale (§3.5.2.3: 1)."""
+    bonus: Bonus = count_bonus
+    """Counts to novelty rewards (eq. 3.1, clipped: ``min(1, N^-1/2)``)."""
     name = "bbe"
 
     @property
@@ -84,7 +86,7 @@ class BBE:
     @partial(jax.jit, static_argnums=0)
     def _observe(self, counts: Any, obs: Array, action: Array, key: Array) -> tuple[Any, Array]:
         n = self.counter.pairs(counts, obs[None], jnp.asarray(action)[None])[0]
-        return self.counter.insert(counts, obs, action, key), count_bonus(n)
+        return self.counter.insert(counts, obs, action, key), self.bonus(n)
 
     def observe_transition(
         self, state: BBEState, obs: Any, action: Any, reward: float, key: Array
@@ -112,7 +114,14 @@ class BBE:
         return learned._replace(state=state.replace(agent=learned.state))
 
 
-def bbe(agent: Any, counter: Any, *, config: Any = None, scale: float = 1.0) -> BBE:
+def bbe(
+    agent: Any,
+    counter: Any,
+    *,
+    config: Any = None,
+    scale: float = 1.0,
+    bonus: Bonus = count_bonus,
+) -> BBE:
     """Wrap an agent with bonus-based exploration (Alg. 1).
 
     Args:
@@ -120,14 +129,18 @@ def bbe(agent: Any, counter: Any, *, config: Any = None, scale: float = 1.0) -> 
       counter: a :class:`KernelCounter` or :class:`TabularCounter`.
       config: the agent's config (``default`` preset if ``None``).
       scale: bonus scale ``> 0``.
+      bonus: counts to novelty rewards (:class:`~frugalrl.explore.bonuses.Bonus`; the
+        thesis's ``min(1, N^-1/2)`` by default).
 
     Returns:
       A :class:`BBE`.
     """
     if not scale > 0:
         raise InputError(f"scale: must be positive, got {scale!r}")
+    if not callable(bonus):
+        raise InputError(f"bonus: expected a function of the counts, got {bonus!r}")
     agent, config = _resolve(agent, config)
-    return BBE(agent, config, counter, float(scale))
+    return BBE(agent, config, counter, float(scale), bonus)
 
 
 def plain(agent: Any, *, config: Any = None) -> AgentLearner:

@@ -1,7 +1,10 @@
 """Exploration bonus and optimism (thesis eq. 3.1, 3.3; SPEC §5).
 
 * ``count_bonus(N) = min(1, (N + 1e-8)^-1/2)``: the pseudo-count bonus
-  ``R+ = 1/sqrt(N)`` clipped to ``[0, 1]`` (the authors' form; ``N = 0`` gives 1).
+  ``R+ = 1/sqrt(N)`` clipped to ``[0, 1]`` (the authors' form; ``N = 0`` gives 1). It is
+  the default :class:`Bonus` of DEEP, BBE and SAC 2Q; another bonus is one function of the
+  counts passed as ``bonus=`` to :func:`~frugalrl.explore.deep`,
+  :func:`~frugalrl.explore.bbe` or :func:`~frugalrl.explore.sac2q`.
 * ``optimism_weight(N, c)``: how much the learned exploration value is trusted,
   ``w = sqrt(N) / (sqrt(N) + c)`` (thesis eq. 3.3, the default) or the authors' code form
   ``w = sqrt(N) / sqrt(N + c)``.
@@ -11,10 +14,25 @@
 
 from __future__ import annotations
 
+from typing import Protocol
+
 import jax
 import jax.numpy as jnp
 
 from frugalrl.core.errors import InputError
+
+
+class Bonus(Protocol):
+    """Pseudo-counts to novelty rewards: a pure, jittable, elementwise function.
+
+    It should give values in ``[0, 1]`` (DEEP's exploration targets are clipped to
+    ``[0, 1/(1-gamma)]``, eq. 3.12, which assumes bonuses of at most 1).
+    """
+
+    def __call__(self, counts: jax.Array) -> jax.Array:
+        """Bonuses for ``counts >= 0``, same shape."""
+        ...
+
 
 OptimismForm = str  # "thesis" | "code"
 OPTIMISM_FORMS = ("thesis", "code")

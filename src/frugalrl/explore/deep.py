@@ -42,7 +42,7 @@ from frugalrl.core.errors import InputError
 from frugalrl.core.networks import ACTIVATIONS, MLPParams, mlp_apply, mlp_init
 from frugalrl.core.replay import ReplayBuffer
 from frugalrl.core.types import EnvSpec, Transition, bootstrap_mask
-from frugalrl.explore.bonuses import OPTIMISM_FORMS, count_bonus, optimistic_value
+from frugalrl.explore.bonuses import OPTIMISM_FORMS, Bonus, count_bonus, optimistic_value
 from frugalrl.loop.learner import Learned
 
 Array = jax.Array
@@ -244,6 +244,8 @@ class DEEP:
     """A :class:`KernelCounter` or :class:`TabularCounter`."""
     config: DEEPConfig
     """Exploration hyperparameters."""
+    bonus: Bonus = count_bonus
+    """Counts to novelty rewards (eq. 3.1, clipped: ``min(1, N^-1/2)``)."""
 
     name = "deep"
 
@@ -354,7 +356,7 @@ class DEEP:
         """Squared error of ``Q_explore(s, a)`` to the target of eq. 3.12 (current bonus)."""
         cfg = self.config
         cand = self.uniform_actions(key, spec, cfg.update_candidates)
-        bonus = count_bonus(self.counter.pairs(counts, batch.obs, batch.action))
+        bonus = self.bonus(self.counter.pairs(counts, batch.obs, batch.action))
         next_counts = self.counter.grid(counts, batch.next_obs, cand)
         q_on = self._grid_values(jax.lax.stop_gradient(params), spec, batch.next_obs, cand)
         q_tg = self._grid_values(es.target_q, spec, batch.next_obs, cand)
@@ -566,6 +568,7 @@ def deep(
     *,
     task_config: Any = None,
     config: DEEPConfig | str = "paper",
+    bonus: Bonus = count_bonus,
 ) -> DEEP:
     """Wrap an off-policy agent with DEEP (thesis Alg. 2).
 
@@ -575,6 +578,8 @@ def deep(
       task_config: the task agent's config (its ``default`` preset if ``None``; SAC's
         ``deep-paper`` preset is the thesis's task SAC).
       config: a :class:`DEEPConfig` or a preset name (``"paper"``, ``"fast"``, ``"gridworld"``).
+      bonus: counts to novelty rewards (:class:`~frugalrl.explore.bonuses.Bonus`; the
+        thesis's ``min(1, N^-1/2)`` by default).
 
     Returns:
       A :class:`DEEP` with ``init / observe / update / act / learn``.
@@ -595,4 +600,6 @@ def deep(
     if not all(hasattr(counter, m) for m in ("init", "insert", "pairs", "grid")):
         raise InputError(f"counter: expected a KernelCounter or TabularCounter, got {counter!r}")
     task_config = agent.preset("default") if task_config is None else task_config
-    return DEEP(agent, task_config, counter, config)
+    if not callable(bonus):
+        raise InputError(f"bonus: expected a function of the counts, got {bonus!r}")
+    return DEEP(agent, task_config, counter, config, bonus)

@@ -43,7 +43,7 @@ from frugalrl.core.networks import MLPParams
 from frugalrl.core.replay import ReplayBuffer
 from frugalrl.core.targets import periodic_update
 from frugalrl.core.types import EnvSpec, Transition
-from frugalrl.explore.bonuses import count_bonus
+from frugalrl.explore.bonuses import Bonus, count_bonus
 from frugalrl.loop.learner import Learned
 
 Array = jax.Array
@@ -125,6 +125,8 @@ class SAC2Q:
     """Weight of the exploration value in the actor's objective (authors: bonus scale 1)."""
     buffer_size: int = 100_000
     """Capacity of the bonus ring and of the replay the loop gives it."""
+    bonus: Bonus = count_bonus
+    """Counts to novelty rewards (eq. 3.1, clipped: ``min(1, N^-1/2)``)."""
     name = "sac2q"
     discrete = False
 
@@ -159,7 +161,7 @@ class SAC2Q:
         self, state: SAC2QState, obs: Array, action: Array, key: Array
     ) -> tuple[SAC2QState, Array]:
         n = self.counter.pairs(state.counts, obs[None], action[None])[0]
-        bonus = count_bonus(n)
+        bonus = self.bonus(n)
         counts = self.counter.insert(state.counts, obs, action, key)
         bonuses = state.bonuses.at[state.inserted % self.buffer_size].set(bonus)
         return state.replace(counts=counts, bonuses=bonuses, inserted=state.inserted + 1), bonus
@@ -321,6 +323,7 @@ def sac2q(
     config: SACConfig | None = None,
     scale: float = 1.0,
     buffer_size: int = 100_000,
+    bonus: Bonus = count_bonus,
 ) -> SAC2Q:
     """The SAC 2Q ablation of App. 3.F (SAC + BBE with a separate bonus critic).
 
@@ -329,6 +332,8 @@ def sac2q(
       config: SAC hyperparameters (``SACConfig()`` if ``None``), shared by both critics.
       scale: weight ``> 0`` of the exploration value in the policy objective.
       buffer_size: capacity of the replay the method is run with (default 100000).
+      bonus: counts to novelty rewards (:class:`~frugalrl.explore.bonuses.Bonus`; the
+        thesis's ``min(1, N^-1/2)`` by default).
 
     Returns:
       A :class:`SAC2Q` with ``init / act / observe_transition / learn``.
@@ -342,4 +347,6 @@ def sac2q(
         raise InputError(f"buffer_size: must be a positive integer, got {buffer_size!r}")
     if not all(hasattr(counter, m) for m in ("init", "insert", "pairs")):
         raise InputError(f"counter: expected a KernelCounter or TabularCounter, got {counter!r}")
-    return SAC2Q(config, counter, float(scale), buffer_size)
+    if not callable(bonus):
+        raise InputError(f"bonus: expected a function of the counts, got {bonus!r}")
+    return SAC2Q(config, counter, float(scale), buffer_size, bonus)
