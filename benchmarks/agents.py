@@ -16,7 +16,7 @@ peak (best of a few jitted ``2048 x 2048`` matmuls). The machine is shared and n
 the peak and every update variant are measured interleaved in ``--repeats`` rounds and the
 medians of the per-round ratios are reported. At 2x256 the update is also timed as it was
 before the broadcast-input twin critics (``*_shared``: the critics' pass traced with
-:func:`frugalrl.agents._common.apply_ensemble_shared`), with the per-round time ratio
+:func:`frugalrl.agents.common.apply_ensemble_shared`), with the per-round time ratio
 ``*_speedup_vs_shared``; ``--shared-loop`` also times part 1's loop that way.
 
 SB3 and PyTorch are not frugalrl dependencies; install them for this benchmark only:
@@ -42,7 +42,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from frugalrl.agents import _common, get_agent
+from frugalrl.agents import common, get_agent
 from frugalrl.agents.sac import learner as sac_learner
 from frugalrl.agents.td3 import learner as td3_learner
 from frugalrl.core.networks import mlp_flops_per_example
@@ -61,14 +61,14 @@ def frugalrl_steps_per_s(
     """Env steps/s of frugalrl's training loop after warm-up and compilation.
 
     ``ensemble="shared"`` runs the loop with the update traced with the shared-input twin
-    critics (:func:`frugalrl.agents._common.apply_ensemble_shared`, the old path).
+    critics (:func:`frugalrl.agents.common.apply_ensemble_shared`, the old path).
     """
     agent = get_agent(agent_name)
     if ensemble == "shared":
         learner = sac_learner if agent_name == "sac" else td3_learner
-        patch = mock.patch.object(_common, "apply_ensemble", _common.apply_ensemble_shared)
+        patch = mock.patch.object(common, "apply_ensemble", common.apply_ensemble_shared)
         patch.start()  # traced on the first update, inside the warm-up below
-        update_many = _common.make_update_fns(learner.update_step)[1]
+        update_many = common.make_update_fns(learner.update_step)[1]
         agent = dataclasses.replace(agent, update_many=update_many)
     try:
         return _loop_steps_per_s(agent, steps, warmup, settle)
@@ -208,7 +208,7 @@ class UpdateClock:
     updates per call, on a fixed random batch; :meth:`seconds` times calls of it.
 
     ``ensemble="shared"`` traces the update with the twin critics applied by
-    :func:`frugalrl.agents._common.apply_ensemble_shared` (the update as it was before
+    :func:`frugalrl.agents.common.apply_ensemble_shared` (the update as it was before
     the broadcast-input critics: same math, the first layers merged by XLA into one
     matmul and transposed) instead of the current ``apply_ensemble``.
     """
@@ -236,8 +236,8 @@ class UpdateClock:
         self.state = agent.init(self.key, spec, config)
         self.fused = fused
         if ensemble == "shared":
-            with mock.patch.object(_common, "apply_ensemble", _common.apply_ensemble_shared):
-                many = _common.make_update_fns(sac_learner.update_step)[1]
+            with mock.patch.object(common, "apply_ensemble", common.apply_ensemble_shared):
+                many = common.make_update_fns(sac_learner.update_step)[1]
                 self.fn = many.lower(self.state, self.batch, self.key).compile()
         else:
             self.fn = agent.update_many.lower(self.state, self.batch, self.key).compile()

@@ -9,10 +9,10 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from frugalrl.agents import SACConfig, TD3Config, _common
+from frugalrl.agents import SACConfig, TD3Config, common
 from frugalrl.agents import sac as sac_agent
 from frugalrl.agents import td3 as td3_agent
-from frugalrl.agents._common import apply_ensemble, apply_ensemble_shared, init_ensemble
+from frugalrl.agents.common import apply_ensemble, apply_ensemble_shared, init_ensemble
 from frugalrl.core.networks import mlp_apply
 from frugalrl.core.types import EnvSpec, Transition
 
@@ -92,7 +92,7 @@ def test_update_equals_reference_update(agent, config):
     batch = _batch(config.batch_size)
     copy = jax.tree.map(lambda x: jnp.array(x, copy=True), state)
     new, new_info = jax.jit(agent.update_step)(state, batch, key)
-    with mock.patch.object(_common, "apply_ensemble", apply_ensemble_shared):
+    with mock.patch.object(common, "apply_ensemble", apply_ensemble_shared):
         ref, ref_info = jax.jit(agent.update_step)(copy, batch, key)
     # the change of one Adam step is ~lr per parameter: compare it, relative to lr
     lr = config.critic_lr

@@ -46,6 +46,12 @@ class Agent:
     """``U`` fused steps on a ``(U, B)`` batch in one ``lax.scan`` (donates the state)."""
     act: Callable[..., jax.Array]
     """``act(state, obs, key, deterministic) -> action``, jitted."""
+    update_step: Callable[[State, Transition, jax.Array], tuple[State, Info]]
+    """The pure gradient step ``update`` jits (for wrappers that fuse it into their own
+    programs, e.g. DEEP's task updates)."""
+    log_probs: Callable[[State, jax.Array], jax.Array] | None = None
+    """Discrete agents: ``log pi(. | s)`` of the acting policy over all actions,
+    ``(..., A)`` (DDQN: its Boltzmann policy); ``None`` for continuous agents."""
 
     def preset(self, name: str) -> Any:
         """The config of preset ``name``; InputError listing the presets if unknown."""
@@ -58,10 +64,26 @@ class Agent:
 
 AGENTS: dict[str, Agent] = {
     "sac": Agent(
-        "sac", False, SACConfig, SAC_PRESETS, _sac.init, _sac.update, _sac.update_many, _sac.act
+        "sac",
+        False,
+        SACConfig,
+        SAC_PRESETS,
+        _sac.init,
+        _sac.update,
+        _sac.update_many,
+        _sac.act,
+        _sac.update_step,
     ),
     "td3": Agent(
-        "td3", False, TD3Config, TD3_PRESETS, _td3.init, _td3.update, _td3.update_many, _td3.act
+        "td3",
+        False,
+        TD3Config,
+        TD3_PRESETS,
+        _td3.init,
+        _td3.update,
+        _td3.update_many,
+        _td3.act,
+        _td3.update_step,
     ),
     "ddqn": Agent(
         "ddqn",
@@ -72,6 +94,8 @@ AGENTS: dict[str, Agent] = {
         _ddqn.update,
         _ddqn.update_many,
         _ddqn.act,
+        _ddqn.update_step,
+        _ddqn.log_probs,
     ),
 }
 """Every registered agent by name."""

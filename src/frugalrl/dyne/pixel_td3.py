@@ -34,7 +34,7 @@ import numpy as np
 from flax import struct
 from gymnasium import spaces
 
-from frugalrl.agents._common import Info, make_update_fns
+from frugalrl.agents.common import Info, make_update_fns
 from frugalrl.agents.td3.config import TD3Config
 from frugalrl.agents.td3.learner import fresh_learned_fields, td3_gradient_step
 from frugalrl.agents.td3.losses import clipped_double_q_target, smoothed_target_action

@@ -39,7 +39,7 @@ import jax.numpy as jnp
 import numpy as np
 from flax import struct
 
-from frugalrl.agents._common import Info, check_config, init_ensemble
+from frugalrl.agents.common import Info, check_config, init_ensemble
 from frugalrl.agents.td3.config import TD3_PRESETS, TD3Config
 from frugalrl.agents.td3.learner import fresh_learned_fields, td3_gradient_step
 from frugalrl.agents.td3.losses import policy

@@ -33,7 +33,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from frugalrl.agents._common import Info, critic_values
+from frugalrl.agents.common import Info, critic_values
 from frugalrl.agents.td3.config import TD3Config
 from frugalrl.agents.td3.losses import policy, smoothed_target_action
 from frugalrl.core.errors import InputError

@@ -314,7 +314,7 @@ def _train_td3(config: DynEStateValueConfig, seed: int, workdir: Path) -> tuple[
 
 
 def _critic_value(state: Any, obs: np.ndarray) -> np.ndarray:
-    from frugalrl.agents._common import critic_values
+    from frugalrl.agents.common import critic_values
     from frugalrl.agents.td3.losses import policy
 
     @jax.jit

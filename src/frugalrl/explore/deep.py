@@ -27,7 +27,6 @@ candidates) instead of first resampling from ``pi_task``; both target eq. 3.4.
 
 from __future__ import annotations
 
-import importlib
 from dataclasses import dataclass
 from functools import partial
 from typing import Any, NamedTuple
@@ -37,7 +36,7 @@ import jax.numpy as jnp
 import optax
 from flax import struct
 
-from frugalrl.core.distributions import boltzmann_log_probs, softmax_expectation
+from frugalrl.core.distributions import softmax_expectation
 from frugalrl.core.errors import InputError
 from frugalrl.core.networks import ACTIVATIONS, MLPParams, mlp_apply, mlp_init
 from frugalrl.core.replay import ReplayBuffer
@@ -224,10 +223,6 @@ class DEEPBatch(NamedTuple):
     explore: Transition
 
 
-def _agent_module(agent: Any) -> Any:
-    return importlib.import_module(f"frugalrl.agents.{agent.name}.learner")
-
-
 @dataclass(frozen=True, eq=False)
 class DEEP:
     """A task agent wrapped with DEEP; exposes ``init / update / act`` like an agent.
@@ -401,7 +396,7 @@ class DEEP:
 
     def update_task(self, state: DEEPState, batch: Transition, key: Array) -> tuple[Any, Any]:
         """``U_t`` task-agent steps on ``(U_t, B_t)`` batches of *task* rewards."""
-        step = _agent_module(self.task_agent).update_step
+        step = self.task_agent.update_step
 
         def body(ts: Any, xs: tuple[Transition, Array]) -> tuple[Any, Any]:
             return step(ts, xs[0], xs[1])
@@ -476,10 +471,8 @@ class DEEP:
 
     def task_log_probs(self, state: DEEPState, obs: Array) -> Array:
         """``log pi_task(.|s)`` of a discrete (DDQN Boltzmann) task policy: ``(A,)``."""
-        from frugalrl.agents.ddqn.losses import q_values_all
-
-        q = q_values_all(state.task.q, jnp.asarray(obs, jnp.float32), state.task.config)
-        return boltzmann_log_probs(q, state.task.config.temperature)
+        assert self.task_agent.log_probs is not None  # checked by deep()
+        return self.task_agent.log_probs(state.task, obs)
 
     def act(self, state: DEEPState, obs: Array, key: Array, deterministic: bool = False) -> Array:
         """Behaviour action (eq. 3.4 by SNIS) or, if ``deterministic``, the task policy's.

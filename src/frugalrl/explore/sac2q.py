@@ -34,7 +34,7 @@ import jax.numpy as jnp
 import optax
 from flax import struct
 
-from frugalrl.agents._common import Info, copy_tree, critic_values, init_ensemble
+from frugalrl.agents.common import Info, copy_tree, critic_values, init_ensemble
 from frugalrl.agents.sac import learner as sac_learner
 from frugalrl.agents.sac.config import SACConfig
 from frugalrl.agents.sac.losses import critic_loss, sample_policy, temperature_loss

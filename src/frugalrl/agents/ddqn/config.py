@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from frugalrl.agents._common import check_common_config
+from frugalrl.agents.common import check_common_config
 from frugalrl.core.errors import InputError
 
 

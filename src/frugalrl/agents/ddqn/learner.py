@@ -15,7 +15,7 @@ import jax.numpy as jnp
 import optax
 from flax import struct
 
-from frugalrl.agents._common import (
+from frugalrl.agents.common import (
     Info,
     check_batch,
     check_config,
@@ -26,7 +26,7 @@ from frugalrl.agents._common import (
 )
 from frugalrl.agents.ddqn.config import DDQNConfig
 from frugalrl.agents.ddqn.losses import q_loss, q_values_all
-from frugalrl.core.distributions import boltzmann_sample
+from frugalrl.core.distributions import boltzmann_log_probs, boltzmann_sample
 from frugalrl.core.networks import MLPParams, mlp_init
 from frugalrl.core.targets import periodic_update
 from frugalrl.core.types import EnvSpec, Transition
@@ -130,3 +130,17 @@ def act(state: DDQNState, obs: jax.Array, key: jax.Array, deterministic: bool = 
     if deterministic:
         return jnp.argmax(q, axis=-1).astype(jnp.int32)
     return boltzmann_sample(key, q, state.config.temperature)
+
+
+def log_probs(state: DDQNState, obs: jax.Array) -> jax.Array:
+    """``log pi(.|s)`` of the Boltzmann policy :func:`act` samples: ``(..., A)``.
+
+    Args:
+      state: DDQN state.
+      obs: ``(obs_dim,)`` or ``(B, obs_dim)``.
+
+    Returns:
+      Log-probabilities over all actions, ``log softmax(Q(s,.)/tau)``.
+    """
+    q = q_values_all(state.q, jnp.asarray(obs, jnp.float32), state.config)
+    return boltzmann_log_probs(q, state.config.temperature)

@@ -15,7 +15,7 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
-from frugalrl.agents._common import Info
+from frugalrl.agents.common import Info
 from frugalrl.agents.ddqn.config import DDQNConfig
 from frugalrl.core.distributions import softmax_expectation
 from frugalrl.core.networks import MLPParams, mlp_apply

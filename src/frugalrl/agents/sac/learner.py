@@ -13,7 +13,7 @@ This is the order of pytorch_sac and jaxrl. Randomness: one draw
 ``a' ~ pi(.|s')`` in the critic target, ``noise[1]`` the reparameterised ``a~ ~ pi(.|s)`` of
 the actor (one PRNG kernel instead of two: cheaper to run and to compile). Both twin
 critics are evaluated in one vmapped pass on parameters stacked on a leading axis of size 2,
-every layer one batched matmul over the pair (``frugalrl.agents._common.apply_ensemble``:
+every layer one batched matmul over the pair (``frugalrl.agents.common.apply_ensemble``:
 the shared input is broadcast to both members, which keeps XLA from merging their first
 layers into one matmul and transposing its output; same math, values equal to the
 shared-input pass up to float32 rounding, a few 1e-6 relative).
@@ -29,7 +29,7 @@ import jax.numpy as jnp
 import optax
 from flax import struct
 
-from frugalrl.agents._common import (
+from frugalrl.agents.common import (
     Info,
     check_batch,
     check_config,

@@ -18,7 +18,7 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
-from frugalrl.agents._common import Info, critic_values
+from frugalrl.agents.common import Info, critic_values
 from frugalrl.agents.sac.config import SACConfig
 from frugalrl.core.distributions import squash_log_std, tanh_gaussian_reparam
 from frugalrl.core.networks import MLPParams, mlp_apply

@@ -23,7 +23,7 @@ import jax.numpy as jnp
 import optax
 from flax import struct
 
-from frugalrl.agents._common import (
+from frugalrl.agents.common import (
     Info,
     check_batch,
     check_config,

@@ -14,7 +14,7 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
-from frugalrl.agents._common import Info, critic_values
+from frugalrl.agents.common import Info, critic_values
 from frugalrl.agents.td3.config import TD3Config
 from frugalrl.core.networks import MLPParams, mlp_apply
 from frugalrl.core.types import Transition, bootstrap_mask
