@@ -1,6 +1,6 @@
 """Kernel pseudo-counts for DEEP's per-env-step query pattern vs the brute-force kernel sum.
 
-Pattern (thesis App. 3.C/3.E, SPEC §5) on a full 2^15-entry table with d_s = 24, d_a = 6
+Pattern (thesis App. 3.C/3.E) on a full 2^15-entry table with d_s = 24, d_a = 6
 (walker's dimensions): per env step, 2 exploration updates, each querying counts at
 128 (s, a) pairs and at 128 next states x 64 uniform candidate actions, plus the behaviour
 policy's 64 candidates at the current state. ``fast`` = :class:`KernelCounter` queries

@@ -1,6 +1,6 @@
 """Benchmark: DynE model training samples/s, PixelStack frames/s, DynE-TD3 vs TD3 env-steps/s.
 
-Four measurements on PointMass (thesis ch. 5; SPEC §4), medians over ``--repeats``:
+Four measurements on PointMass (thesis ch. 5), medians over ``--repeats``:
 
 1. Low-d DynE (2x400 SELU MLPs, batch 128): training samples/s of the update
    :func:`frugalrl.dyne.train_dyne` runs (its loss, Adam, one ``lax.scan``), compiled once

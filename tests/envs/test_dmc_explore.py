@@ -1,4 +1,4 @@
-"""DeepMind Control explore variants (App. 3.D, SPEC §5): reset distributions, rewards,
+"""DeepMind Control explore variants (App. 3.D): reset distributions, rewards,
 seeding, Gymnasium ids, make_env ids and the observation bounds of DEEP's counts."""
 
 import math

@@ -1,4 +1,4 @@
-"""Hallway (thesis §3.5.1, SPEC §5): check_env, start, velocity control, rewards, bad input."""
+"""Hallway (thesis §3.5.1): check_env, start, velocity control, rewards, bad input."""
 
 from __future__ import annotations
 

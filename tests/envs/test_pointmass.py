@@ -1,4 +1,4 @@
-"""PointMass (SPEC §5): qvel = ctrl, frame skip 4, reward -||qpos||, check_env."""
+"""PointMass : qvel = ctrl, frame skip 4, reward -||qpos||, check_env."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Reacher family (App. 5.A, SPEC §5): check_env, rewards at hand-set states, resets, gravity."""
+"""Reacher family (App. 5.A): check_env, rewards at hand-set states, resets, gravity."""
 
 from __future__ import annotations
 

@@ -2,7 +2,7 @@
 
 With the encoder fixed, ``d_a`` minimises
 
-    E_z [ ||e_a(d_a(z)) - z||² + λ Σ_i ||d_a(z)_i|| ]            (eq. 5.4, SPEC §5: λ = 1e-4)
+    E_z [ ||e_a(d_a(z)) - z||² + λ Σ_i ||d_a(z)_i|| ]            (eq. 5.4, λ = 1e-4)
 
 where ``z`` are encoder means of the random-policy action sequences (the encoder's
 marginal, as in the authors' code), whitened per dimension with their mean and std, and
@@ -44,7 +44,7 @@ NORM_PENALTIES = ("per_step", "squared")
 
 @dataclass(frozen=True)
 class DecoderConfig:
-    """Hyperparameters of the action decoder (eq. 5.4, SPEC §5)."""
+    """Hyperparameters of the action decoder (eq. 5.4)."""
 
     hidden: tuple[int, ...] = (400, 400)
     """Hidden widths of d_a."""

@@ -1,4 +1,4 @@
-"""The DynE model (thesis §5.2.2, eq. 5.1-5.3; App. 5.B; SPEC §5).
+"""The DynE model (thesis §5.2.2, eq. 5.1-5.3; App. 5.B).
 
 An action-sequence encoder ``e_a(a_1..a_k)`` and an optional state encoder ``e_s(s)``
 output diagonal Gaussians; a predictor ``f(z_s, z_a)`` predicts the whitened state
@@ -41,7 +41,7 @@ from frugalrl.dyne.collect import WindowDataset
 
 @dataclass(frozen=True)
 class DynEConfig:
-    """Hyperparameters of the DynE model and its training (App. 5.B, SPEC §5)."""
+    """Hyperparameters of the DynE model and its training (App. 5.B)."""
 
     hidden: tuple[int, ...] = (400, 400)
     """Hidden widths of the encoders and the predictor (two layers of 400)."""

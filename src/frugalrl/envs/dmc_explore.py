@@ -1,9 +1,9 @@
-"""DeepMind Control Suite "explore" tasks (thesis §3.5.2.2, App. 3.D; SPEC §5 "Explore tasks").
+"""DeepMind Control Suite "explore" tasks (thesis §3.5.2.2, App. 3.D).
 
 The four benchmark tasks of chapter 3 with the accommodations that make them solvable
 without directed exploration removed: small reset distributions and sparse rewards.
 Each variant subclasses the *installed* dm_control task class and changes only its
-initial-state distribution and, where stated, its reward (SPEC §5):
+initial-state distribution and, where stated, its reward:
 
 ======================================  ==================================================
 ``ball_in_cup-catch_explore``           ball ``x ~ U(-.1, .1)``, ``z ~ U(.2, .3)`` (below the
@@ -30,10 +30,10 @@ are reproducible.
 
 Note on the finger (documented departure risk): the proximal joint of dm_control's finger
 is limited to ±110°, so "pointing away from the spinner" (``pi ± pi/4``, App. 3.D) is
-outside its range; the reset places it there as SPEC §5 states and MuJoCo's soft joint
+outside its range; the reset places it there as the authors' code does, and MuJoCo's soft joint
 limit pushes it back into range during the first env steps.
 
-Observation bounds for DEEP's count keys (eq. 3.7, SPEC §5 "DEEP counts"):
+Observation bounds for DEEP's count keys (eq. 3.7):
 :data:`OBS_BOUNDS` holds per-dimension bounds of the flat observations of the 4 original
 tasks and their explore variants. They were **estimated from random rollouts** by
 :func:`estimate_obs_bounds` (uniform random actions, 5 full 1000-step episodes of the

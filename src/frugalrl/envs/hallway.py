@@ -1,4 +1,4 @@
-"""Hallway: a velocity-controlled sphere in a long narrow room (thesis §3.5.1, Fig 3.4; SPEC §5).
+"""Hallway: a velocity-controlled sphere in a long narrow room (thesis §3.5.1, Fig 3.4).
 
 A MuJoCo sphere on two slide joints (x along the hallway, y across it) in a plane without
 gravity or contacts. Each step sets ``qvel = clip(action, -1, 1) / gain`` and advances
@@ -16,7 +16,7 @@ and ``0.1 ** ((d - r) / r) ** 2`` beyond (0.1 at ``d = 2r``). The reward is
 
 * ``far-goal-with-distractor`` (Fig 3.4a): the goal (scale 1, radius 0.05) at
   ``x = L/2 - 0.2`` and a distractor (scale 0.1, radius 0.1) near the start at
-  ``x = -L/4`` (SPEC §5; the authors' code put it at -1.0 in a 4-long hallway).
+  ``x = -L/4`` (the authors' code put it at -1.0 in a 4-long hallway).
 * ``small-near-goal`` (Fig 3.4b): a very small goal (scale 1, radius 0.01) close to the
   start, ``0.1 L`` from it at ``x = -0.4 L + 0.1`` (-1.5 in the authors' 4-long hallway),
   easy to hit by a random walk but a poor target for uniform coverage; as in the

@@ -1,4 +1,4 @@
-"""PointMass: a 2-D point whose velocity is the action (thesis Fig 5.10, 5.12; SPEC §5).
+"""PointMass: a 2-D point whose velocity is the action (thesis Fig 5.10, 5.12).
 
 A MuJoCo body on two slide joints (x, y) in a plane without gravity. Each step sets
 ``qvel = clip(action, -1, 1)`` and advances ``frame_skip`` = 4 physics steps of
@@ -43,7 +43,7 @@ class PointMassEnv(gymnasium.Env):  # type: ignore[type-arg]
     """2-D point mass with velocity control (``qvel = ctrl``), frame skip 4.
 
     Args:
-      frame_skip: physics steps per environment step (SPEC §5: 4).
+      frame_skip: physics steps per environment step (4).
       timestep: physics timestep in seconds.
       init_range: half-width of the uniform initial position box.
       render_mode: ``None`` or ``"rgb_array"`` (64x64 frames, top-down camera).

@@ -1,4 +1,4 @@
-"""The Reacher family (thesis App. 5.A, Fig 5.7; SPEC §5): one 2-link arm, three tasks.
+"""The Reacher family (thesis App. 5.A, Fig 5.7): one 2-link arm, three tasks.
 
 A 2-link planar arm whose plane is VERTICAL (the x-z plane) with gravity ``-9.81 z``:
 base at ``(0, 0.25)``, links of 0.2 m, fingertip 0.21 m past the elbow, hinges about

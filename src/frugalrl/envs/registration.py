@@ -42,7 +42,7 @@ FRUGALRL_ENVS: dict[str, EnvEntry] = {
     "frugalrl/PointMass-v0": EnvEntry(
         "frugalrl.envs.pointmass:PointMassEnv",
         max_episode_steps=100,
-        summary="2-D point mass, qvel = action, frame skip 4, reward -||qpos|| (DynE, SPEC §5)",
+        summary="2-D point mass, qvel = action, frame skip 4, reward -||qpos|| (DynE)",
     ),
     "frugalrl/Hallway-v0": EnvEntry(
         "frugalrl.envs.hallway:HallwayEnv",

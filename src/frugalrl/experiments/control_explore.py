@@ -12,7 +12,7 @@ Methods: ``sac`` (no exploration bonus), ``sac_bbe`` (bonus scale 1, §3.5.2.3),
 ``frugalrl.explore.sac2q`` is importable when the config is made. All use kernel
 pseudo-counts on ``[s, a]`` with the per-task observation bounds of
 :data:`frugalrl.envs.dmc_explore.OBS_BOUNDS` and the authors' duplicate tolerances
-(0.9 ball_in_cup / reacher, 0.5 finger / walker; SPEC §5).
+(0.9 ball_in_cup / reacher, 0.5 finger / walker).
 
 Claims (on the tasks this run covers; the report names them):
 
@@ -28,7 +28,7 @@ A task where both methods' returns are all exactly 0 carries no signal (evidence
 with ``tasks_tested = 0`` and says why.
 
 Scales. ``paper``: the 4 originals and 4 explore variants, 8 seeds (Fig 3.5), 100
-episodes of 1000 steps, SAC's ``deep-paper`` preset (SPEC §5 "DEEP task SAC") and
+episodes of 1000 steps, SAC's ``deep-paper`` preset and
 DEEP's ``paper`` preset, table of 2^15 entries. ``quick`` (about 35 s on two cores):
 ``walker-walk`` and its explore variant only, SAC / SAC + BBE / SAC + DEEP (no SAC 2Q),
 two seeds, 8 episodes of 100 steps, 2x64 networks, table of 1024 entries. The walker is
@@ -74,7 +74,7 @@ SAC2Q_MODULE = "frugalrl.explore.sac2q"
 """Where the App. 3.F ablation lives; ``sac_2q`` is added only if it imports."""
 
 MERGE_THRESHOLDS = {"ball_in_cup": 0.9, "reacher": 0.9, "finger": 0.5, "walker": 0.5}
-"""Duplicate tolerance of the kernel counts per domain (authors' code, SPEC §5)."""
+"""Duplicate tolerance of the kernel counts per domain (authors' code)."""
 
 
 def sac2q_available() -> bool:
@@ -102,13 +102,13 @@ class ControlExploreConfig:
     episodes: int = 100
     """Training episodes (Fig 3.6: return after 100 episodes)."""
     episode_steps: int = 1000
-    """Control steps per episode (SPEC §5: 1000)."""
+    """Control steps per episode (1000)."""
     eval_every: int = 5
     """Evaluate the task policy (one episode) every this many episodes (the curves)."""
     final_eval_episodes: int = 5
     """Evaluation episodes after training; their mean is the return after N episodes."""
     sac_preset: str = "deep-paper"
-    """SAC preset of the task policy (SPEC §5 "DEEP task SAC")."""
+    """SAC preset of the task policy (the authors' task SAC)."""
     sac_overrides: dict[str, Any] = field(default_factory=dict)
     """Fields replacing the preset's (the quick scale's small networks)."""
     deep_preset: str = "paper"

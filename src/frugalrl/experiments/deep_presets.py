@@ -13,7 +13,7 @@ pure-exploration setting of Fig 3.3 on the continuous task of §3.5.1). Methods:
   update / 32 behaviour candidates; everything else as ``paper``).
 
 Both DEEP methods use the same task SAC and the same kernel counter on ``[s, a]`` (the
-authors' hallway bandwidth 0.02 of the range, merge threshold 0.9, SPEC §5); a scale's
+authors' hallway bandwidth 0.02 of the range, merge threshold 0.9); a scale's
 ``deep_overrides`` (the quick scale's smaller batch) are applied to *both* presets, so the
 two differ in exactly the fields the ``fast`` preset changes.
 
@@ -89,7 +89,7 @@ class DeepPresetsConfig:
     bins: tuple[int, int] = (80, 4)
     """Coverage grid cells along ``x`` and ``y`` (paper: 0.05 x 0.05 cells)."""
     sac: SACConfig = field(default_factory=lambda: get_agent("sac").preset("deep-paper"))
-    """The task SAC of every method (SPEC §5: the thesis's pytorch_sac settings)."""
+    """The task SAC of every method (the thesis's pytorch_sac settings)."""
     deep_overrides: dict[str, Any] = field(default_factory=dict)
     """DEEPConfig fields replaced in *both* presets (the quick scale's cheaper updates)."""
     counter_capacity: int = 2**15
@@ -97,7 +97,7 @@ class DeepPresetsConfig:
     state_bandwidth: float = 0.02
     """Kernel std per normalised state dim (authors' hallway ``density_state_scale``)."""
     merge_threshold: float = 0.9
-    """Duplicate tolerance of the counter (SPEC §5: 0.9 on hallway)."""
+    """Duplicate tolerance of the counter (0.9 on hallway)."""
     buffer_size: int = 1_000_000
     """Replay capacity."""
     n_boot: int = 1000

@@ -111,7 +111,7 @@ def family_of(task: str) -> str:
 
 
 AUTHORS_NORM_WEIGHT = 1e-4
-"""λ of eq. 5.4 in the authors' code (SPEC §5), on a norm summed over the batch."""
+"""λ of eq. 5.4 in the authors' code , on a norm summed over the batch."""
 AUTHORS_BATCH = 128
 """The authors' decoder batch size."""
 

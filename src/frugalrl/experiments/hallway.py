@@ -18,7 +18,7 @@ most 0.1), so it marks "reached the goal". Claims (Fig 3.4):
 Observations are rescaled from the hallway's bounds to ``[-1, 1]^2`` for every learner
 (the authors normalised the exploration Q's inputs by the task's bounds); the kernel
 counter uses those bounds, the authors' hallway bandwidth (0.02 of the range) and merge
-threshold 0.9 (SPEC §5).
+threshold 0.9 .
 
 The small-near-goal task may run with its own hallway length, episode length, frame skip,
 episode count and seed count (:class:`TaskSettings`, ``HallwayConfig.small_goal``); the
@@ -100,14 +100,14 @@ class HallwayConfig:
     frame_skip: int = 1
     """Physics steps per env step (authors: 1)."""
     goal_radius: float | None = None
-    """Radius of the 1.0 goal; ``None`` = the task's (0.05 far goal, SPEC §5; 0.01 small
+    """Radius of the 1.0 goal; ``None`` = the task's (0.05 far goal; 0.01 small
     goal). The authors' final Fig 3.4a runs used 0.2."""
     eval_every: int = 10
     """Evaluate the task policy every this many episodes (and after the last)."""
     tasks: tuple[str, ...] = TASKS
     """Reward structures to run."""
     sac: SACConfig = field(default_factory=lambda: get_agent("sac").preset("deep-paper"))
-    """The task SAC (SPEC §5: the thesis's pytorch_sac settings)."""
+    """The task SAC (the thesis's pytorch_sac settings)."""
     deep: DEEPConfig = field(default_factory=DEEPConfig)
     """DEEP's exploration side (App. 3.C, 3.E)."""
     counter_capacity: int = 2**15
@@ -115,7 +115,7 @@ class HallwayConfig:
     state_bandwidth: float = 0.02
     """Kernel std per normalised state dim (authors' hallway ``density_state_scale``)."""
     merge_threshold: float = 0.9
-    """Duplicate tolerance of the counter (SPEC §5: 0.9 on hallway)."""
+    """Duplicate tolerance of the counter (0.9 on hallway)."""
     hit_reward: float = 0.5
     """A step reward at least this large means the 1.0-scale goal was reached."""
     buffer_size: int = 1_000_000

@@ -1,4 +1,4 @@
-"""Exploration bonus and optimism (thesis eq. 3.1, 3.3; SPEC §5).
+"""Exploration bonus and optimism (thesis eq. 3.1, 3.3).
 
 * ``count_bonus(N) = min(1, (N + 1e-8)^-1/2)``: the pseudo-count bonus
   ``R+ = 1/sqrt(N)`` clipped to ``[0, 1]`` (the authors' form; ``N = 0`` gives 1). It is

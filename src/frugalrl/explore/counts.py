@@ -1,4 +1,4 @@
-"""Visit counts and kernel pseudo-counts (thesis §3.4.1, App. 3.B; SPEC §1.A, §5).
+"""Visit counts and kernel pseudo-counts (thesis §3.4.1, App. 3.B).
 
 Two counters share one interface (frozen, hashable configs; the counts live in a pytree
 state so everything jits):
@@ -261,7 +261,7 @@ def _as_tuple(value: Any, name: str) -> tuple[float, ...]:
 class KernelCounter:
     """Kernel pseudo-counts over ``[s, a]`` (thesis eq. 3.6-3.10, App. 3.B.1).
 
-    Keys (eq. 3.7, SPEC §5): ``s~ = (s - low) / (high - low)`` per dimension (and the same
+    Keys (eq. 3.7): ``s~ = (s - low) / (high - low)`` per dimension (and the same
     for actions); the kernel has standard deviation ``state_bandwidth`` on every state
     dimension and ``action_bandwidth`` on every action dimension.
     """

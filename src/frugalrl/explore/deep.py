@@ -1,5 +1,5 @@
 """DEEP: decoupled exploration and exploitation policies (thesis Alg. 2, §3.4.2-3.4.4,
-App. 3.C, 3.E; SPEC §5).
+App. 3.C, 3.E).
 
 ``deep(task_agent, counter)`` wraps an off-policy agent (SAC for continuous actions, DDQN
 + Boltzmann for discrete ones) and adds
@@ -53,7 +53,7 @@ WARMUP_SCHEDULES = ("agent", "authors")
 
 @dataclass(frozen=True)
 class DEEPConfig:
-    """Hyperparameters of DEEP's exploration side (thesis App. 3.C, 3.E; SPEC §5)."""
+    """Hyperparameters of DEEP's exploration side (thesis App. 3.C, 3.E)."""
 
     gamma: float = 0.99
     """Discount of the bonus MDP (App. 3.E.3)."""

@@ -3,7 +3,7 @@
 The ablation that checks whether DEEP's gains come merely from learning two Q functions:
 SAC + BBE modified to learn one twin Q on the *task* reward and one twin Q on the
 *exploration* reward, with one policy trained to maximise their sum. Following the
-authors' code (SPEC §5, their ``sac_qex`` agent):
+authors' code (their ``sac_qex`` agent):
 
 * the bonus ``R+ = min(1, N^-1/2)`` is computed when the transition is collected, from
   the count *before* the visit (as in BBE, Alg. 1), and logged beside the transition;

@@ -286,7 +286,7 @@ def _load_params(path: Path) -> dict[str, list[dict[str, jax.Array]]]:
 def evaluate_policy(
     agent: OfflineAgent, env_id: str, episodes: int = 10, seed: int = 0
 ) -> np.ndarray:
-    """Undiscounted returns of ``agent.predict`` in ``env_id`` (SPEC §5: 100 in the paper).
+    """Undiscounted returns of ``agent.predict`` in ``env_id`` (100 in the paper).
 
     Args:
       agent: a trained agent.

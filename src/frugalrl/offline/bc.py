@@ -1,7 +1,7 @@
 """The policy network and behaviour cloning (Alg. 3's ``beta_hat``; App. 7.C).
 
 An MLP maps a state to ``(mu, log_sigma)`` with ``mu = tanh(.)`` in ``(-1, 1)`` and
-``log_sigma`` squashed into ``(-5, 0)`` (SPEC §5). The action distribution is the
+``log_sigma`` squashed into ``(-5, 0)`` . The action distribution is the
 truncated normal on ``[-1, 1]`` (default; reparameterised through the inverse CDF) or a
 plain ``normal`` (reparameterised ``mu + sigma eps``; samples may leave ``[-1, 1]``
 during training and are clipped only when acting). Behaviour cloning maximises
@@ -60,7 +60,7 @@ def policy_init(key: jax.Array, obs_dim: int, act_dim: int, cfg: PolicyConfig) -
 
 
 def policy_head(params: MLPParams, obs: jax.Array, cfg: PolicyConfig):
-    """``(mu, log_sigma)`` of shape ``(..., act_dim)`` each, squashed as in SPEC §5."""
+    """``(mu, log_sigma)`` of shape ``(..., act_dim)`` each, squashed into ``(-5, 0)``."""
     out = mlp_apply(params, obs)
     d = out.shape[-1] // 2
     mu = jnp.tanh(out[..., :d])

@@ -1,4 +1,4 @@
-"""D4RL-style datasets generated locally with frugalrl's SAC (thesis §7.5, §7.7; SPEC §1.E).
+"""D4RL-style datasets generated locally with frugalrl's SAC (thesis §7.5, §7.7).
 
 Benchmark downloads are not reachable, so the D4RL dataset kinds are rebuilt on the
 installed simulators (HalfCheetah-v5, Hopper-v5, Walker2d-v5, or any continuous

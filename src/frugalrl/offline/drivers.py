@@ -599,7 +599,7 @@ def act(
       cfg: the config used to fit.
       key: PRNG key; required for sampling and for Easy BCQ (its policy is an argmax
         over ``M`` samples of ``beta_hat``, eq. 7.3, even when ``deterministic``).
-      deterministic: the policy mean (evaluation, SPEC §5) instead of a sample.
+      deterministic: the policy mean (evaluation) instead of a sample.
 
     Returns:
       ``(B, act_dim)`` actions in ``[-1, 1]``.

@@ -1,7 +1,7 @@
 """Evaluate a policy on many episodes at once: one batched policy call per time step.
 
 Offline experiments evaluate dozens of policies (every algorithm x hyperparameter x
-seed, SPEC §5: the policy mean over 100 episodes). Stepping ``N`` environments in lock
+seed, the policy mean over 100 episodes). Stepping ``N`` environments in lock
 step and asking the policy for all ``N`` actions in one (jitted) call costs one policy
 call per time step instead of one per episode step. Episodes that have ended are left
 alone; their rows are padded with the last observation so the batch keeps its shape

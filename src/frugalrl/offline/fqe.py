@@ -4,7 +4,7 @@
 the *logged* next action (SARSA, for ``Q^beta``) or a sample from the policy being
 evaluated (for ``Q^pi``). Time-outs are not terminals: they bootstrap. The target
 moves softly, ``theta' <- (1 - tau) theta' + tau theta`` with ``tau = 0.005`` every
-``target_every = 2`` steps (the authors' code, SPEC §5; the thesis text says every step).
+``target_every = 2`` steps (the authors' code; the thesis text says every step).
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ from frugalrl.core.targets import soft_update as polyak
 
 @dataclass(frozen=True)
 class QConfig:
-    """The Q network and its evaluation (App. 7.C, SPEC §5)."""
+    """The Q network and its evaluation (App. 7.C)."""
 
     hidden: tuple[int, ...] = (1024, 1024)
     """Hidden widths (2x1024 ReLU)."""

@@ -1,7 +1,7 @@
 """Collect offline datasets locally with any policy; the random-policy generator.
 
 Benchmark downloads are not reachable, so datasets are generated on the installed
-simulators (SPEC §1.E). :func:`collect` runs any ``policy(obs, key) -> action`` in an
+simulators . :func:`collect` runs any ``policy(obs, key) -> action`` in an
 environment created by :func:`frugalrl.envs.make_env` (actions in ``[-1, 1]``) and
 returns an :class:`~frugalrl.offline.dataset.OfflineDataset` with terminals and
 time-outs kept apart; :func:`generate_random` is the ``random`` kind. The SAC-based

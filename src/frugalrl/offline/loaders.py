@@ -6,7 +6,7 @@
   a group of datasets for dict spaces, flattened in sorted key order), ``actions``,
   ``rewards``, ``terminations``, ``truncations`` (``T`` rows); file attributes
   ``total_episodes``, ``total_steps``, ``env_spec``, ``ref_min_score``,
-  ``ref_max_score`` (SPEC §5). A Minari dataset *folder* is accepted too (its
+  ``ref_max_score`` . A Minari dataset *folder* is accepted too (its
   ``data/main_data.hdf5``).
 
 Files are opened read-only: nothing is ever written to the user's file. Both give the

@@ -1,6 +1,6 @@
 """D4RL normalised scores: ``100 (return - min) / (max - min)`` (Fu et al. 2020).
 
-The reference returns are D4RL's published random/expert scores (SPEC §5). For locally
+The reference returns are D4RL's published random/expert scores . For locally
 generated data pass your own measured ``ref_min``/``ref_max`` (say so in reports:
 :func:`reference_returns` returns which reference it used).
 """

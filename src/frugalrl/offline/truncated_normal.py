@@ -17,7 +17,7 @@ With standardised bounds ``a = (low - mu) / sigma``, ``b = (high - mu) / sigma``
 When both bounds lie in the upper tail (``a > 0``) the computation is done on the mirror
 image ``[-b, -a]``, where the CDF values are small and keep their relative precision, so
 ``log Z`` and the inverse CDF stay accurate for ``|mu| < 1`` and ``sigma`` down to
-``exp(-5)`` (the range the policies use, SPEC §5).
+``exp(-5)`` (the range the policies use).
 """
 
 from __future__ import annotations

@@ -3,7 +3,7 @@ soft-DoubleDQN targets (thesis ch. 3, App. 3.C and 3.E).
 
 ``default`` is a general discrete-control setting (2x256, Adam 1e-3, batch 128, hard target
 copy every 100 updates, tau 0.1 Boltzmann temperature as in App. 3.E.3). ``deep-explore`` is
-the thesis's exploration Q (App. 3.C, 3.E.2-3.E.3 and SPEC §5): 2x512, Adam 1e-3, batch 128,
+the thesis's exploration Q (App. 3.C, 3.E.2-3.E.3): 2x512, Adam 1e-3, batch 128,
 2 updates per env step, target copied every update, targets clipped to ``[0, 1/(1-gamma)]``,
 128 warm-up steps.
 """

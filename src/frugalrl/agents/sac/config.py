@@ -3,7 +3,7 @@ Applications", learned temperature).
 
 ``default`` follows Stable-Baselines3 / jaxrl (2x256, lr 3e-4, batch 256, tau 0.005, alpha
 starting at 1). ``deep-paper`` is the thesis's task policy (ch. 3), i.e. the pytorch_sac of
-Yarats & Kostrikov (2020) as configured by the DEEP code (SPEC §5): 2x1024, lr 1e-4 for actor,
+Yarats & Kostrikov (2020) as configured by the DEEP code : 2x1024, lr 1e-4 for actor,
 critic and temperature, batch 1024, initial alpha 0.1, soft target update (tau 0.005) every 2
 updates, log-std squashed by tanh into [-5, 2], 5000 random warm-up steps.
 """
