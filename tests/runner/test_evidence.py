@@ -231,3 +231,24 @@ def test_a_sitting_cut_off_mid_way_still_records_its_cost_and_cells(tmp_path, mo
     first, second = provenance.read_sessions(root)
     assert first == cut and second["cells_run"] == 8
     assert read_json(root / "result.json")["provenance"]["cells_run"] == 10
+
+
+def test_headline_leads_with_the_deciding_interval_and_skips_set_up_entries():
+    from frugalrl.runner.summary import headline
+
+    evidence = {
+        "n": 400,
+        "seeds_cnn": 5,
+        "va_cnn": 0.8123,
+        "va_pixels": 0.91,
+        "decided": True,
+        "va_pixels_minus_cnn_ci_low": 0.05,
+        "va_pixels_minus_cnn_ci_high": 0.13,
+        "interval_seeds": 5,
+        "mdl_cnn": 12.0,
+    }
+    assert headline(evidence, 3) == (
+        "va_pixels_minus_cnn ∈ [0.05, 0.13]; va_cnn = 0.812; va_pixels = 0.91"
+    )
+    assert headline({"n": 3, "cells": 8}) == "-"
+    assert headline({"spearman": 0.9}) == "spearman = 0.9"

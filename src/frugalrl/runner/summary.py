@@ -83,12 +83,30 @@ def _number(value: Any) -> str:
     return str(value)
 
 
+_BOOKKEEPING = re.compile(
+    r"^(n|n_[a-z_]+|seeds|seeds_.+|cells|datasets|num_datasets|interval_seeds|data_.+|"
+    r"never_found_counts_as|length)$"
+)
+"""Evidence entries that say how the run was set up, not what it measured."""
+
+
 def headline(evidence: Mapping[str, Any], n: int = HEADLINE_NUMBERS) -> str:
-    """The first ``n`` scalar evidence entries, ``name = value``."""
-    items = [
+    """What a claim's run measured, in at most ``n`` entries: its first 95% interval
+    (``name in [low, high]``, the quantity that decides it) and then its first measured
+    scalars, leaving out set-up entries (seeds, sizes, cell counts)."""
+    scalars = {
+        k: v for k, v in evidence.items() if isinstance(v, int | float) and not isinstance(v, bool)
+    }
+    items: list[str] = []
+    for key, low in scalars.items():
+        if key.endswith("_ci_low") and key[: -len("_low")] + "_high" in scalars:
+            name = key[: -len("_ci_low")]
+            items.append(f"{name} ∈ [{_number(low)}, {_number(scalars[name + '_ci_high'])}]")
+            break
+    items += [
         f"{k} = {_number(v)}"
-        for k, v in evidence.items()
-        if isinstance(v, int | float) and not isinstance(v, bool)
+        for k, v in scalars.items()
+        if "_ci_" not in k and not _BOOKKEEPING.match(k)
     ]
     return "; ".join(items[:n]) or "-"
 
