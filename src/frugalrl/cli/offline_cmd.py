@@ -136,20 +136,7 @@ def _train(args: argparse.Namespace) -> int:
     if args.env is not None:
         _check_env_fits(args.env, ds.obs_dim, ds.act_dim)
     t0 = time.perf_counter()
-    if args.no_progress:
-        agent.fit(ds)
-    else:
-        from rich.progress import Progress
-
-        with Progress(transient=True) as bar:
-            tasks: dict[str, Any] = {}
-
-            def progress(phase: str, done: int, total: int) -> None:
-                if phase not in tasks:
-                    tasks[phase] = bar.add_task(phase, total=total)
-                bar.update(tasks[phase], completed=done)
-
-            agent.fit(ds, progress=progress)
+    agent.fit(ds, progress=not args.no_progress)
     wall = time.perf_counter() - t0
     agent.save(out)
     lines = [json.dumps(row) for row in agent.history]

@@ -20,6 +20,7 @@ import numpy as np
 
 from frugalrl.core.errors import DamagedFileError, InputError
 from frugalrl.core.io import atomic_write_bytes, atomic_write_json, read_json
+from frugalrl.core.progress import resolve_progress
 from frugalrl.offline.bc import PolicyConfig
 from frugalrl.offline.dataset import OfflineDataset
 from frugalrl.offline.drivers import FitResult, OfflineConfig, act, fit, make_config
@@ -72,7 +73,9 @@ class OfflineAgent:
 
         Args:
           dataset: the logged data.
-          progress: optional ``(phase, done, total)`` callback.
+          progress: ``True``: one progress bar per phase (BC, Q, policy); ``False``: none;
+            ``None`` (default): bars when a terminal or notebook is watching; or a
+            ``(phase, done, total)`` callback of one's own.
 
         Returns:
           ``self``.
@@ -86,7 +89,8 @@ class OfflineAgent:
             self.obs_mean = np.asarray(dataset.metadata["obs_mean"], np.float32)
             self.obs_std = np.asarray(dataset.metadata["obs_std"], np.float32)
         self.obs_dim, self.act_dim = dataset.obs_dim, dataset.act_dim
-        self.result = fit(jax.random.PRNGKey(self.seed), dataset, self.config, progress)
+        with resolve_progress(progress) as callback:
+            self.result = fit(jax.random.PRNGKey(self.seed), dataset, self.config, callback)
         return self
 
     @property
