@@ -39,11 +39,53 @@ def test_tables_round_trip_numbers(tmp_path):
     assert next(csv.DictReader((tmp_path / "episodes.csv").open()))["length"] == "15"
 
 
-def test_tensorboard_logs_every_number_at_its_step():
+def test_tensorboard_logs_every_number_at_its_step_under_grouped_tags():
     w = _Writer()
-    outputs.log_tensorboard(w, ROWS[1])
-    assert ("eval_return", -2.5, 20) in w.scalars and w.flushed == 1
+    outputs.log_tensorboard(w, {**ROWS[1], "updates": 7, "train/critic_loss": 0.5})
+    assert ("eval/return", -2.5, 20) in w.scalars and w.flushed == 1
+    assert ("eval/return_std", 0.5, 20) in w.scalars
+    assert ("train/episode_return", -3.0, 20) in w.scalars
+    assert ("train/critic_loss", 0.5, 20) in w.scalars and ("progress/updates", 7, 20) in w.scalars
     assert all(key != "step" for key, _, _ in w.scalars)
+    outputs.log_tensorboard_episode(w, EPISODES[0])
+    assert w.scalars[-2:] == [("episode/return", -3.0, 15), ("episode/length", 15, 15)]
+
+
+def _read_events(folder):
+    """(tag, value, step) of every scalar in the TFRecord event files under ``folder``."""
+    import struct
+
+    from tensorboardX.proto import event_pb2
+
+    out = []
+    for path in sorted(folder.rglob("events.out.tfevents.*")):
+        data = path.read_bytes()
+        at = 0
+        while at < len(data):
+            (length,) = struct.unpack("<Q", data[at : at + 8])
+            record = data[at + 12 : at + 12 + length]  # after the length and its CRC
+            at += 12 + length + 4  # and the record's CRC
+            event = event_pb2.Event.FromString(record)
+            out += [(v.tag, v.simple_value, event.step) for v in event.summary.value]
+    return out
+
+
+def test_a_training_run_writes_tensorboard_events_that_read_back(tmp_path):
+    import pytest
+
+    pytest.importorskip("tensorboardX")
+    from frugalrl.loop import train
+
+    from .conftest import tiny_config
+
+    out = tmp_path / "run"
+    m = train("sac", tiny_config("sac"), "Pendulum-v1", steps=400, eval_every=200,
+              eval_episodes=1, out=out)  # fmt: skip
+    scalars = _read_events(out / "tb")
+    evals = [(s, v) for tag, v, s in scalars if tag == "eval/return"]
+    assert [s for s, _ in evals] == m["eval_step"] == [200, 400]
+    assert [v for _, v in evals] == pytest.approx(m["eval_return"], rel=1e-6)
+    assert any(tag == "train/critic_loss" for tag, _, _ in scalars)
 
 
 def test_report_and_plot(tmp_path):

@@ -54,7 +54,8 @@ def write_tables(
 
 
 def tensorboard_writer(root: Path) -> Any:
-    """A ``tensorboardX.SummaryWriter`` on ``root/tb``, or ``None`` when not installed."""
+    """A ``tensorboardX.SummaryWriter`` on ``root/tb``, or ``None`` when not installed
+    (``pip install "frugalrl[tensorboard]"``)."""
     try:
         from tensorboardX import SummaryWriter
     except ImportError:
@@ -62,12 +63,34 @@ def tensorboard_writer(root: Path) -> Any:
     return SummaryWriter(str(root / "tb"))
 
 
+def tensorboard_tag(key: str) -> str:
+    """The TensorBoard tag of a metrics-row key, grouped by what it measures.
+
+    ``eval_return`` -> ``eval/return`` (every ``eval_*`` likewise), ``train_return`` ->
+    ``train/episode_return`` (mean over the episodes since the last evaluation), keys that
+    already name a group (``train/critic_loss``) are kept, counters go to ``progress/``.
+    """
+    if "/" in key:
+        return key
+    if key.startswith("eval_"):
+        return "eval/" + key[len("eval_") :]
+    if key == "train_return":
+        return "train/episode_return"
+    return "progress/" + key
+
+
 def log_tensorboard(writer: Any, row: dict[str, Any]) -> None:
-    """Log one evaluation row's numbers at its step."""
+    """Log one evaluation row's numbers at its step (tags: :func:`tensorboard_tag`)."""
     for key, value in row.items():
-        if key != "step" and isinstance(value, int | float):
-            writer.add_scalar(key, value, row["step"])
+        if key != "step" and isinstance(value, int | float) and not isinstance(value, bool):
+            writer.add_scalar(tensorboard_tag(key), value, row["step"])
     writer.flush()
+
+
+def log_tensorboard_episode(writer: Any, episode: dict[str, Any]) -> None:
+    """Log one finished training episode: ``episode/return`` and ``episode/length``."""
+    writer.add_scalar("episode/return", float(episode["return"]), int(episode["step"]))
+    writer.add_scalar("episode/length", int(episode["length"]), int(episode["step"]))
 
 
 class ProgressBar:
