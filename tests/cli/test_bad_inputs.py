@@ -460,7 +460,7 @@ def test_a_torn_cell_is_run_again_on_a_rerun(tmp_path, capsys):
     assert "DIR:" in err and cells[0].parent.name in err and "Traceback" not in err
     assert main(argv) == 0
     err = capsys.readouterr().err
-    assert "set aside" in err
+    assert "set aside" in err and "metrics.json.damaged" in err
     assert json.loads(cells[0].read_text()) == json.loads(good)
     assert (cells[0].parent / "metrics.json.damaged").is_file()
     assert main(["report", str(out)]) == 0

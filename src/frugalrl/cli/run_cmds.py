@@ -12,9 +12,6 @@ from frugalrl.core.errors import InputError
 from frugalrl.runner import SCALES, ReproduceResult, RunResult
 from frugalrl.runner.backends import BACKENDS
 
-DAMAGED_SUFFIX = ".damaged"
-"""A cell's ``metrics.json`` that cannot be read is renamed with this suffix on a rerun."""
-
 
 def _add_backend_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--scale", choices=SCALES, default="quick", help="preset size (default quick)")
@@ -29,6 +26,12 @@ def _add_backend_args(p: argparse.ArgumentParser) -> None:
 
 
 def _summarise(result: RunResult) -> None:
+    for path in result.set_aside:
+        print(
+            f"{path.parent.name}: metrics.json was damaged; set aside as {path.name} and the "
+            "cell ran again",
+            file=sys.stderr,
+        )
     n_ok = sum(c.reproduced for c in result.claims)
     print(f"{result.experiment}: {n_ok} of {len(result.claims)} claims reproduced -> {result.path}")
     for c in result.claims:
@@ -66,50 +69,17 @@ def _list(args: argparse.Namespace) -> int:
 
 def _damaged_cells(root: Path) -> list[Path]:
     """The cells' ``metrics.json`` files under ``root`` (a run or reproduce folder) that
-    are not a readable JSON object."""
-    from frugalrl.core.io import read_json
+    are not a readable JSON object (``frugalrl run`` sets such a file aside and runs its
+    cell again: :func:`frugalrl.runner.rundir.set_aside_damaged`)."""
     from frugalrl.runner import rundir
 
     bad = []
     for pattern in ("cells/*/", "*/cells/*/"):
         for path in sorted(root.glob(pattern + rundir.METRICS_FILE)):
-            try:
-                ok = isinstance(read_json(path), dict)
-            except (OSError, ValueError):
-                ok = False
-            if not ok:
+            run = path.parent.parent.parent
+            if rundir.damaged_cells(run, [path.parent.name]):
                 bad.append(path)
     return bad
-
-
-def _set_aside_damaged_cells(root: Path, name: str, scale: str) -> None:
-    """On a rerun, a cell whose ``metrics.json`` cannot be read counts as unfinished.
-
-    ``metrics.json`` is written atomically, so a torn one was damaged after the fact (a
-    full disk, a copy cut short, an editor). With the run folder's lock held, such a file
-    is renamed to ``metrics.json.damaged`` (kept for inspection) and the cell runs again.
-    ``frugalrl report`` instead refuses a damaged cell and names it.
-    """
-    from frugalrl.runner import rundir
-
-    if not (root / rundir.CONFIG_FILE).is_file() or not (root / "cells").is_dir():
-        return
-    try:
-        header = rundir.read_header(root, arg="--out")
-    except InputError:
-        return  # run_experiment refuses the folder with this message
-    if header.get("experiment") != name or header.get("scale") != scale:
-        return  # another run: run_experiment refuses it; nothing is touched
-    with rundir.locked(root):
-        for path in _damaged_cells(root):
-            if path.parent.parent.parent != root:
-                continue
-            path.replace(path.with_name(path.name + DAMAGED_SUFFIX))
-            print(
-                f"{path.parent.name}: {path.name} is damaged; set aside as "
-                f"{path.name}{DAMAGED_SUFFIX}, the cell runs again",
-                file=sys.stderr,
-            )
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -118,7 +88,6 @@ def _run(args: argparse.Namespace) -> int:
 
     out = Path(args.out) if args.out is not None else Path("runs") / f"{args.name}-{args.scale}"
     check_output_dir(out, "--out")
-    _set_aside_damaged_cells(out, args.name, args.scale)
     result = run_experiment(
         args.name,
         scale=args.scale,

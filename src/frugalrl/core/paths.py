@@ -18,6 +18,8 @@ from pathlib import Path
 
 from frugalrl.core.errors import InputError
 
+WRITE_CHECK_PREFIX = ".frugalrl-write-check-"
+"""The name prefix of the folder the write check makes and removes at once."""
 _NAME_MAX = 255
 _PATH_MAX = 4096
 
@@ -94,7 +96,7 @@ def _check_names(path: Path, flag: str) -> None:
 def _check_writable(folder: Path, flag: str, target: Path) -> None:
     """Make and remove one temporary folder in ``folder`` (what ``access`` cannot tell)."""
     try:
-        probe = tempfile.mkdtemp(prefix=".frugalrl-write-check-", dir=folder)
+        probe = tempfile.mkdtemp(prefix=WRITE_CHECK_PREFIX, dir=folder)
     except OSError as err:
         what = "files" if folder == target else _short(str(target))
         raise InputError(

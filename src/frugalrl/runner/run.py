@@ -20,6 +20,7 @@ from typing import Any
 from frugalrl._version import __version__
 from frugalrl.core.errors import InputError
 from frugalrl.core.io import atomic_write_json, atomic_write_text, read_json, to_jsonable
+from frugalrl.core.paths import check_output_dir
 from frugalrl.runner import provenance, report, rundir
 from frugalrl.runner.backends import BACKENDS, CellOutcome, run_cells
 from frugalrl.runner.experiment import SCALES, Claim, Experiment
@@ -46,6 +47,8 @@ class RunResult:
       failed: ids of cells that raised (their ``error.txt`` holds the traceback).
       missing: ids of cells without metrics (failed or never run).
       errors: stage (``"claims"``/``"plots"``) -> traceback, for stages that raised.
+      set_aside: damaged cell ``metrics.json`` files this run renamed before running
+        their cells again (:func:`frugalrl.runner.rundir.set_aside_damaged`).
     """
 
     path: Path
@@ -55,6 +58,7 @@ class RunResult:
     failed: list[str] = field(default_factory=list)
     missing: list[str] = field(default_factory=list)
     errors: dict[str, str] = field(default_factory=dict)
+    set_aside: list[Path] = field(default_factory=list)
 
     @property
     def ok(self) -> bool:
@@ -197,7 +201,9 @@ def run_experiment(
         sized to decide the claims) or ``"paper"`` (the thesis's budget).
       seeds: number of seeds, replacing the preset's ``seeds`` when given.
       out: run directory; default ``runs/<name>-<scale>`` under the current directory.
-        Finished cells already in ``out`` are kept and not rerun.
+        Finished cells already in ``out`` are kept and not rerun; a cell whose
+        ``metrics.json`` is damaged (torn, not JSON) has it set aside as
+        ``metrics.json.damaged`` and runs again (listed in ``RunResult.set_aside``).
       backend: ``"local"`` (worker processes) or ``"ray"``.
       workers: parallel workers (``1`` = sequential, in this process); default
         ``min(pending cells, cpu count)``.
@@ -232,6 +238,7 @@ def run_experiment(
     rundir.check_target(root)
     with rundir.locked(root):
         rundir.prepare(root, header)
+        set_aside = rundir.set_aside_damaged(root, [c.id for c in cells])
         pending = [c for c in cells if not rundir.is_done(root, c.id)]
         failed: list[str] = []
         finished = [0]
@@ -267,7 +274,7 @@ def run_experiment(
             )
         if clock is not None:
             clock.record(cells_run=finished[0])
-        return _finish(root, header, experiment, config)
+        return dataclasses.replace(_finish(root, header, experiment, config), set_aside=set_aside)
 
 
 def _restore(template: Any, data: Any) -> Any:
@@ -388,8 +395,10 @@ def reproduce(
         old_scale = read_json(root / REPRODUCE_MARKER).get("scale")
         if old_scale != scale:
             raise InputError(f"--out: {root} holds a reproduce run at scale {old_scale!r}")
-    elif root.exists() and any(root.iterdir()):
-        raise InputError(f"--out: {root} is not empty and is not a frugalrl reproduce folder")
+    else:
+        check_output_dir(root, "--out")
+        if rundir.is_foreign(root, REPRODUCE_MARKER):  # leftovers of a kill are not foreign
+            raise InputError(f"--out: {root} is not empty and is not a frugalrl reproduce folder")
     atomic_write_json(root / REPRODUCE_MARKER, {"scale": scale, "version": __version__})
     runs: list[RunResult] = []
     errors: dict[str, str] = {}

@@ -3,7 +3,9 @@
 Layout (every file written atomically, so an interrupted run never tears one)::
 
     DIR/config.json              resolved config, version, scale, seeds, backend, cells
-    DIR/cells/<id>/metrics.json  a finished cell (its presence = done; reruns skip it)
+    DIR/cells/<id>/metrics.json  a finished cell (its presence = done; reruns skip it;
+                                 a damaged one is renamed metrics.json.damaged and the
+                                 cell runs again: set_aside_damaged)
     DIR/cells/<id>/error.txt     the traceback of a failed cell
     DIR/cells/<id>/...           the cell's own artifacts (its ``workdir``)
     DIR/cells/_shared/...        what the cells of one run compute once and share
@@ -13,6 +15,11 @@ Layout (every file written atomically, so an interrupted run never tears one)::
     DIR/result.json, report.md, plots/*.png   written by :mod:`frugalrl.runner.report`
     DIR/sessions.json            one entry per invocation that computed cells
     DIR/.lock                    held (``flock``) by the process running cells here
+
+A run killed at any moment is finished by rerunning it: ``config.json`` is written first
+(a folder holding only what a kill before it leaves is reused: :func:`is_leftover`), and
+the temporary files of interrupted writes are removed under the lock
+(:func:`clean_leftovers`).
 """
 
 from __future__ import annotations
@@ -31,8 +38,9 @@ from pathlib import Path
 from typing import Any
 
 from frugalrl._version import __version__
-from frugalrl.core.errors import InputError
+from frugalrl.core.errors import DamagedFileError, InputError
 from frugalrl.core.io import atomic_write_json, atomic_write_text, read_json, to_jsonable
+from frugalrl.core.paths import WRITE_CHECK_PREFIX, check_output_dir
 from frugalrl.runner.experiment import Cell, Metrics
 
 CONFIG_FILE = "config.json"
@@ -41,6 +49,8 @@ SHARED_DIR = "_shared"
 ERROR_FILE = "error.txt"
 LOCK_FILE = ".lock"
 """The advisory lock of a run directory (:func:`locked`)."""
+DAMAGED_SUFFIX = ".damaged"
+"""A cell's unreadable ``metrics.json`` is renamed with this suffix (:func:`set_aside_damaged`)."""
 _SAFE_ID = re.compile(r"^[A-Za-z0-9_=+,@-][A-Za-z0-9._=+,@-]*$")
 _COMPARED = ("experiment", "scale", "config")
 
@@ -127,17 +137,39 @@ def read_header(root: Path, arg: str = "DIR") -> dict[str, Any]:
     return header
 
 
+def is_leftover(path: Path, marker: str = CONFIG_FILE) -> bool:
+    """Whether ``path`` (an entry of a folder without ``marker``) is what a run killed
+    before writing ``marker`` leaves: the lock, ``marker``'s temporary file, the output
+    write-check folder, or an empty ``cells/``."""
+    name = path.name
+    if name == LOCK_FILE or name.startswith(WRITE_CHECK_PREFIX):
+        return True
+    if name.startswith(f".{marker}.") and name.endswith(".tmp"):
+        return True
+    return name == "cells" and path.is_dir() and not any(path.iterdir())
+
+
+def is_foreign(root: Path, marker: str = CONFIG_FILE) -> bool:
+    """Whether ``root`` is an existing folder without ``marker`` that holds anything
+    other than :func:`is_leftover` entries (so it is not ours to write into)."""
+    if not root.is_dir() or (root / marker).exists():
+        return False
+    return any(not is_leftover(p, marker) for p in root.iterdir())
+
+
 def check_target(root: Path, arg: str = "--out") -> None:
     """Refuse, before anything is written, a ``root`` that cannot become a run directory.
 
+    :func:`frugalrl.core.paths.check_output_dir` (creatable, a directory, writable), then
+    the runner's own rule: an existing folder must be a run directory, empty, or hold
+    only what a run killed before writing ``config.json`` leaves (:func:`is_leftover`).
+
     Raises:
-      InputError: ``root`` is a file, or a non-empty folder that is not a run directory.
+      InputError: naming ``arg``.
     """
-    if root.exists() and not root.is_dir():
-        raise InputError(f"{arg}: {root} exists and is not a directory")
-    if root.is_dir() and not (root / CONFIG_FILE).exists():
-        if any(p.name != LOCK_FILE for p in root.iterdir()):
-            raise InputError(f"{arg}: {root} is not empty and is not a frugalrl run directory")
+    check_output_dir(root, arg)
+    if is_foreign(root):
+        raise InputError(f"{arg}: {root} is not empty and is not a frugalrl run directory")
 
 
 @contextlib.contextmanager
@@ -170,11 +202,23 @@ def locked(root: Path, arg: str = "--out") -> Iterator[None]:
         os.close(fd)  # releases the flock
 
 
+RUNNER_FILES = (
+    CONFIG_FILE,
+    "sessions.json",
+    "metrics.csv",
+    "arrays.csv",
+    "result.json",
+    "report.md",
+)
+"""The files at the top of a run directory that only the lock holder writes."""
+
+
 def prepare(root: Path, header: dict[str, Any]) -> None:
-    """Create (or reopen) a run directory and write ``config.json``.
+    """Create (or reopen) a run directory and write ``config.json``; call with the lock held.
 
     A directory holding a run with the same experiment, scale and resolved config is
-    reopened (finished cells are kept); anything else is refused.
+    reopened (finished cells are kept); anything else is refused. What an earlier run
+    killed mid-write left (:func:`clean_leftovers`) is removed.
 
     Raises:
       InputError: ``root`` holds a different run, or unrelated files (names ``--out``).
@@ -194,15 +238,95 @@ def prepare(root: Path, header: dict[str, Any]) -> None:
                 f"--out: {root} holds a different run ({', '.join(detail)} differ); "
                 "choose another --out or delete that directory"
             )
-    elif root.exists() and any(p.name != LOCK_FILE for p in root.iterdir()):
+    elif is_foreign(root):
         raise InputError(f"--out: {root} is not empty and is not a frugalrl run directory")
-    (root / "cells").mkdir(parents=True, exist_ok=True)
+    clean_leftovers(root)
+    # config.json first: a kill before it is written leaves only leftovers (is_leftover)
     atomic_write_json(root / CONFIG_FILE, header)
+    (root / "cells").mkdir(parents=True, exist_ok=True)
+
+
+def _is_temp_of(name: str, names: Sequence[str]) -> bool:
+    return name.endswith(".tmp") and any(name.startswith(f".{n}.") for n in names)
+
+
+def clean_leftovers(root: Path) -> list[Path]:
+    """Remove what a run killed mid-write left; call with the lock held (:func:`locked`).
+
+    Only the temporary files of what the lock holder itself writes (:data:`RUNNER_FILES`,
+    the cells' ``metrics.json`` and ``error.txt``) and the plots' scratch folders: a
+    cell's own files (its ``workdir``) are the experiment's, and may belong to a worker
+    of a killed run that has not yet exited. (``frugalrl report`` takes no lock, so one
+    rendering this folder at the very moment a run starts can lose its temporary file.)
+
+    Returns:
+      What was removed.
+    """
+    import shutil
+
+    removed: list[Path] = []
+    if not root.is_dir():
+        return removed
+    for path in root.iterdir():
+        if path.is_dir():
+            if path.name.startswith(".plots-") and path.name.endswith(".tmp"):
+                shutil.rmtree(path, ignore_errors=True)
+                removed.append(path)
+        elif _is_temp_of(path.name, RUNNER_FILES):
+            path.unlink(missing_ok=True)
+            removed.append(path)
+    cells = root / "cells"
+    if cells.is_dir():
+        for path in cells.glob("*/.*.tmp"):
+            if _is_temp_of(path.name, (METRICS_FILE, ERROR_FILE)) and not path.is_dir():
+                path.unlink(missing_ok=True)
+                removed.append(path)
+    return removed
 
 
 def is_done(root: Path, cell_id: str) -> bool:
     """Whether the cell has finished (its ``metrics.json`` exists)."""
     return (cell_dir(root, cell_id) / METRICS_FILE).is_file()
+
+
+def _readable_metrics(path: Path) -> bool:
+    try:
+        return isinstance(read_json(path), dict)
+    except (OSError, ValueError):
+        return False
+
+
+def damaged_cells(root: Path, cell_ids: Sequence[str]) -> list[str]:
+    """The cells among ``cell_ids`` whose ``metrics.json`` exists but is not a readable
+    JSON object."""
+    return [
+        c
+        for c in cell_ids
+        if is_done(root, c) and not _readable_metrics(cell_dir(root, c) / METRICS_FILE)
+    ]
+
+
+def set_aside_damaged(root: Path, cell_ids: Sequence[str]) -> list[Path]:
+    """Rename every damaged ``metrics.json`` (:func:`damaged_cells`) so its cell runs again.
+
+    ``metrics.json`` is written atomically, so a torn one was damaged after the fact (a
+    full disk, a copy cut short, an editor). It is kept for inspection as
+    ``metrics.json.damaged`` (``.damaged-2``, ``-3``, ... when that name is taken). Call
+    with the lock held (:func:`locked`).
+
+    Returns:
+      The new paths, in the order of ``cell_ids``.
+    """
+    moved = []
+    for c in damaged_cells(root, cell_ids):
+        path = cell_dir(root, c) / METRICS_FILE
+        target, n = path.with_name(METRICS_FILE + DAMAGED_SUFFIX), 1
+        while target.exists():
+            n += 1
+            target = path.with_name(f"{METRICS_FILE}{DAMAGED_SUFFIX}-{n}")
+        path.replace(target)
+        moved.append(target)
+    return moved
 
 
 def validate_metrics(metrics: Any) -> dict[str, Any]:
@@ -253,11 +377,17 @@ def load_metrics(root: Path, cell_ids: Sequence[str]) -> dict[str, Metrics]:
     Values are as JSON gives them back (numbers, lists of numbers, strings), except that
     the ``null`` / ``"inf"`` / ``"-inf"`` written for non-finite floats become floats again.
     Claims and plots always see metrics loaded this way, in a fresh run and a re-render.
+
+    Raises:
+      DamagedFileError: a ``metrics.json`` is not a readable JSON object.
     """
     out: dict[str, Metrics] = {}
     for c in cell_ids:
         if is_done(root, c):
-            raw = read_json(cell_dir(root, c) / METRICS_FILE)
+            path = cell_dir(root, c) / METRICS_FILE
+            raw = read_json(path)
+            if not isinstance(raw, dict):
+                raise DamagedFileError(path, f"a JSON {type(raw).__name__}, not an object")
             out[c] = {
                 k: [_number(x) for x in v] if isinstance(v, list) else _number(v)
                 for k, v in raw.items()
