@@ -97,13 +97,13 @@ def register(sub: Any) -> None:
 
 def _train(args: argparse.Namespace) -> int:
     from frugalrl.core.errors import InputError
-    from frugalrl.core.io import atomic_write_json, atomic_write_text
     from frugalrl.core.paths import check_output_dir
     from frugalrl.offline.api import OfflineAgent
     from frugalrl.offline.loaders import load_dataset
+    from frugalrl.runner.rundir import locked
 
     out = check_output_dir(args.out or f"runs/offline-{args.algo}", "--out")  # before training
-    if (out / "agent.json").exists() and not args.force:
+    if (out / "agent.json").exists() and not args.force and not _interrupted(out):
         raise InputError(f"--out: {out} already holds a trained agent; pass --force to replace it")
     overrides: dict[str, Any] = {}
     for opt, field in (("alpha", "alpha"), ("M", "M"), ("tau", "temperature"),
@@ -135,12 +135,43 @@ def _train(args: argparse.Namespace) -> int:
     )
     if args.env is not None:
         _check_env_fits(args.env, ds.obs_dim, ds.act_dim)
+    with locked(out, "--out"):  # held until the run's last file is written
+        if _interrupted(out):
+            print(f"{out} holds an interrupted training run (no train.json): training again")
+        for path in out.glob(".*.tmp"):  # what a run killed mid-write left
+            if any(path.name.startswith(f".{name}.") for name in _TRAIN_FILES):
+                path.unlink(missing_ok=True)
+        _fit_and_save(args, agent, ds, out)
+    return 0
+
+
+_TRAIN_FILES = ("history.jsonl", "params.npz", "agent.json", "train.json")
+"""What ``offline train`` writes into ``--out``, in that order: ``train.json`` last."""
+
+
+def _interrupted(out: Path) -> bool:
+    """Whether ``out`` holds what an ``offline train`` killed before it ended leaves.
+
+    ``history.jsonl`` is written first and ``train.json`` last; an agent saved from
+    Python (:meth:`OfflineAgent.save`) has neither, and is not replaced without --force.
+    """
+    return (out / "history.jsonl").exists() and not (out / "train.json").exists()
+
+
+def _fit_and_save(args: argparse.Namespace, agent: Any, ds: Any, out: Path) -> None:
+    from frugalrl.core.io import atomic_write_json, atomic_write_text
+
     t0 = time.perf_counter()
     agent.fit(ds, progress=not args.no_progress)
     wall = time.perf_counter() - t0
-    agent.save(out)
+    # The agent being replaced goes first, marker files first (train.json, agent.json; its
+    # evaluation too): a kill from here on leaves no agent rather than new parameters
+    # under the old agent.json, and the same command then finishes the run.
+    for name in ("train.json", "eval.json", "agent.json"):
+        (out / name).unlink(missing_ok=True)
     lines = [json.dumps(row) for row in agent.history]
     atomic_write_text(out / "history.jsonl", "\n".join(lines) + ("\n" if lines else ""))
+    agent.save(out)  # params.npz, then agent.json
     atomic_write_json(
         out / "train.json",
         {
@@ -156,7 +187,6 @@ def _train(args: argparse.Namespace) -> int:
         },
     )
     print(f"trained in {wall:.1f} s -> {out}")
-    return 0
 
 
 def _check_env_fits(env_id: str, obs_dim: int, act_dim: int) -> None:
