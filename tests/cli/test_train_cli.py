@@ -99,3 +99,45 @@ def test_envs_lists_the_namespace_and_the_accepted_ids(capsys):
     out = capsys.readouterr().out
     assert "HalfCheetah-v5" in out and "dmc:cheetah-run" in out
     assert "dm_control/" not in out
+
+
+def test_seeds_write_one_run_folder_per_seed_and_resume(tmp_path, capsys):
+    out = tmp_path / "group"
+    argv = ["train", "ddqn", "--env", "CartPole-v1", "--steps", "200", "--eval-every", "100",
+            "--eval-episodes", "1", "--checkpoint-every", "100", "--seeds", "0,3",
+            "--out", str(out), "--no-progress"]  # fmt: skip
+    assert main(argv) == 0
+    printed = capsys.readouterr().out
+    assert "seed 3: final evaluation return" in printed and "env-steps/s in total" in printed
+    for s in (0, 3):
+        for name in ("config.json", "metrics.csv", "episodes.csv", "checkpoint.npz",
+                     "summary.json", "report.md", "plots/learning_curve.png"):  # fmt: skip
+            assert (out / f"seed{s}" / name).is_file(), name
+        assert json.loads((out / f"seed{s}" / "config.json").read_text())["run"]["seed"] == s
+    assert main(argv) == 2
+    assert "--resume" in _err_line(capsys)
+    assert main([*argv, "--resume"]) == 0
+
+
+@pytest.mark.parametrize(
+    ("seeds", "message"),
+    [
+        (["--seeds", "1,1"], "argument --seeds: each seed once"),
+        (["--seeds", "-1"], "argument --seeds: must be an integer"),
+        (["--seeds", "2147483648"], "argument --seeds: must be an integer in [0, 2147483647]"),
+        (["--seeds="], "argument --seeds: must be comma-separated seeds"),
+        (["--seeds", ",".join(map(str, range(65)))], "argument --seeds: at most 64 seeds"),
+        (["--seeds", "0,1", "--seed", "2"], "not allowed with argument --seeds"),
+        (["--strategy", "vmap"], "--strategy: only with --seeds"),
+        (["--seeds", "0", "--strategy", "vmap"], "vmap supports the agents only"),
+    ],
+)
+def test_bad_seed_lists_exit_2_with_one_line(seeds, message, tmp_path, capsys):
+    learner = "sac2q" if "vmap supports" in message else "sac"
+    argv = ["train", learner, "--env", "Pendulum-v1", *seeds, "--out", str(tmp_path / "x")]
+    try:
+        code = main([*argv, "--no-progress"])
+    except SystemExit as stop:
+        code = stop.code
+    assert code == 2
+    assert message in _err_line(capsys)

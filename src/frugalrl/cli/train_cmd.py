@@ -28,6 +28,39 @@ def _int(minimum: int) -> Any:
     return parse
 
 
+MAX_GROUP = 64
+"""The most seeds of one ``--seeds`` (:data:`frugalrl.loop.seeds.MAX_GROUP`)."""
+
+
+def _seed_list(text: str) -> list[int]:
+    """argparse type of ``--seeds``: 1 to 64 distinct comma-separated seeds."""
+    parts = [p.strip() for p in text.split(",")]
+    if not text.strip() or any(not p for p in parts):
+        raise argparse.ArgumentTypeError(
+            f"must be comma-separated seeds like 0,1,2,3, got {text!r}"
+        )
+    seeds = [_args.seed(p) for p in parts]
+    if len(seeds) > MAX_GROUP:
+        raise argparse.ArgumentTypeError(
+            f"at most {MAX_GROUP} seeds in one process, got {len(seeds)}"
+        )
+    repeated = sorted({s for s in seeds if seeds.count(s) > 1})
+    if repeated:
+        raise argparse.ArgumentTypeError(
+            f"each seed once, got {', '.join(map(str, repeated))} twice"
+        )
+    return seeds
+
+
+def _default_out(args: argparse.Namespace) -> Path:
+    env = args.env.replace(":", "_").replace("/", "_")
+    if args.seeds is None:
+        return Path("runs") / f"{args.agent}-{env}-seed{args.seed}"
+    seeds = args.seeds
+    name = "_".join(map(str, seeds)) if len(seeds) <= 8 else f"{seeds[0]}..{seeds[-1]}x{len(seeds)}"
+    return Path("runs") / f"{args.agent}-{env}-seeds{name}"
+
+
 def _train(args: argparse.Namespace) -> int:
     from frugalrl.core.errors import InputError
     from frugalrl.core.paths import check_output_dir
@@ -49,35 +82,48 @@ def _train(args: argparse.Namespace) -> int:
         else None
     )
 
-    out = (
-        Path(args.out)
-        if args.out
-        else Path("runs")
-        / f"{args.agent}-{args.env.replace(':', '_').replace('/', '_')}-seed{args.seed}"
-    )
+    out = Path(args.out) if args.out else _default_out(args)
     check_output_dir(out, "--out")  # before any environment or agent is built
-    metrics = train(
-        args.agent,
-        None,
-        args.env,
-        steps=args.steps,
-        seed=args.seed,
-        out=out,
-        eval_every=args.eval_every or max(1, args.steps // 20),
-        eval_episodes=args.eval_episodes,
-        checkpoint_every=args.checkpoint_every,
-        resume=args.resume,
-        progress=not args.no_progress,
-        preset=None if explore else args.preset,
-        stop_at_return=args.stop_at_return,
-        options=options,
-    )
+    common: dict[str, Any] = {
+        "steps": args.steps,
+        "out": out,
+        "eval_every": args.eval_every or max(1, args.steps // 20),
+        "eval_episodes": args.eval_episodes,
+        "checkpoint_every": args.checkpoint_every,
+        "resume": args.resume,
+        "progress": not args.no_progress,
+        "preset": None if explore else args.preset,
+        "stop_at_return": args.stop_at_return,
+        "options": options,
+    }
+    if args.seeds is not None:
+        return _train_group(args, out, common)
+    if args.strategy is not None:
+        raise InputError("--strategy: only with --seeds")
+    metrics = train(args.agent, None, args.env, seed=args.seed, **common)
     stopped = " (reached --stop-at-return)" if metrics["stopped_early"] else ""
     print(
         f"{args.agent} on {args.env}: final evaluation return {metrics['final_eval_return']:.2f} "
         f"(best {metrics['best_eval_return']:.2f}) after {metrics['steps']} steps{stopped}, "
         f"{metrics['env_steps_per_s']:.0f} env-steps/s -> {out}"
     )
+    return 0
+
+
+def _train_group(args: argparse.Namespace, out: Path, common: dict[str, Any]) -> int:
+    from frugalrl.loop.train import seed_dir, train_seeds
+
+    strategy = args.strategy or "auto"
+    results = train_seeds(args.agent, None, args.env, seeds=args.seeds, strategy=strategy, **common)
+    for s, m in results.items():
+        stopped = " (reached --stop-at-return)" if m["stopped_early"] else ""
+        print(
+            f"{args.agent} on {args.env} seed {s}: final evaluation return "
+            f"{m['final_eval_return']:.2f} (best {m['best_eval_return']:.2f}) after "
+            f"{m['steps']} steps{stopped} -> {seed_dir(out, s)}"
+        )
+    total = sum(m["env_steps_per_s"] for m in results.values())
+    print(f"{len(results)} seeds in one process: {total:.0f} env-steps/s in total -> {out}")
     return 0
 
 
@@ -139,10 +185,24 @@ def register(sub: argparse._SubParsersAction[Any]) -> None:
         help="bbe-*: the bonus scale; sac2q: the exploration value's weight (default 1)",
     )
     p.add_argument("--steps", type=_int(1), default=100_000, help="env steps (default 100000)")
-    p.add_argument(
+    seeds = p.add_mutually_exclusive_group()
+    seeds.add_argument(
         "--seed", type=_args.seed, default=0, help=f"seed in [0, {_args.MAX_SEED}] (default 0)"
     )
-    p.add_argument("--out", help="run directory (default runs/AGENT-ENV-seedS)")
+    seeds.add_argument(
+        "--seeds",
+        type=_seed_list,
+        metavar="S,S,...",
+        help=f"train up to {MAX_GROUP} seeds in lock-step in one process; each writes "
+        "OUT/seedS/ (a single-seed run folder)",
+    )
+    p.add_argument(
+        "--strategy",
+        choices=("auto", "calls", "vmap"),
+        help="--seeds: each learner's calls in turn, or one vmapped program for all "
+        "(agents only); auto (default): calls on CPU, vmap on an accelerator",
+    )
+    p.add_argument("--out", help="run directory (default runs/AGENT-ENV-seedS, or ...-seedsS_S_S)")
     p.add_argument(
         "--eval-every", type=_int(1), help="env steps between evaluations (default steps/20)"
     )

@@ -200,6 +200,9 @@ class OnlineLoop:
         self._info: Any = {}
         self._info_fresh = False
         self._reset_pending = False
+        self._pending: tuple[bool, int, Any, Any] = (False, 0, None, None)
+        self._writer: Any = None
+        self._clock = time.perf_counter()
         self.obs = self._reset()
 
     # -- episodes --------------------------------------------------------------------
@@ -311,16 +314,52 @@ class OnlineLoop:
             return np.asarray(self.warmstart_policy(self.obs, rng))
         if self.t < self.learner.random_steps:
             return uniform_action(self.spec, key)
-        return np.asarray(self.learner.act(self.state, self.obs, key, False))
+        return self.learner.act(self.state, self.obs, key, False)  # converted by env_phase
 
     def step(self) -> bool:
-        """One environment step and its updates; returns whether it ended an episode."""
-        k_act, k_sample, k_update = self.keys(self.t)
+        """One environment step and its updates; returns whether it ended an episode.
+
+        The three phases :meth:`act_phase`, :meth:`env_phase` and :meth:`learn_phase` in
+        turn (a seed group, :mod:`frugalrl.loop.seeds`, interleaves them over seeds).
+        """
+        done = self.env_phase(self.act_phase())
+        self.learn_phase()
+        return done
+
+    @property
+    def policy_acts(self) -> bool:
+        """Whether this step's action comes from ``learner.act`` (not warm-start, not the
+        random warm-up)."""
+        return not self.warm and self.t >= self.learner.random_steps
+
+    @property
+    def learns(self) -> bool:
+        """Whether this step calls ``learner.learn`` (decided before :meth:`env_phase`)."""
+        return not self.warm or self.train_during_warmstart
+
+    def act_phase(self) -> Any:
+        """Step phase 1: :meth:`prepare_step`, then the action, possibly a device array
+        still being computed (nothing here waits for it)."""
+        self.prepare_step()
+        return self._act(self.keys(self.t)[0])
+
+    def prepare_step(self) -> None:
+        """Reset the environment if the last step ended an episode (idempotent)."""
         if self._reset_pending:  # an episode ended: the next starts with this step
             self.obs = self._reset()
+
+    @property
+    def pending_keys(self) -> tuple[Any, Any]:
+        """The sample and update keys of the step :meth:`env_phase` just took."""
+        return self._pending[2], self._pending[3]
+
+    def env_phase(self, action: Any) -> bool:
+        """Step phase 2: ``env.step(action)``, observe, store, count; returns whether the
+        episode ended. :meth:`learn_phase` must follow (it uses this step's keys)."""
+        _, k_sample, k_update = self.keys(self.t)
         warm, episodes_done = self.warm, self.episode
-        action = self._act(k_act)
-        to_env = env_action(action, self.spec.discrete)
+        self._pending = (warm, episodes_done, k_sample, k_update)
+        to_env = env_action(np.asarray(action), self.spec.discrete)
         next_obs, reward, terminated, truncated, _ = self.env.step(to_env)
         check_finite(next_obs, reward, step=self.t, env_id=self.env_id)
         stored = np.asarray(to_env, self.buffer.action_dtype)
@@ -348,6 +387,11 @@ class OnlineLoop:
             self.ep_return, self.ep_actions = 0.0, []
             self._reset_pending = True  # reset when the next episode's first step comes
         self.obs = next_obs
+        return done
+
+    def learn_phase(self) -> None:
+        """Step phase 3: the step's updates (``learner.learn``), not waited for."""
+        warm, episodes_done, k_sample, k_update = self._pending
         if not warm or self.train_during_warmstart:
             learned = self.learner.learn(
                 self.state,
@@ -359,10 +403,13 @@ class OnlineLoop:
             )
             self.state = learned.state
             if learned.updates:
-                self.updates += learned.updates
-                self._info = learned.info
-                self._info_fresh = True
-        return done
+                self.record_updates(learned.updates, learned.info)
+
+    def record_updates(self, updates: int, info: Any) -> None:
+        """Count ``updates`` gradient steps whose last info is ``info`` (read lazily)."""
+        self.updates += updates
+        self._info = info
+        self._info_fresh = True
 
     def _due_evaluation(self, ended_episode: bool) -> bool:
         if self.eval_every and (self.t % self.eval_every == 0 or self.t == self.steps):
@@ -414,41 +461,80 @@ class OnlineLoop:
 
         ``on_episode`` is called after each finished episode (after its evaluation).
         """
-        writer = outputs.tensorboard_writer(self.root) if tensorboard and self.root else None
-        stop_at = self.run_cfg.get("stop_at_return")
         total = self.steps if self.steps is not None else int(self.max_episodes or 0)
-        done_so_far = self.t if self.steps is not None else self.training_episodes
         title = str(self.run_cfg.get("agent") or self.run_cfg.get("learner") or self.learner.name)
-        bar = outputs.ProgressBar(total, done_so_far, enabled=progress, title=title)
+        bar = outputs.ProgressBar(total, self.progress, enabled=progress, title=title)
+        self.start_clock(tensorboard)
         try:
-            start = time.perf_counter()
             while not self.finished:
                 ended = self.step()
-                bar.advance(self.t if self.steps is not None else self.training_episodes)
-                if self._due_evaluation(ended):
-                    row = self.evaluate()
-                    if self.on_evaluate is not None:
-                        self.on_evaluate(self, row)
-                    bar.set_eval(row["eval_return"])
-                    if self.root is not None:
-                        outputs.write_tables(self.root, self.evals, self.episodes)
-                    if writer is not None:
-                        outputs.log_tensorboard(writer, row)
-                    if stop_at is not None and row["eval_return"] >= float(stop_at):
-                        self.stopped = True
-                if ended and on_episode is not None:
-                    on_episode(self)
-                at_checkpoint = self.checkpoint_every and self.t % self.checkpoint_every == 0
-                if self.root is not None and (at_checkpoint or self.finished):
-                    now = time.perf_counter()
-                    self.wall_s += now - start
-                    start = now
-                    self.save()
-            self.wall_s += time.perf_counter() - start
+                bar.advance(self.progress)
+                self.after_step(ended, bar, on_episode)
+            self.stop_clock()
         finally:
             bar.close()
-            if writer is not None:
-                writer.close()
+            self.close_writer()
+        return self.finish()
+
+    @property
+    def progress(self) -> int:
+        """Steps taken (a step budget) or training episodes finished (an episode budget)."""
+        return self.t if self.steps is not None else self.training_episodes
+
+    def start_clock(self, tensorboard: bool) -> None:
+        """Before the first step of :meth:`run`: open TensorBoard, start the wall clock."""
+        use_tb = tensorboard and self.root is not None
+        self._writer = outputs.tensorboard_writer(self.root) if use_tb and self.root else None
+        self._clock = time.perf_counter()
+
+    def stop_clock(self) -> None:
+        """After the last step: count the wall time since the last checkpoint."""
+        self.wall_s += time.perf_counter() - self._clock
+
+    def close_writer(self) -> None:
+        """Close TensorBoard (if open)."""
+        if getattr(self, "_writer", None) is not None:
+            self._writer.close()
+            self._writer = None
+
+    def needs_state(self, ended: bool) -> bool:
+        """Whether :meth:`after_step` reads :attr:`state` now (an evaluation or a
+        checkpoint is due)."""
+        at_checkpoint = self.checkpoint_every and self.t % self.checkpoint_every == 0
+        saves = self.root is not None and bool(at_checkpoint or self.finished)
+        return self._due_evaluation(ended) or saves
+
+    def after_step(
+        self,
+        ended: bool,
+        bar: outputs.ProgressBar | None = None,
+        on_episode: Callable[[OnlineLoop], None] | None = None,
+    ) -> None:
+        """After :meth:`step`: the evaluation and the checkpoint due at this step."""
+        if self._due_evaluation(ended):
+            row = self.evaluate()
+            if self.on_evaluate is not None:
+                self.on_evaluate(self, row)
+            if bar is not None:
+                bar.set_eval(row["eval_return"])
+            if self.root is not None:
+                outputs.write_tables(self.root, self.evals, self.episodes)
+            if self._writer is not None:
+                outputs.log_tensorboard(self._writer, row)
+            stop_at = self.run_cfg.get("stop_at_return")
+            if stop_at is not None and row["eval_return"] >= float(stop_at):
+                self.stopped = True
+        if ended and on_episode is not None:
+            on_episode(self)
+        at_checkpoint = self.checkpoint_every and self.t % self.checkpoint_every == 0
+        if self.root is not None and (at_checkpoint or self.finished):
+            now = time.perf_counter()
+            self.wall_s += now - self._clock
+            self._clock = now
+            self.save()
+
+    def finish(self) -> dict[str, Any]:
+        """The run's metrics; with a run directory, ``summary.json`` and the report."""
         metrics = self.metrics()
         if self.root is not None:
             atomic_write_json(self.root / SUMMARY_FILE, {"metrics": metrics})

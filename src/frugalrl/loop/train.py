@@ -10,7 +10,7 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -297,17 +297,96 @@ def train(
         bad counts, an ``out`` holding something else, ``resume`` without a checkpoint or
         with different arguments, a non-finite observation or reward (names the step).
     """
+    steps, eval_every, eval_episodes, checkpoint_every = _check_schedule(
+        steps, eval_every, eval_episodes, checkpoint_every, stop_at_return, out, resume
+    )
+    seed = _check_positive("seed", seed, 0, MAX_SEED)
+    what = _resolve(agent, config, preset, options)
+    root = check_output_dir(out, "--out") if out is not None else None
+    env = make_env(env_id)
+    eval_env = make_env(env_id)
+    try:
+        learner = what.learner(env_id, env)
+        run = what.run(learner, env_id, steps, seed, eval_every, eval_episodes, stop_at_return)
+        spec = check_fit(learner, env, env_id)
+        if root is not None:
+            _precheck(root, resume)  # refuse a foreign folder before the lock writes into it
+        with _locked(root):
+            loop = _open_loop(learner, spec, env, eval_env, run, root, checkpoint_every, resume)
+            if isinstance(loop, dict):
+                return loop
+            return loop.run(progress=progress, tensorboard=tensorboard)
+    finally:
+        env.close()
+        eval_env.close()
+
+
+def _check_schedule(
+    steps: Any,
+    eval_every: Any,
+    eval_episodes: Any,
+    checkpoint_every: Any,
+    stop_at_return: float | None,
+    out: Any,
+    resume: bool,
+) -> tuple[int, int, int, int]:
     steps = _check_positive("steps", steps)
     eval_every = _check_positive("eval_every", eval_every)
     eval_episodes = _check_positive("eval_episodes", eval_episodes)
     checkpoint_every = _check_positive("checkpoint_every", checkpoint_every, 0)
-    seed = _check_positive("seed", seed, 0, MAX_SEED)
     if stop_at_return is not None and not math.isfinite(float(stop_at_return)):
         raise InputError(f"stop_at_return: must be a finite number, got {stop_at_return!r}")
     if (checkpoint_every or resume) and out is None:
         raise InputError("out: checkpoints and --resume need a run directory (--out)")
+    return steps, eval_every, eval_episodes, checkpoint_every
+
+
+@dataclasses.dataclass(frozen=True)
+class _Resolved:
+    """What :func:`train` was asked to train: a learner object, a named exploration
+    learner (with its options) or an agent (with its config)."""
+
+    agent: Any
+    config: Any
+    preset_name: str
+    options: LearnerOptions | None
+    built: bool
+    named: bool
+
+    def learner(self, env_id: str, env: Any) -> Any:
+        if self.built:
+            return self.agent
+        if self.named:
+            assert self.options is not None
+            return build_learner(str(self.agent), env_id, env, self.options)
+        return AgentLearner(self.agent, self.config)
+
+    def run(
+        self,
+        learner: Any,
+        env_id: str,
+        steps: int,
+        seed: int,
+        eval_every: int,
+        eval_episodes: int,
+        stop_at_return: float | None,
+    ) -> dict[str, Any]:
+        if self.built or self.named:
+            name = learner.name if self.built else str(self.agent)
+            return learner_run_config(
+                name, self.options, learner, env_id, steps, seed, eval_every, eval_episodes,
+                stop_at_return,
+            )  # fmt: skip
+        return run_config(
+            self.agent, self.config, self.preset_name, env_id, steps, seed, eval_every,
+            eval_episodes, stop_at_return,
+        )  # fmt: skip
+
+
+def _resolve(agent: Any, config: Any, preset: str | None, options: Any) -> _Resolved:
     named = isinstance(agent, str) and agent in LEARNERS and agent not in AGENT_NAMES
     built = isinstance(agent, Learner) and not named  # a learner built in Python
+    preset_name = ""
     if built:
         if config is not None or options is not None or preset is not None:
             raise InputError("config: a learner object carries its own configuration")
@@ -322,45 +401,159 @@ def train(
             raise InputError(f"options: only the exploration learners take options, not {agent}")
         agent = resolve_agent(agent)
         config, preset_name = resolve_config(agent, config, preset)
+    return _Resolved(agent, config, preset_name, options, built, named)
+
+
+def _open_loop(
+    learner: Any,
+    spec: Any,
+    env: Any,
+    eval_env: Any,
+    run: dict[str, Any],
+    root: Path | None,
+    checkpoint_every: int,
+    resume: bool,
+) -> OnlineLoop | dict[str, Any]:
+    """With the lock held: the run directory prepared and the loop built (restored from
+    its checkpoint when resuming), or a finished run's metrics."""
+    load = root is not None and prepare_run_dir(root, run, resume)
+    if load and root is not None and (root / SUMMARY_FILE).is_file():
+        finished = _finished_metrics(root / SUMMARY_FILE)
+        if finished is not None:
+            return finished
+    loop = OnlineLoop(learner, spec, env, eval_env, run, root, checkpoint_every)
+    if load:
+        loop.restore()
+    return loop
+
+
+def check_seeds(seeds: Any, name: str = "seeds") -> list[int]:
+    """A seed group's seeds as a list; InputError naming ``name`` unless they are 1 to
+    :data:`~frugalrl.loop.seeds.MAX_GROUP` distinct integers in ``[0, MAX_SEED]``."""
+    from frugalrl.loop.seeds import MAX_GROUP
+
+    if isinstance(seeds, str | bytes) or not isinstance(seeds, Sequence):
+        raise InputError(f"{name}: must be a list of seeds, got {seeds!r}")
+    values = [_check_positive(name, s, 0, MAX_SEED) for s in seeds]
+    if not values:
+        raise InputError(f"{name}: give at least one seed")
+    if len(values) > MAX_GROUP:
+        raise InputError(f"{name}: at most {MAX_GROUP} seeds in one process, got {len(values)}")
+    repeated = sorted({s for s in values if values.count(s) > 1})
+    if repeated:
+        raise InputError(f"{name}: each seed once, got {', '.join(map(str, repeated))} twice")
+    return values
+
+
+def seed_dir(out: str | Path, seed: int) -> Path:
+    """The run directory of ``seed`` in a seed group's ``out``: ``out/seed<seed>``."""
+    return Path(out) / f"seed{seed}"
+
+
+def train_seeds(
+    agent: Any,
+    config: Any = None,
+    env_id: str = "Pendulum-v1",
+    steps: int = 10_000,
+    seeds: Sequence[int] = (0,),
+    out: str | Path | None = None,
+    eval_every: int = 5000,
+    eval_episodes: int = 10,
+    checkpoint_every: int = 0,
+    resume: bool = False,
+    progress: bool = False,
+    *,
+    preset: str | None = None,
+    tensorboard: bool = True,
+    stop_at_return: float | None = None,
+    options: LearnerOptions | None = None,
+    strategy: str = "auto",
+) -> dict[int, dict[str, Any]]:
+    """:func:`train` for several seeds in one process, in lock-step (a seed group).
+
+    Every argument but ``seeds`` and ``strategy`` is :func:`train`'s. Seed ``s`` writes
+    ``out/seed<s>/``, the run directory :func:`train` with ``seed=s`` writes (same files,
+    same ``config.json``), and checkpoints at the same steps as every other seed;
+    ``resume`` continues every seed from its own checkpoint. ``strategy`` chooses how
+    the learners run (:mod:`frugalrl.loop.seeds`): ``"calls"`` gives each seed exactly
+    the numbers of ``train(..., seed=s)``, ``"vmap"`` (agents only) the same within
+    :data:`~frugalrl.loop.seeds.VMAP_RTOL`; ``"auto"`` picks ``"calls"`` on the CPU.
+
+    Returns:
+      Each seed's :func:`train` metrics, by seed (in the order given).
+
+    Raises:
+      InputError: as :func:`train`; seeds that are not 1 to 64 distinct integers in
+        ``[0, 2**31 - 1]``; an ``out`` holding a single-seed run; an unknown strategy or
+        ``"vmap"`` for a learner that is not an agent.
+    """
+    from frugalrl.loop.seeds import SeedGroup, agents_only, resolve_strategy
+
+    steps, eval_every, eval_episodes, checkpoint_every = _check_schedule(
+        steps, eval_every, eval_episodes, checkpoint_every, stop_at_return, out, resume
+    )
+    seed_list = check_seeds(seeds)
+    if strategy not in ("auto", "calls", "vmap"):
+        resolve_strategy(strategy, [])  # the one message for an unknown strategy
+    what = _resolve(agent, config, preset, options)
+    if strategy == "vmap" and (what.named or (what.built and not isinstance(agent, AgentLearner))):
+        name = str(agent) if what.named else agent.name  # refused before any env is built
+        raise InputError(f"--strategy: vmap {agents_only(name)}; use calls")
     root = check_output_dir(out, "--out") if out is not None else None
-    env = make_env(env_id)
-    eval_env = make_env(env_id)
+    if root is not None:
+        _precheck_group(root, seed_list, resume)
+    envs = []
     try:
-        if built:
-            learner: Any = agent
-            run = learner_run_config(
-                learner.name, None, learner, env_id, steps, seed, eval_every, eval_episodes,
-                stop_at_return,
-            )  # fmt: skip
-        elif named:
-            assert options is not None
-            learner = build_learner(str(agent), env_id, env, options)
-            run = learner_run_config(
-                str(agent), options, learner, env_id, steps, seed, eval_every, eval_episodes,
-                stop_at_return,
-            )  # fmt: skip
-        else:
-            learner = AgentLearner(agent, config)
-            run = run_config(
-                agent, config, preset_name, env_id, steps, seed, eval_every, eval_episodes,
-                stop_at_return,
-            )  # fmt: skip
-        spec = check_fit(learner, env, env_id)
-        if root is not None:
-            _precheck(root, resume)  # refuse a foreign folder before the lock writes into it
-        with _locked(root):
-            load = root is not None and prepare_run_dir(root, run, resume)
-            if load and root is not None and (root / SUMMARY_FILE).is_file():
-                finished = _finished_metrics(root / SUMMARY_FILE)
-                if finished is not None:
-                    return finished
-            loop = OnlineLoop(learner, spec, env, eval_env, run, root, checkpoint_every)
-            if load:
-                loop.restore()
-            return loop.run(progress=progress, tensorboard=tensorboard)
+        for _ in seed_list:
+            envs.append((make_env(env_id), make_env(env_id)))
+        learner = what.learner(env_id, envs[0][0])
+        spec = check_fit(learner, envs[0][0], env_id)
+        runs = [
+            what.run(learner, env_id, steps, s, eval_every, eval_episodes, stop_at_return)
+            for s in seed_list
+        ]
+        roots = [None if root is None else seed_dir(root, s) for s in seed_list]
+        for r in roots:
+            if r is not None:
+                _precheck(r, resume)
+        results: dict[int, dict[str, Any]] = {}
+        with contextlib.ExitStack() as locks:
+            loops = []
+            for s, r, run, (env, eval_env) in zip(seed_list, roots, runs, envs, strict=True):
+                locks.enter_context(_locked(r))
+                loop = _open_loop(learner, spec, env, eval_env, run, r, checkpoint_every, resume)
+                if isinstance(loop, dict):
+                    results[s] = loop
+                else:
+                    loops.append(loop)
+            if loops:
+                group = SeedGroup(loops, strategy)
+                metrics = group.run(progress=progress, tensorboard=tensorboard)
+                results.update((loop.seed, m) for loop, m in zip(loops, metrics, strict=True))
+        return {s: results[s] for s in seed_list}
     finally:
-        env.close()
-        eval_env.close()
+        for env, eval_env in envs:
+            env.close()
+            eval_env.close()
+
+
+def _precheck_group(root: Path, seeds: list[int], resume: bool) -> None:
+    """Refuse a group ``out`` that holds a single-seed run or unrelated files."""
+    if (root / CONFIG_FILE).is_file():
+        raise InputError(
+            f"--out: {root} holds a single-seed training run; a seed group writes one "
+            "sub-folder per seed: choose another --out"
+        )
+    if resume and not any(seed_dir(root, s).is_dir() for s in seeds):
+        raise InputError(f"--resume: {root} holds no seed group to resume")
+    foreign = [
+        p for p in _entries(root)
+        if not (p.is_dir() and p.name.startswith("seed") and p.name[4:].isdigit()) and not _ours(p)
+    ]  # fmt: skip
+    if foreign:
+        raise InputError(
+            f"--out: {root} is not empty and is not a frugalrl seed group ({foreign[0].name})"
+        )
 
 
 def _precheck(root: Path, resume: bool) -> None:
