@@ -6,11 +6,13 @@ Bad input exits with status 2 and one line naming the argument, never a tracebac
 
 :func:`main` is the boundary: an :class:`~frugalrl.core.errors.InputError` is printed as
 is (a message that starts with a library argument name, ``seed: ...``, gets the command's
-option instead, ``--seed: ...``); whatever still escapes as an ``OSError``, a decode
-error (JSON, UTF-8, ``.npz``/zip, ``EOFError``) or an error raised inside ``h5py``
-becomes one line naming the option whose path the error names, and exit status 2 (a
-``MemoryError``/``OverflowError`` from a value no check bounded, too). Each known kind of
-bad input has its own check and message before this net.
+option instead, ``--seed: ...``, and so do the argument names in the rest of the line:
+``val_labels`` becomes ``--val-labels``, ``eps='auto'`` becomes ``--eps auto``); whatever
+still escapes as an ``OSError``, a decode error (JSON, UTF-8, ``.npz``/zip, ``EOFError``)
+or an error raised inside ``h5py`` becomes one line naming the option whose path the
+error names, and exit status 2 (a ``MemoryError``/``OverflowError`` from a value no check
+bounded, too). Each known kind of bad input has its own check and message before this
+net.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
 import sys
 import zipfile
 from collections.abc import Sequence
@@ -113,6 +116,40 @@ def _option_of_path(args: argparse.Namespace, options: dict[str, str], path: Any
     return best[1] if best else None
 
 
+_IDENT = r"[A-Za-z][A-Za-z0-9]*(?:_[A-Za-z0-9]+)*"
+_NOT_IN_WORD = r"""[\w./'"=-]"""
+_ASSIGNED = re.compile(rf"(?<!{_NOT_IN_WORD})({_IDENT})=(?:'([^']*)'|\"([^\"]*)\"|([^\s,;)'\"]+))")
+_SNAKE = re.compile(
+    rf"(?<!{_NOT_IN_WORD})([A-Za-z][A-Za-z0-9]*(?:_[A-Za-z0-9]+)+)(?!{_NOT_IN_WORD})"
+)
+
+
+def _name_options_in(message: str, options: dict[str, str]) -> str:
+    """:func:`_name_option`, and in the rest of the line the library's argument names the
+    user did not type become the options they did.
+
+    ``eps='auto'`` becomes ``--eps auto`` and a snake_case argument name (``val_labels``)
+    becomes its option (``--val-labels``) where it is one of the command's; words inside
+    a path, a quoted value or a longer identifier are left alone.
+    """
+    head, sep, rest = _name_option(message, options).partition(":")
+    if not sep:
+        return message
+
+    def assigned(m: re.Match[str]) -> str:
+        option = options.get(m.group(1))
+        if option is None or not option.startswith("-"):
+            return m.group(0)
+        value = next(v for v in m.groups()[1:] if v is not None)
+        return f"{option} {value}"
+
+    def snake(m: re.Match[str]) -> str:
+        option = options.get(m.group(1))
+        return option if option is not None and option.startswith("-") else m.group(0)
+
+    return f"{head}:{_SNAKE.sub(snake, _ASSIGNED.sub(assigned, rest))}"
+
+
 def _raised_in(err: BaseException, package: str) -> bool:
     """Whether a frame of ``err``'s traceback runs code of ``package`` (e.g. h5py)."""
     tb = err.__traceback__
@@ -175,7 +212,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         _write_error(prefix + message)
         return 2
     except InputError as err:
-        _write_error(prefix + _name_option(str(err), _options(parser, args)))
+        _write_error(prefix + _name_options_in(str(err), _options(parser, args)))
         return 2
     except KeyboardInterrupt:
         sys.stderr.write("frugalrl: interrupted; finished cells are kept, rerun to resume\n")

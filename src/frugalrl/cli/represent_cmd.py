@@ -105,6 +105,14 @@ def _check_classes(flag: str, labels: np.ndarray) -> None:
         )
 
 
+def _check_rows(flag: str, arr: np.ndarray | None, of: str, labels: np.ndarray | None) -> None:
+    """``arr`` (when given) has one row per label (the library would blame the labels)."""
+    if arr is None or labels is None or arr.ndim < 1 or labels.ndim < 1:
+        return
+    if arr.shape[0] != labels.shape[0]:
+        raise InputError(f"{flag}: has {arr.shape[0]} rows; {of} has {labels.shape[0]}")
+
+
 def _handler(args: argparse.Namespace) -> int:
     from frugalrl.core.io import atomic_write_json, atomic_write_text
     from frugalrl.core.paths import check_output_dir, check_output_file
@@ -163,6 +171,13 @@ def _handler(args: argparse.Namespace) -> int:
     if args.val_raw is not None and args.raw is None:
         raise InputError("--val-raw: needs --raw")
     val_raw = _load_npy("--val-raw", args.val_raw) if args.val_raw is not None else None
+    _check_rows("--raw", raw, "--labels", labels)
+    _check_rows("--val-raw", val_raw, "--val-labels", val_labels)
+    if raw is not None and val_features and val_raw is None and eps == "auto":
+        raise InputError(
+            "--val-raw: required with --raw and --val-features for --eps auto (the "
+            "validation features of --raw)"
+        )
 
     comparison = evaluate_representations(
         features,

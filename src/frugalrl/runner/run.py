@@ -114,7 +114,7 @@ def _check_common(scale: str, backend: str, workers: int | None, address: str | 
         raise InputError(f"backend: must be one of {', '.join(BACKENDS)}, got {backend!r}")
     _check_count(workers, "workers")
     if address is not None and backend != "ray":
-        raise InputError("address: only used with backend 'ray'")
+        raise InputError("address: only used with backend='ray'")
 
 
 def resolve_config(
