@@ -248,7 +248,7 @@ class SeedGroup:
                     behind = [loop for loop in running if loop.t < max(r.t for r in running)]
                     if behind:  # resumed from checkpoints of different steps: catch up
                         self._sync()
-                        self._stacked_loops = []
+                        self._stacked, self._stacked_loops = None, []
                         stepped, ended = behind, [loop.step() for loop in behind]
                     else:
                         stepped, ended = running, self.step_vmap(running)
