@@ -85,6 +85,8 @@ def test_a_training_run_writes_tensorboard_events_that_read_back(tmp_path):
     evals = [(s, v) for tag, v, s in scalars if tag == "eval/return"]
     assert [s for s, _ in evals] == m["eval_step"] == [200, 400]
     assert [v for _, v in evals] == pytest.approx(m["eval_return"], rel=1e-6)
+    episodes = [(s, v) for tag, v, s in scalars if tag == "episode/return"]
+    assert [s for s, _ in episodes] == [200, 400]  # Pendulum's 200-step episodes
     assert any(tag == "train/critic_loss" for tag, _, _ in scalars)
 
 

@@ -524,6 +524,8 @@ class OnlineLoop:
             stop_at = self.run_cfg.get("stop_at_return")
             if stop_at is not None and row["eval_return"] >= float(stop_at):
                 self.stopped = True
+        if ended and self._writer is not None:
+            outputs.log_tensorboard_episode(self._writer, self.episodes[-1])
         if ended and on_episode is not None:
             on_episode(self)
         at_checkpoint = self.checkpoint_every and self.t % self.checkpoint_every == 0
