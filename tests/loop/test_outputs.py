@@ -47,6 +47,8 @@ def test_tensorboard_logs_every_number_at_its_step_under_grouped_tags():
     assert ("train/episode_return", -3.0, 20) in w.scalars
     assert ("train/critic_loss", 0.5, 20) in w.scalars and ("progress/updates", 7, 20) in w.scalars
     assert all(key != "step" for key, _, _ in w.scalars)
+    outputs.log_tensorboard(w, ROWS[0])  # no training episode yet: its NaN is left out
+    assert not any(tag == "train/episode_return" and step == 10 for tag, _, step in w.scalars)
     outputs.log_tensorboard_episode(w, EPISODES[0])
     assert w.scalars[-2:] == [("episode/return", -3.0, 15), ("episode/length", 15, 15)]
 

@@ -80,9 +80,12 @@ def tensorboard_tag(key: str) -> str:
 
 
 def log_tensorboard(writer: Any, row: dict[str, Any]) -> None:
-    """Log one evaluation row's numbers at its step (tags: :func:`tensorboard_tag`)."""
+    """Log one evaluation row's finite numbers at its step (tags: :func:`tensorboard_tag`;
+    a NaN, e.g. no training episode since the last evaluation, is left out)."""
     for key, value in row.items():
-        if key != "step" and isinstance(value, int | float) and not isinstance(value, bool):
+        if key == "step" or not isinstance(value, int | float) or isinstance(value, bool):
+            continue
+        if math.isfinite(value):
             writer.add_scalar(tensorboard_tag(key), value, row["step"])
     writer.flush()
 
