@@ -27,6 +27,7 @@ def test_train_writes_the_run_directory(tmp_path, capsys):
         "150",
         "--eval-episodes",
         "2",
+        "--eval-in-warmup",  # all 300 steps are warm-up: evaluate them all the same
         "--checkpoint-every",
         "100",
         "--out",

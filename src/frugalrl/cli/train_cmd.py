@@ -12,6 +12,25 @@ LEARNER_NAMES = ("sac", "td3", "ddqn", "deep-sac", "deep-ddqn", "bbe-sac", "bbe-
 """The names of :data:`frugalrl.loop.learners.LEARNERS` (kept here so ``--help`` imports no
 JAX; a test checks the two agree)."""
 
+AGENT_PRESETS = {
+    "sac": ("default", "deep-paper"),
+    "td3": ("default", "paper"),
+    "ddqn": ("default", "deep-explore"),
+}
+"""Each agent's presets (``--help`` without JAX; a test checks them against the agents)."""
+EXPLORE_PRESETS = ("paper", "fast", "gridworld")
+"""DEEP's presets (:data:`frugalrl.explore.DEEP_PRESETS`)."""
+
+EVAL_EPISODES = 5
+"""``--eval-episodes`` default."""
+MIN_EVAL_EVERY = 1000
+"""``--eval-every`` default: ``max(steps // 10, MIN_EVAL_EVERY)``."""
+
+
+def default_eval_every(steps: int) -> int:
+    """``--eval-every``'s default: ten evaluations a run, none closer than 1000 steps."""
+    return max(steps // 10, MIN_EVAL_EVERY)
+
 
 def _int(minimum: int) -> Any:
     def parse(text: str) -> int:
@@ -66,6 +85,7 @@ def _train(args: argparse.Namespace) -> int:
     from frugalrl.core.paths import check_output_dir
     from frugalrl.loop import train
     from frugalrl.loop.learners import AGENT_NAMES, LearnerOptions
+    from frugalrl.loop.overrides import parse_overrides
 
     explore = args.agent not in AGENT_NAMES
     flags = (("--explore-preset", args.explore_preset), ("--bonus-scale", args.bonus_scale))
@@ -82,12 +102,13 @@ def _train(args: argparse.Namespace) -> int:
         else None
     )
 
+    overrides = parse_overrides(args.set or [])
     out = Path(args.out) if args.out else _default_out(args)
     check_output_dir(out, "--out")  # before any environment or agent is built
     common: dict[str, Any] = {
         "steps": args.steps,
         "out": out,
-        "eval_every": args.eval_every or max(1, args.steps // 20),
+        "eval_every": args.eval_every or default_eval_every(args.steps),
         "eval_episodes": args.eval_episodes,
         "checkpoint_every": args.checkpoint_every,
         "resume": args.resume,
@@ -95,6 +116,8 @@ def _train(args: argparse.Namespace) -> int:
         "preset": None if explore else args.preset,
         "stop_at_return": args.stop_at_return,
         "options": options,
+        "overrides": overrides,
+        "skip_warmup_evals": not args.eval_in_warmup,
     }
     if args.seeds is not None:
         return _train_group(args, out, common)
@@ -169,15 +192,25 @@ def register(sub: argparse._SubParsersAction[Any]) -> None:
         help=f"the learner: {', '.join(LEARNER_NAMES)}",
     )
     p.add_argument("--env", required=True, type=_args.text, help="Gymnasium id or dmc:DOMAIN-TASK")
+    presets = "; ".join(f"{a}: {', '.join(n)}" for a, n in AGENT_PRESETS.items())
     p.add_argument(
         "--preset",
         type=_args.text,
-        help="the (task) agent's preset (default: default; sac also: deep-paper)",
+        help=f"the (task) agent's preset (default: default; {presets})",
     )
     p.add_argument(
         "--explore-preset",
         type=_args.text,
-        help="deep-*: DEEP's preset, paper, fast or gridworld (default paper)",
+        help=f"deep-*: DEEP's preset, {', '.join(EXPLORE_PRESETS)} (default paper)",
+    )
+    p.add_argument(
+        "--set",
+        action="append",
+        metavar="KEY=VALUE",
+        help="override one hyperparameter of the (task) agent's preset, e.g. "
+        "--set batch_size=64 --set actor_hidden=[64,64] (repeatable; VALUE is JSON where "
+        "it parses, else text); deep-*: explore.KEY=VALUE for DEEP's config; recorded "
+        "as preset PRESET+overrides, --resume needs the same --set",
     )
     p.add_argument(
         "--bonus-scale",
@@ -204,10 +237,21 @@ def register(sub: argparse._SubParsersAction[Any]) -> None:
     )
     p.add_argument("--out", help="run directory (default runs/AGENT-ENV-seedS, or ...-seedsS_S_S)")
     p.add_argument(
-        "--eval-every", type=_int(1), help="env steps between evaluations (default steps/20)"
+        "--eval-every",
+        type=_int(1),
+        help=f"env steps between evaluations (default max(steps/10, {MIN_EVAL_EVERY})); "
+        "none before the learner's random warm-up ends, the last step always",
     )
     p.add_argument(
-        "--eval-episodes", type=_int(1), default=10, help="episodes per evaluation (default 10)"
+        "--eval-episodes",
+        type=_int(1),
+        default=EVAL_EPISODES,
+        help=f"episodes per evaluation (default {EVAL_EPISODES})",
+    )
+    p.add_argument(
+        "--eval-in-warmup",
+        action="store_true",
+        help="also evaluate during the random warm-up (its policy does not act yet)",
     )
     p.add_argument(
         "--checkpoint-every",

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Mapping
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from typing import Any
 
 import numpy as np
@@ -38,16 +38,28 @@ class LearnerOptions:
     """DEEP's preset (``paper``, ``fast``, ``gridworld``)."""
     bonus_scale: float = 1.0
     """BBE's bonus scale and SAC 2Q's weight of the exploration value (thesis: 1)."""
+    overrides: Mapping[str, Any] = field(default_factory=dict)
+    """``frugalrl train --set`` values (parsed, :mod:`frugalrl.loop.overrides`) applied to
+    the task agent's preset; ``explore.KEY`` ones to DEEP's ``DEEPConfig``."""
 
     def __post_init__(self) -> None:
+        if not isinstance(self.overrides, Mapping) or not all(
+            isinstance(k, str) for k in self.overrides
+        ):
+            raise InputError(f"overrides: must map names to values, got {self.overrides!r}")
         if not (isinstance(self.bonus_scale, int | float) and math.isfinite(self.bonus_scale)):
             raise InputError(f"bonus_scale: must be a finite number, got {self.bonus_scale!r}")
         if not self.bonus_scale > 0:
             raise InputError(f"bonus_scale: must be positive, got {self.bonus_scale!r}")
 
     def to_dict(self) -> dict[str, Any]:
-        """The JSON form stored in ``config.json``."""
-        return asdict(self)
+        """The JSON form stored in ``config.json`` (no ``overrides`` key when there are
+        none, as before they existed)."""
+        data = asdict(self)
+        data["overrides"] = dict(self.overrides)
+        if not data["overrides"]:
+            del data["overrides"]
+        return data
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> LearnerOptions:
@@ -87,16 +99,30 @@ def _counter(env_id: str, env: Any) -> Any:
 
 def _agent(name: str, options: LearnerOptions) -> tuple[Any, Any]:
     from frugalrl.agents import get_agent
+    from frugalrl.loop.overrides import apply_overrides, split_overrides
 
     agent = get_agent(name)
     if options.preset not in agent.presets:
         known = ", ".join(sorted(agent.presets))
         raise InputError(f"--preset: {agent.name} has no preset {options.preset!r}; known: {known}")
-    return agent, agent.presets[options.preset]
+    task, _ = split_overrides(options.overrides)
+    return agent, apply_overrides(agent.presets[options.preset], task, agent.name)
+
+
+def _no_explore_overrides(name: str, options: LearnerOptions) -> None:
+    from frugalrl.loop.overrides import EXPLORE_PREFIX, FLAG, split_overrides
+
+    _, explore = split_overrides(options.overrides)
+    if explore:
+        key = EXPLORE_PREFIX + next(iter(explore))
+        raise InputError(
+            f"{FLAG} {key}: only deep-* learners have an exploration config, not {name}"
+        )
 
 
 def _plain(name: str) -> Callable[[str, Any, LearnerOptions], Learner]:
     def build(env_id: str, env: Any, options: LearnerOptions) -> Learner:
+        _no_explore_overrides(name, options)
         return AgentLearner(*_agent(name, options))
 
     return build
@@ -111,8 +137,12 @@ def _deep(task: str) -> Callable[[str, Any, LearnerOptions], Learner]:
                 f"--explore-preset: DEEP has no preset {options.explore_preset!r}; "
                 f"known: {', '.join(sorted(DEEP_PRESETS))}"
             )
+        from frugalrl.loop.overrides import apply_overrides, split_overrides
+
         agent, config = _agent(task, options)
-        return deep(agent, _counter(env_id, env), task_config=config, config=options.explore_preset)
+        _, explore = split_overrides(options.overrides)
+        explore_config = apply_overrides(DEEP_PRESETS[options.explore_preset], explore, "DEEP")
+        return deep(agent, _counter(env_id, env), task_config=config, config=explore_config)
 
     return build
 
@@ -121,6 +151,7 @@ def _bbe(task: str) -> Callable[[str, Any, LearnerOptions], Learner]:
     def build(env_id: str, env: Any, options: LearnerOptions) -> Learner:
         from frugalrl.explore import bbe
 
+        _no_explore_overrides(f"bbe-{task}", options)
         agent, config = _agent(task, options)
         return bbe(agent, _counter(env_id, env), config=config, scale=options.bonus_scale)
 
@@ -130,6 +161,7 @@ def _bbe(task: str) -> Callable[[str, Any, LearnerOptions], Learner]:
 def _sac2q(env_id: str, env: Any, options: LearnerOptions) -> Learner:
     from frugalrl.explore import sac2q
 
+    _no_explore_overrides("sac2q", options)
     _, config = _agent("sac", options)
     return sac2q(
         _counter(env_id, env),

@@ -15,7 +15,9 @@ It runs any :class:`frugalrl.loop.learner.Learner`: SAC/TD3/DDQN (through
 3. ``learner.learn``: the step's updates (the learner gates its own warm-up);
 4. every ``eval_every`` steps (and at the last step), or every ``eval_every_episodes``
    training episodes: deterministic evaluation over ``eval_episodes`` episodes on a
-   separate environment; one row of ``metrics.csv``;
+   separate environment; one row of ``metrics.csv``; none before step ``eval_from``
+   (the run key; :func:`frugalrl.loop.train` sets it to the warm-up's end) except at
+   the last step;
 5. every ``checkpoint_every`` steps: an atomic checkpoint.
 
 The budget is ``steps`` env steps, or ``episodes`` training episodes (after
@@ -138,7 +140,7 @@ class OnlineLoop:
       run: the run config: ``seed``, ``env`` (a name for messages), ``eval_episodes`` and
         the budget and schedule keys ``steps``, ``episodes``, ``eval_every``,
         ``eval_every_episodes``, ``warmstart_episodes``, ``train_during_warmstart``,
-        ``buffer_size``, ``stop_at_return`` (absent: unlimited / never / off / the
+        ``buffer_size``, ``stop_at_return``, ``eval_from`` (absent: unlimited / never / off / the
         learner's). Its hash is stored in every checkpoint.
       root: run directory (``None``: nothing is written).
       checkpoint_every: checkpoint every this many steps (0: only at the end).
@@ -175,6 +177,7 @@ class OnlineLoop:
         self.train_during_warmstart = bool(run.get("train_during_warmstart", False))
         self.eval_every = int(run.get("eval_every", 0))
         self.eval_every_episodes = int(run.get("eval_every_episodes", 0))
+        self.eval_from = int(run.get("eval_from", 0))
         self.env_id = str(run["env"])
         self.checkpoint_every = checkpoint_every
         self.on_evaluate = on_evaluate
@@ -412,6 +415,8 @@ class OnlineLoop:
         self._info_fresh = True
 
     def _due_evaluation(self, ended_episode: bool) -> bool:
+        if self.t < self.eval_from and self.t != self.steps:
+            return False  # the warm-up: the run's last step is evaluated all the same
         if self.eval_every and (self.t % self.eval_every == 0 or self.t == self.steps):
             return True
         n = self.training_episodes  # 0 after a warm-start episode

@@ -255,6 +255,8 @@ def train(
     tensorboard: bool = True,
     stop_at_return: float | None = None,
     options: LearnerOptions | None = None,
+    overrides: Mapping[str, Any] | None = None,
+    skip_warmup_evals: bool = False,
 ) -> dict[str, Any]:
     """Train a learner online; optionally write a run directory and checkpoints.
 
@@ -283,6 +285,13 @@ def train(
       options: an exploration learner's :class:`~frugalrl.loop.learners.LearnerOptions`
         (its task agent's preset, DEEP's preset, the bonus scale); ``preset`` alone sets
         the task agent's preset.
+      overrides: hyperparameters replaced in the agent's config (field -> value, as
+        :mod:`frugalrl.loop.overrides` parses ``frugalrl train --set``); recorded preset
+        ``"<preset>+overrides"``. For an exploration learner they go into its options
+        (``explore.KEY``: DEEP's ``DEEPConfig``).
+      skip_warmup_evals: no evaluation before the learner's ``random_steps`` (its
+        policy is not acting yet), except at the last step; recorded as the run key
+        ``eval_from``. The evaluations that remain are the same numbers either way.
 
     Returns:
       Flat metrics: ``steps`` (taken), ``stopped_early``, ``episodes``, ``updates``,
@@ -301,7 +310,7 @@ def train(
         steps, eval_every, eval_episodes, checkpoint_every, stop_at_return, out, resume
     )
     seed = _check_positive("seed", seed, 0, MAX_SEED)
-    what = _resolve(agent, config, preset, options)
+    what = _resolve(agent, config, preset, options, overrides, skip_warmup_evals)
     root = check_output_dir(out, "--out") if out is not None else None
     env = make_env(env_id)
     eval_env = make_env(env_id)
@@ -352,6 +361,7 @@ class _Resolved:
     options: LearnerOptions | None
     built: bool
     named: bool
+    skip_warmup_evals: bool = False
 
     def learner(self, env_id: str, env: Any) -> Any:
         if self.built:
@@ -373,22 +383,36 @@ class _Resolved:
     ) -> dict[str, Any]:
         if self.built or self.named:
             name = learner.name if self.built else str(self.agent)
-            return learner_run_config(
+            run = learner_run_config(
                 name, self.options, learner, env_id, steps, seed, eval_every, eval_episodes,
                 stop_at_return,
             )  # fmt: skip
-        return run_config(
-            self.agent, self.config, self.preset_name, env_id, steps, seed, eval_every,
-            eval_episodes, stop_at_return,
-        )  # fmt: skip
+        else:
+            run = run_config(
+                self.agent, self.config, self.preset_name, env_id, steps, seed, eval_every,
+                eval_episodes, stop_at_return,
+            )  # fmt: skip
+        if self.skip_warmup_evals:  # absent otherwise: older runs keep their config hash
+            run["eval_from"] = int(learner.random_steps)
+        return run
 
 
-def _resolve(agent: Any, config: Any, preset: str | None, options: Any) -> _Resolved:
+def _resolve(
+    agent: Any,
+    config: Any,
+    preset: str | None,
+    options: Any,
+    overrides: Mapping[str, Any] | None = None,
+    skip_warmup_evals: bool = False,
+) -> _Resolved:
+    from frugalrl.loop.overrides import FLAG, apply_overrides, split_overrides
+
     named = isinstance(agent, str) and agent in LEARNERS and agent not in AGENT_NAMES
     built = isinstance(agent, Learner) and not named  # a learner built in Python
     preset_name = ""
+    overrides = dict(overrides or {})
     if built:
-        if config is not None or options is not None or preset is not None:
+        if config is not None or options is not None or preset is not None or overrides:
             raise InputError("config: a learner object carries its own configuration")
     elif named:
         if config is not None:
@@ -396,12 +420,26 @@ def _resolve(agent: Any, config: Any, preset: str | None, options: Any) -> _Reso
         options = options or LearnerOptions(preset=preset or "default")
         if preset is not None and options.preset != preset:
             raise InputError("preset: give the preset in options or as preset, not both")
+        if overrides:
+            if options.overrides:
+                raise InputError("overrides: give them in options or as overrides, not both")
+            options = dataclasses.replace(options, overrides=overrides)
     else:
         if options is not None:
             raise InputError(f"options: only the exploration learners take options, not {agent}")
         agent = resolve_agent(agent)
         config, preset_name = resolve_config(agent, config, preset)
-    return _Resolved(agent, config, preset_name, options, built, named)
+        task, explore = split_overrides(overrides)
+        if explore:
+            key = next(iter(explore))
+            raise InputError(
+                f"{FLAG} explore.{key}: only deep-* learners have an exploration config, "
+                f"not {agent.name}"
+            )
+        if task:
+            config = apply_overrides(config, task, agent.name)
+            preset_name = f"{preset_name}+overrides"
+    return _Resolved(agent, config, preset_name, options, built, named, skip_warmup_evals)
 
 
 def _open_loop(
@@ -468,6 +506,8 @@ def train_seeds(
     stop_at_return: float | None = None,
     options: LearnerOptions | None = None,
     strategy: str = "auto",
+    overrides: Mapping[str, Any] | None = None,
+    skip_warmup_evals: bool = False,
 ) -> dict[int, dict[str, Any]]:
     """:func:`train` for several seeds in one process, in lock-step (a seed group).
 
@@ -495,7 +535,7 @@ def train_seeds(
     seed_list = check_seeds(seeds)
     if strategy not in ("auto", "calls", "vmap"):
         resolve_strategy(strategy, [])  # the one message for an unknown strategy
-    what = _resolve(agent, config, preset, options)
+    what = _resolve(agent, config, preset, options, overrides, skip_warmup_evals)
     if strategy == "vmap" and (what.named or (what.built and not isinstance(agent, AgentLearner))):
         name = str(agent) if what.named else agent.name  # refused before any env is built
         raise InputError(f"--strategy: vmap {agents_only(name)}; use calls")
