@@ -37,3 +37,9 @@ def test_public_names_exist_and_are_documented(name):
         if (inspect.isfunction(obj) or inspect.isclass(obj)) and not inspect.getdoc(obj):
             undocumented.append(attr)
     assert not undocumented, f"{name}: no docstring on {undocumented}"
+
+
+def test_the_package_declares_its_types():
+    from importlib.resources import files
+
+    assert (files("frugalrl") / "py.typed").is_file()
