@@ -9,7 +9,7 @@ wrapped agent alone. Both are :class:`frugalrl.loop.learner.Learner` s of the on
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import partial
+from functools import cached_property, partial
 from typing import Any
 
 import jax
@@ -60,20 +60,26 @@ class BBE:
     """Counts to novelty rewards (eq. 3.1, clipped: ``min(1, N^-1/2)``)."""
     name = "bbe"
 
+    @cached_property
+    def plain(self) -> AgentLearner:
+        """The wrapped agent as a learner: BBE acts, warms up and updates as it does,
+        on the bonus-augmented rewards."""
+        return AgentLearner(self.agent, self.config)
+
     @property
     def discrete(self) -> bool:
         """Whether the agent is discrete."""
-        return bool(self.agent.discrete)
+        return self.plain.discrete
 
     @property
     def random_steps(self) -> int:
         """Env steps acted uniformly at random at the start (the agent's ``warmup_steps``)."""
-        return int(self.config.warmup_steps)
+        return self.plain.random_steps
 
     @property
     def buffer_size(self) -> int:
         """The agent's ``buffer_size``."""
-        return int(self.config.buffer_size)
+        return self.plain.buffer_size
 
     def init(self, key: Array, spec: EnvSpec) -> BBEState:
         """Agent state and empty counts."""
@@ -108,7 +114,7 @@ class BBE:
         episodes_done: int = 0,
     ) -> Learned:
         """The agent's updates on the logged (bonus-augmented) rewards."""
-        learned = AgentLearner(self.agent, self.config).learn(
+        learned = self.plain.learn(
             state.agent, replay, sample_key, update_key, step=step
         )
         return learned._replace(state=state.replace(agent=learned.state))
