@@ -114,9 +114,7 @@ class BBE:
         episodes_done: int = 0,
     ) -> Learned:
         """The agent's updates on the logged (bonus-augmented) rewards."""
-        learned = self.plain.learn(
-            state.agent, replay, sample_key, update_key, step=step
-        )
+        learned = self.plain.learn(state.agent, replay, sample_key, update_key, step=step)
         return learned._replace(state=state.replace(agent=learned.state))
 
 
