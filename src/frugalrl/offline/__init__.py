@@ -30,7 +30,13 @@ from frugalrl.offline.drivers import (
 )
 from frugalrl.offline.fqe import QConfig, fqe_loss, q_apply, q_init, soft_update, td_target
 from frugalrl.offline.generate import collect, default_data_dir, generate_random
-from frugalrl.offline.loaders import detect_format, load_d4rl, load_dataset, load_minari
+from frugalrl.offline.loaders import (
+    detect_format,
+    load_d4rl,
+    load_dataset,
+    load_minari,
+    minari_root,
+)
 from frugalrl.offline.operators import (
     easy_bcq_select,
     exp_weighted_loss,
@@ -75,6 +81,7 @@ __all__ = [
     "load_minari",
     "make_config",
     "make_dataset",
+    "minari_root",
     "mix_episodes",
     "monte_carlo_q",
     "normalized_score",

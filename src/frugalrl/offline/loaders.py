@@ -6,8 +6,11 @@
   a group of datasets for dict spaces, flattened in sorted key order), ``actions``,
   ``rewards``, ``terminations``, ``truncations`` (``T`` rows); file attributes
   ``total_episodes``, ``total_steps``, ``env_spec``, ``ref_min_score``,
-  ``ref_max_score`` . A Minari dataset *folder* is accepted too (its
-  ``data/main_data.hdf5``).
+  ``ref_max_score``. Besides the HDF5 file, a Minari dataset is found by its folder
+  (``<root>/<dataset_id>``), that folder's ``data/`` folder, or its dataset id, looked
+  up under the Minari root (:func:`minari_root`, as ``minari.load_dataset`` does); the
+  ``data/metadata.json`` beside ``main_data.hdf5`` is read into the metadata. Minari
+  itself is not needed to read.
 
 Files are opened read-only: nothing is ever written to the user's file. Both give the
 same :class:`~frugalrl.offline.dataset.OfflineDataset`.
@@ -15,7 +18,9 @@ same :class:`~frugalrl.offline.dataset.OfflineDataset`.
 
 from __future__ import annotations
 
+import json
 import os
+import re
 from pathlib import Path
 from typing import Any, Literal
 
@@ -31,23 +36,72 @@ EXTRAS = ("infos/qpos", "infos/qvel")
 RescaleArg = bool | tuple[Any, Any]
 
 
+MAIN_FILE = "main_data.hdf5"
+METADATA_FILE = "metadata.json"
+DATASET_ID_RE = re.compile(r"(?:[-_\w][-_\w/]*[-_\w]+/)?[-_\w]+?-v\d+")
+"""Minari's dataset ids, ``(namespace/)name-v(version)`` (no dots, so no ``..``)."""
+
+
+def minari_root() -> Path:
+    """Minari's datasets root: ``$MINARI_DATASETS_PATH``, else ``~/.minari/datasets``.
+
+    The folder Minari resolves dataset ids under (nothing is created).
+    """
+    env = os.environ.get("MINARI_DATASETS_PATH")
+    return Path(env) if env else Path.home() / ".minari" / "datasets"
+
+
+def _resolve(path: str | os.PathLike[str]) -> Path:
+    """The HDF5 file that ``path`` names: a file, a Minari dataset folder, its ``data/``
+    folder, or a Minari dataset id under :func:`minari_root` (an existing path wins)."""
+    p = Path(path)
+    if p.is_dir():
+        for cand in (p / "data" / MAIN_FILE, p / MAIN_FILE):
+            if cand.is_file():
+                return cand
+        raise InputError(
+            f"data: {path} is a folder without data/{MAIN_FILE} or {MAIN_FILE} (not a "
+            "Minari dataset folder); give an .hdf5 file, a Minari dataset folder, its "
+            "data/ folder or a Minari dataset id"
+        )
+    if p.exists():
+        return p
+    name = os.fspath(path)
+    if isinstance(name, str) and DATASET_ID_RE.fullmatch(name):
+        root = minari_root()
+        cand = root / name / "data" / MAIN_FILE
+        if cand.is_file():
+            return cand
+        raise InputError(
+            f"data: no such file, folder or Minari dataset id: {name} (no {cand}; the "
+            "Minari root is $MINARI_DATASETS_PATH, else ~/.minari/datasets; nothing is "
+            "downloaded)"
+        )
+    raise InputError(f"data: no such file: {path}")
+
+
 def _open(path: str | os.PathLike[str]):
     import h5py
 
-    p = Path(path)
-    if p.is_dir() and (p / "data" / "main_data.hdf5").is_file():
-        p = p / "data" / "main_data.hdf5"
-    if p.is_dir():
-        raise InputError(
-            f"data: {path} is a folder without data/main_data.hdf5 (not a Minari dataset "
-            "folder); give an .hdf5 file or a Minari dataset folder"
-        )
-    if not p.is_file():
-        raise InputError(f"data: no such file: {path}")
+    p = _resolve(path)
     try:
         return h5py.File(p, "r"), p
     except OSError as err:
         raise InputError(f"data: {path} is not a readable HDF5 file ({err})") from None
+
+
+def _minari_json(p: Path) -> dict[str, Any]:
+    """The ``metadata.json`` beside a Minari ``main_data.hdf5`` (empty when there is none)."""
+    meta_path = p.parent / METADATA_FILE
+    if p.name != MAIN_FILE or not meta_path.is_file():
+        return {}
+    try:
+        meta = json.loads(meta_path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, ValueError) as err:
+        raise InputError(f"data: {meta_path} is not readable JSON ({err})") from None
+    if not isinstance(meta, dict):
+        raise InputError(f"data: {meta_path} holds {type(meta).__name__}, expected an object")
+    return {str(k): v for k, v in meta.items()}
 
 
 def _refuse_foreign(f: Any, path: Any) -> None:
@@ -205,18 +259,23 @@ def load_d4rl(
 def load_minari(
     path: str | os.PathLike[str], *, rescale_actions: RescaleArg = False, normalize: bool = False
 ) -> OfflineDataset:
-    """Load a Minari dataset (``main_data.hdf5`` or the dataset folder).
+    """Load a Minari dataset: its id, its folder, its ``data/`` folder or its HDF5 file.
 
     Args:
-      path: the HDF5 file or a Minari dataset folder.
+      path: the ``main_data.hdf5`` file (or any file in that layout), the dataset
+        folder ``<root>/<dataset_id>``, its ``data/`` folder, or the dataset id (e.g.
+        ``"D4RL/door/human-v2"``), looked up under :func:`minari_root` when no such
+        path exists. Nothing is downloaded.
       rescale_actions: as in :func:`load_d4rl`.
       normalize: standardise observations with the data's statistics.
 
     Returns:
-      The dataset, episodes in numeric order of their ``episode_{i}`` names.
+      The dataset, episodes in numeric order of their ``episode_{i}`` names; its
+      ``metadata`` holds ``metadata.json`` (when present) and the file's attributes.
 
     Raises:
-      InputError: naming ``episode_{i}/key`` for missing or inconsistent arrays.
+      InputError: naming ``episode_{i}/key`` for missing or inconsistent arrays, or
+        ``data`` for a path or dataset id that does not exist.
     """
     from frugalrl.offline.dataset import OfflineDataset
 
@@ -233,7 +292,7 @@ def load_minari(
                 raise InputError(
                     f"episode_*: unexpected group name in {sorted(names)[:3]}"
                 ) from None
-            meta = _attrs(f)
+            meta = {**_minari_json(p), **_attrs(f)}
             _refuse_foreign(f, path)
             import h5py
 
@@ -309,7 +368,7 @@ def detect_format(path: str | os.PathLike[str]) -> Literal["d4rl", "minari"]:
     """Tell a D4RL file from a Minari one by its top-level keys.
 
     Args:
-      path: HDF5 file or Minari dataset folder.
+      path: HDF5 file, or a Minari dataset folder, ``data/`` folder or id.
 
     Returns:
       ``"d4rl"`` or ``"minari"``.
@@ -343,7 +402,8 @@ def load_dataset(
     """Load a D4RL or Minari HDF5 dataset (layout detected unless ``format`` says).
 
     Args:
-      path: the file (or Minari folder).
+      path: the file, or for Minari data also the dataset folder, its ``data/``
+        folder or the dataset id (see :func:`load_minari`).
       format: ``"auto"``, ``"d4rl"`` or ``"minari"``.
       rescale_actions: see :func:`load_d4rl`.
       normalize: standardise observations.
