@@ -32,8 +32,11 @@ from frugalrl.bandits.diagnostics import (
     tv_distance_matrix,
 )
 from frugalrl.bandits.estimators import (
+    ConfidenceInterval,
     dm_value,
     dr_value,
+    estimate_interval,
+    estimate_policy_value,
     in_sample_value,
     ips_value,
     snips_value,
@@ -70,6 +73,7 @@ from frugalrl.bandits.synthetic import SyntheticConfig, SyntheticProblem, make_s
 
 __all__ = [
     "BanditDataset",
+    "ConfidenceInterval",
     "LabelledData",
     "LearnerConfig",
     "LearnerState",
@@ -87,6 +91,8 @@ __all__ = [
     "dr_objective_coefficients",
     "dr_objective_stable",
     "dr_value",
+    "estimate_interval",
+    "estimate_policy_value",
     "full_feedback_loss",
     "handcrafted_behaviour",
     "in_sample_value",
