@@ -288,23 +288,26 @@ def cells(config: OfflineMujocoConfig) -> list[Cell]:
     ]
 
 
-def _hyper_name(operator: str) -> str | None:
-    return {"revkl": "alpha", "easybcq": "M", "expweight": "temperature"}.get(operator)
+def _operator(algo: str) -> Any:
+    """The :class:`~frugalrl.offline.operators.Operator` of an algorithm name."""
+    from frugalrl.offline import ALGOS, get_operator
+
+    return get_operator(ALGOS[algo][1])
 
 
 def runs_of(config: OfflineMujocoConfig, kind: str) -> list[tuple[str, str | None, float | None]]:
-    """``(algo, hyperparameter name, value)`` of every policy a cell trains."""
-    from frugalrl.offline import ALGOS
-
+    """``(algo, hyperparameter name, value)`` of every policy a cell trains: each value of
+    the operator's sweep (``config.sweeps``, else the operator's own), or one run for an
+    operator without a hyperparameter."""
     algos = config.mixture_algos if kind.startswith("mixture-") else config.algos
     out: list[tuple[str, str | None, float | None]] = []
     for algo in algos:
-        op = ALGOS[algo][1]
-        name = _hyper_name(op)
-        if name is None:
+        op = _operator(algo)
+        if op.hyper is None:
             out.append((algo, None, None))
         else:
-            out.extend((algo, name, float(v)) for v in config.sweeps[op])
+            values = config.sweeps.get(op.name, op.sweep)
+            out.extend((algo, op.hyper, float(v)) for v in values)
     return out
 
 
@@ -327,7 +330,7 @@ def _offline_config(config: OfflineMujocoConfig, algo: str, name: str | None, va
         "revkl_q": config.revkl_q,
     }
     if name is not None:
-        overrides[name] = int(value) if name == "M" else float(value)
+        overrides[name] = _operator(algo).check(value)  # an int where it counts (Easy BCQ's M)
     return offline_config(algo, config.preset, **overrides)
 
 
@@ -465,7 +468,7 @@ def run_cell(config: OfflineMujocoConfig, cell: Cell, workdir: Path) -> Metrics:
                 rows.append((done, diagnose(params, q_params, cfg, k, jax.random.fold_in(k, 0),
                                             algo in config.heldout_curve_algos)))  # fmt: skip
 
-        improves = cfg.operator not in ("bc", "easybcq")
+        improves = cfg.op.improves  # trains a policy: curves, KL and diagnostics apply
         result = fit(key, ds, cfg, warm_start=base,
                      critic_checkpoint=checkpoint if improves else None)  # fmt: skip
         roll = evaluate(result, cfg, jax.random.fold_in(key, 1000 + i))

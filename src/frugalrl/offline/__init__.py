@@ -38,10 +38,16 @@ from frugalrl.offline.loaders import (
     minari_root,
 )
 from frugalrl.offline.operators import (
+    OPERATORS,
+    LossContext,
+    Operator,
     easy_bcq_select,
     exp_weighted_loss,
     exp_weights,
+    get_operator,
+    register_operator,
     reverse_kl_loss,
+    unregister_operator,
 )
 from frugalrl.offline.scores import D4RL_REF, normalized_score, reference_returns
 from frugalrl.offline.truncated_normal import (
@@ -55,11 +61,14 @@ from frugalrl.offline.writer import write_d4rl, write_minari
 __all__ = [
     "ALGOS",
     "D4RL_REF",
+    "OPERATORS",
     "SWEEPS",
     "FitResult",
+    "LossContext",
     "OfflineAgent",
     "OfflineConfig",
     "OfflineDataset",
+    "Operator",
     "PolicyConfig",
     "QConfig",
     "act",
@@ -75,6 +84,7 @@ __all__ = [
     "fit",
     "fqe_loss",
     "generate_random",
+    "get_operator",
     "kl_to_behaviour",
     "load_d4rl",
     "load_dataset",
@@ -94,6 +104,7 @@ __all__ = [
     "q_errors",
     "q_init",
     "reference_returns",
+    "register_operator",
     "reverse_kl_loss",
     "soft_update",
     "td_target",
@@ -101,6 +112,7 @@ __all__ = [
     "truncnorm_mean",
     "truncnorm_sample",
     "truncnorm_var",
+    "unregister_operator",
     "write_d4rl",
     "write_minari",
 ]

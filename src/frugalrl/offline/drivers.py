@@ -1,9 +1,9 @@
 """One-step, multi-step and iterative drivers of the OAMPI template (Alg. 3, App. 7.C).
 
 All three share the same pieces: behaviour cloning ``beta_hat``, fitted Q evaluation
-(eq. 7.2) and one improvement operator (:mod:`frugalrl.offline.operators`), and are
-warm-started from the same ``beta_hat`` and ``Q^beta`` (SARSA with the logged next
-action):
+(eq. 7.2) and one improvement operator (an :class:`~frugalrl.offline.operators.Operator`,
+looked up by name: the drivers never branch on which one), and are warm-started from the
+same ``beta_hat`` and ``Q^beta`` (SARSA with the logged next action):
 
 - **one-step** (K = 1): improve once against ``Q^beta``;
 - **multi-step**: ``K`` times (5): ``pi_steps / K`` policy steps against the current Q,
@@ -18,10 +18,11 @@ are drawn inside it with explicit keys, so the same key gives the same numbers.
 
 from __future__ import annotations
 
+import difflib
 import functools
-from collections.abc import Callable
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field, fields, replace
-from typing import Any, NamedTuple
+from typing import Any, NamedTuple, cast
 
 import jax
 import jax.numpy as jnp
@@ -37,40 +38,68 @@ from frugalrl.offline.bc import (
     bc_loss,
     new_state,
     policy_init,
-    policy_log_prob,
-    policy_mode,
     policy_sample,
 )
 from frugalrl.offline.dataset import OfflineDataset
 from frugalrl.offline.fqe import QConfig, fqe_loss, q_apply, q_init, td_target
 from frugalrl.offline.operators import (
+    BC,
+    DRIVERS,
+    EASY_BCQ,
+    EXPWEIGHT,
     OPERATORS,
-    easy_bcq_select,
-    exp_weighted_loss,
-    exp_weights,
-    reverse_kl_loss,
+    REVKL,
+    LossContext,
+    Operator,
+    get_operator,
 )
 
-DRIVERS = ("bc", "onestep", "multistep", "iterative")
 
-ALGOS: dict[str, tuple[str, str]] = {
-    "bc": ("bc", "bc"),
-    "onestep-easybcq": ("onestep", "easybcq"),
-    "onestep-revkl": ("onestep", "revkl"),
-    "onestep-expweight": ("onestep", "expweight"),
-    "multistep-revkl": ("multistep", "revkl"),
-    "multistep-expweight": ("multistep", "expweight"),
-    "iterative-revkl": ("iterative", "revkl"),
-    "iterative-expweight": ("iterative", "expweight"),
-}
-"""Algorithm names (CLI ``--algo``) -> (driver, operator)."""
+def algo_name(driver: str, operator: str) -> str:
+    """The algorithm name of ``operator`` run by ``driver``: ``"DRIVER-OPERATOR"``, or
+    just the name where both are the same (``"bc"``)."""
+    return driver if driver == operator else f"{driver}-{operator}"
 
-SWEEPS: dict[str, tuple[str, tuple[float, ...]]] = {
-    "revkl": ("alpha", (0.03, 0.1, 0.3, 1.0, 3.0, 10.0)),
-    "easybcq": ("M", (2, 5, 10, 20, 50, 100)),
-    "expweight": ("temperature", (0.1, 0.3, 1.0, 3.0, 10.0, 30.0)),
-}
-"""Table 7.3: the hyperparameter each operator is tuned over, and its set."""
+
+class _Live(Mapping[str, Any]):
+    """A read-only mapping rebuilt from the operator registry at every use, so that an
+    operator registered later has its algorithms and sweep too."""
+
+    def __init__(self, build: Callable[[], dict[str, Any]], doc: str) -> None:
+        self._build = build
+        self.__doc__ = doc
+
+    def __getitem__(self, key: str) -> Any:
+        return self._build()[key]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._build())
+
+    def __len__(self) -> int:
+        return len(self._build())
+
+    def __repr__(self) -> str:
+        return repr(self._build())
+
+
+def _algos() -> dict[str, tuple[str, str]]:
+    return {algo_name(d, op.name): (d, op.name)
+            for d in DRIVERS for op in OPERATORS.values() if d in op.drivers}  # fmt: skip
+
+
+def _sweeps() -> dict[str, tuple[str, tuple[float, ...]]]:
+    return {op.name: (op.hyper, op.sweep) for op in OPERATORS.values() if op.hyper is not None}
+
+
+ALGOS: Mapping[str, tuple[str, str]] = _Live(_algos, "Algorithm names -> (driver, operator).")
+"""Algorithm names (CLI ``--algo``) -> (driver, operator name): every registered operator
+with each of its drivers (``bc``, ``onestep-easybcq``, ``onestep-revkl``, ...)."""
+
+SWEEPS: Mapping[str, tuple[str, tuple[float, ...]]] = _Live(
+    _sweeps, "Operator -> (hyperparameter, sweep)."
+)
+"""Operator name -> (the hyperparameter it is tuned over, its set): Table 7.3 for the
+built-in operators, :attr:`Operator.sweep` for every registered one."""
 
 REVKL_Q = ("shared", "single")
 """Estimates of reverse KL's ``E_pi Q`` (:attr:`OfflineConfig.revkl_q`)."""
@@ -82,14 +111,19 @@ class OfflineConfig:
 
     driver: str = "onestep"
     """``bc``, ``onestep``, ``multistep`` or ``iterative``."""
-    operator: str = "revkl"
-    """``bc``, ``easybcq`` (one-step only), ``revkl`` or ``expweight``."""
-    alpha: float = 1.0
+    operator: str = REVKL.name
+    """Name of a registered :class:`~frugalrl.offline.operators.Operator`: ``bc``,
+    ``easybcq`` (one-step only), ``revkl``, ``expweight`` or one's own."""
+    alpha: float = cast(float, REVKL.default)
     """Reverse-KL strength (eq. 7.4; Table 7.3 sweeps 0.03..10)."""
-    M: int = 10
+    M: int = cast(int, EASY_BCQ.default)
     """Easy BCQ candidates (eq. 7.3; Table 7.3 sweeps 2..100)."""
-    temperature: float = 1.0
+    temperature: float = cast(float, EXPWEIGHT.default)
     """Exp-weighted imitation tau (eq. 7.5; Table 7.3 sweeps 0.1..30)."""
+    hypers: tuple[tuple[str, float], ...] = ()
+    """``(name, value)`` of the operator's hyperparameter where it has no field of its own
+    (a registered operator's new :attr:`~frugalrl.offline.operators.Operator.hyper`);
+    :func:`make_config` puts it here when given by name."""
     n_samples: int = 10
     """Samples per state for the KL estimate and for V_hat."""
     revkl_q: str = "shared"
@@ -129,12 +163,12 @@ class OfflineConfig:
     def __post_init__(self) -> None:
         if self.driver not in DRIVERS:
             raise InputError(f"driver: expected one of {DRIVERS}, got {self.driver!r}")
-        if self.operator not in OPERATORS:
-            raise InputError(f"operator: expected one of {OPERATORS}, got {self.operator!r}")
-        if self.operator == "easybcq" and self.driver != "onestep":
-            raise InputError("operator: easybcq is defined for the one-step driver only")
-        if (self.driver == "bc") != (self.operator == "bc"):
-            raise InputError("operator: bc goes with driver bc (and only with it)")
+        op = get_operator(self.operator)
+        if self.driver not in op.drivers:
+            raise InputError(
+                f"operator: {op.name} goes with the {' or '.join(op.drivers)} driver only, "
+                f"not {self.driver}"
+            )
         for name in ("M", "n_samples", "batch_size", "log_every", "multi_iterations"):
             if getattr(self, name) < 1:
                 raise InputError(f"{name}: must be >= 1, got {getattr(self, name)}")
@@ -148,6 +182,46 @@ class OfflineConfig:
             raise InputError(f"revkl_q: expected one of {REVKL_Q}, got {self.revkl_q!r}")
         if not isinstance(self.drop_timeouts, bool | np.bool_):
             raise InputError(f"drop_timeouts: must be True or False, got {self.drop_timeouts!r}")
+        object.__setattr__(self, "hypers", _check_hypers(self.hypers, op))
+        if op.hyper is not None:
+            op.check(self.hyper_value)
+
+    @property
+    def op(self) -> Operator:
+        """The :class:`~frugalrl.offline.operators.Operator` named by :attr:`operator`."""
+        return get_operator(self.operator)
+
+    @property
+    def hyper_value(self) -> float | int | None:
+        """The operator's hyperparameter here: its field (``alpha``, ``M``,
+        ``temperature``), else its entry in :attr:`hypers`, else its default; ``None`` for
+        an operator without one."""
+        op = self.op
+        if op.hyper is None:
+            return None
+        if op.hyper in _FIELDS:
+            return getattr(self, op.hyper)
+        return dict(self.hypers).get(op.hyper, op.default)
+
+
+_FIELDS = frozenset(f.name for f in fields(OfflineConfig))
+
+
+def _check_hypers(pairs: Any, op: Operator) -> tuple[tuple[str, float], ...]:
+    """``pairs`` as a tuple of ``(name, value)`` (a saved config holds lists)."""
+    try:
+        items = [(k, v) for k, v in pairs]
+    except (TypeError, ValueError):
+        raise InputError(f"hypers: expected (name, value) pairs, got {pairs!r}") from None
+    out = []
+    for k, v in items:
+        if k != op.hyper or k in _FIELDS:
+            own = "none" if op.hyper is None else repr(op.hyper)
+            raise InputError(f"hypers: {k!r} is not a hyperparameter of {op.name} (its: {own})")
+        out.append((k, op.check(v)))
+    if len(out) > 1:
+        raise InputError(f"hypers: {op.hyper!r} is given {len(out)} times")
+    return tuple(out)
 
 
 @dataclass(frozen=True)
@@ -160,7 +234,7 @@ class StepConfig:
     phases instead (:func:`improve_strength`), so a Table 7.3 sweep compiles once.
     """
 
-    operator: str
+    operator: Operator
     """Improvement operator."""
     n_samples: int
     """Samples per state."""
@@ -190,9 +264,9 @@ def step_config(cfg: OfflineConfig, improves: bool = True) -> StepConfig:
         every operator and hyperparameter.
     """
     if not improves:
-        return StepConfig("bc", 1, 1.0, cfg.policy, cfg.q, cfg.lr, cfg.batch_size, 1)
+        return StepConfig(BC, 1, 1.0, cfg.policy, cfg.q, cfg.lr, cfg.batch_size, 1)
     return StepConfig(
-        operator=cfg.operator,
+        operator=cfg.op,
         n_samples=cfg.n_samples,
         weight_clip=cfg.weight_clip,
         policy=cfg.policy,
@@ -224,24 +298,30 @@ def make_config(algo: str, preset: str = "quick", **overrides: Any) -> OfflineCo
       preset: ``"paper"`` (App. 7.C: beta 500k, Q 2M, pi 100k steps, 2x1024, batch 512)
         or ``"quick"`` (2x256, batch 256, 5k/10k/2k steps, multi-step 5 x (400 pi +
         2k Q)).
-      **overrides: any :class:`OfflineConfig` field (``alpha=0.3``, ``pi_steps=...``);
+      **overrides: any :class:`OfflineConfig` field (``alpha=0.3``, ``pi_steps=...``) or
+        the operator's own hyperparameter by its name (kept in ``hypers``);
         ``hidden=(64, 64)`` sets both networks' widths.
 
     Returns:
       The config.
     """
-    if algo not in ALGOS:
-        raise InputError(f"algo: expected one of {sorted(ALGOS)}, got {algo!r}")
+    algos = _algos()
+    if algo not in algos:
+        close = difflib.get_close_matches(str(algo), list(algos), n=3)
+        hint = f" (did you mean {', '.join(close)}?)" if close else ""
+        raise InputError(f"algo: expected one of {sorted(algos)}, got {algo!r}{hint}")
     if preset not in ("paper", "quick"):
         raise InputError(f"preset: expected 'paper' or 'quick', got {preset!r}")
-    driver, op = ALGOS[algo]
+    driver, name = algos[algo]
+    op = get_operator(name)
     base: dict[str, Any] = dict(_QUICK) if preset == "quick" else {}
     hidden = overrides.pop("hidden", None)
-    names = {f.name for f in fields(OfflineConfig)}
-    unknown = sorted(set(overrides) - names)
+    if op.hyper is not None and op.hyper not in _FIELDS and op.hyper in overrides:
+        overrides["hypers"] = ((op.hyper, overrides.pop(op.hyper)),)
+    unknown = sorted(set(overrides) - _FIELDS)
     if unknown:
         raise InputError(f"{unknown[0]}: not an OfflineConfig field")
-    cfg = OfflineConfig(driver=driver, operator=op, **{**base, **overrides})
+    cfg = OfflineConfig(driver=driver, operator=name, **{**base, **overrides})
     if hidden is not None:
         hidden = tuple(int(h) for h in hidden)
         cfg = replace(
@@ -316,27 +396,21 @@ def fqe_update(st: TrainState, batch: dict, key: jax.Array, cfg: StepConfig, pi_
 
 
 def improve_strength(cfg: OfflineConfig) -> jax.Array:
-    """The operator's strength as a traced scalar: ``alpha`` (revkl) or ``temperature``."""
-    return jnp.float32(cfg.alpha if cfg.operator == "revkl" else cfg.temperature)
+    """The operator's hyperparameter as a traced ``float32`` scalar (``alpha`` for revkl,
+    ``temperature`` for expweight; 0 for an operator without one)."""
+    value = cfg.hyper_value
+    return jnp.float32(0.0 if value is None else value)
 
 
 def policy_loss(params, batch, key, cfg: StepConfig, q_params, beta_params, strength):
-    """The improvement loss of ``cfg.operator`` (revkl eq. 7.4 with ``alpha = strength``,
-    or expweight eq. 7.5 with ``temperature = strength``)."""
-    obs = batch["obs"]
-    if cfg.operator == "revkl":
-        single = cfg.revkl_q == "single"  # the authors' code: Q of one separate sample
-        k_kl, k_q = jax.random.split(key) if single else (key, key)
-        a = policy_sample(k_kl, params, obs, cfg.policy, n=cfg.n_samples)
-        a_q = policy_sample(k_q, params, obs, cfg.policy, n=1) if single else a
-        q = q_apply(q_params, obs, a_q)
-        lp = policy_log_prob(params, obs, a, cfg.policy)
-        lb = policy_log_prob(beta_params, obs, a, cfg.policy)
-        return reverse_kl_loss(q, lp, lb, strength)
-    a_b = policy_sample(key, beta_params, obs, cfg.policy, n=cfg.n_samples)
-    w = exp_weights(q_apply(q_params, obs, batch["act"]), q_apply(q_params, obs, a_b),
-                    strength, cfg.weight_clip)  # fmt: skip
-    return exp_weighted_loss(policy_log_prob(params, obs, batch["act"], cfg.policy), w)
+    """The improvement loss of ``cfg.operator`` (its
+    :attr:`~frugalrl.offline.operators.Operator.policy_loss`) at ``strength``."""
+    loss = cfg.operator.policy_loss
+    if loss is None:
+        raise InputError(f"operator: {cfg.operator.name} trains no policy (no policy loss)")
+    ctx = LossContext(q_params, beta_params, cfg.policy, cfg.n_samples, cfg.weight_clip,
+                      cfg.revkl_q)  # fmt: skip
+    return loss(params, batch, key, ctx, strength)
 
 
 def policy_update(st: TrainState, batch, key, cfg: StepConfig, q_params, beta_params, strength):
@@ -515,7 +589,7 @@ def fit(
         saved = warm_start.q_beta_state
         q = saved if saved is not None else new_state(warm_start.q_beta, opt, target=True)
     q_beta = q.params
-    if cfg.operator == "easybcq":
+    if not cfg.op.improves:  # Easy BCQ: acts from beta_hat and Q^beta alone
         return FitResult(beta.params, q_beta, beta.params, q_beta, hist, q)
     q_beta_state = q
     strength = improve_strength(cfg)
@@ -574,14 +648,10 @@ def _fqe_for(pi_params: Any) -> Callable:
     return fn
 
 
-@functools.partial(jax.jit, static_argnames=("cfg", "deterministic"))
-def _act(result, obs, cfg: OfflineConfig, key, deterministic: bool):
-    if cfg.operator == "easybcq":
-        cand = policy_sample(key, result.beta, obs, cfg.policy, n=cfg.M)
-        return easy_bcq_select(cand, q_apply(result.q, obs, cand))
-    if deterministic:
-        return policy_mode(result.policy, obs, cfg.policy)
-    return jnp.clip(policy_sample(key, result.policy, obs, cfg.policy), -1.0, 1.0)
+@functools.partial(jax.jit, static_argnames=("op", "value", "policy", "deterministic"))
+def _act(result, obs, key, op: Operator, value: Any, policy: PolicyConfig, deterministic: bool):
+    # The operator itself is static (not its name): a re-registered name recompiles.
+    return op.act(result, obs, key, value, policy, deterministic)
 
 
 def act(
@@ -597,16 +667,19 @@ def act(
       result: from :func:`fit`.
       obs: ``(B, obs_dim)`` (normalised like the training data).
       cfg: the config used to fit.
-      key: PRNG key; required for sampling and for Easy BCQ (its policy is an argmax
-        over ``M`` samples of ``beta_hat``, eq. 7.3, even when ``deterministic``).
+      key: PRNG key; required for sampling and for operators that sample to act
+        (:attr:`~frugalrl.offline.operators.Operator.random_act`: Easy BCQ's policy is an
+        argmax over ``M`` samples of ``beta_hat``, eq. 7.3, even when ``deterministic``).
       deterministic: the policy mean (evaluation) instead of a sample.
 
     Returns:
       ``(B, act_dim)`` actions in ``[-1, 1]``.
     """
-    if key is None and (cfg.operator == "easybcq" or not deterministic):
-        raise InputError("key: Easy BCQ and sampling draw actions; pass a PRNG key")
+    if key is None and (cfg.op.random_act or not deterministic):
+        why = f"operator {cfg.operator} samples to act" if deterministic else "sampling is random"
+        raise InputError(f"key: {why}; pass a PRNG key")
     if key is None:
         key = jax.random.PRNGKey(0)  # unused by the deterministic mean
     nets = result._replace(history=[], q_beta_state=None)  # not part of the program
-    return _act(nets, jnp.asarray(obs), cfg, key, deterministic)
+    return _act(nets, jnp.asarray(obs), key, op=cfg.op, value=cfg.hyper_value, policy=cfg.policy,
+                deterministic=deterministic)  # fmt: skip
