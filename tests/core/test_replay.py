@@ -127,3 +127,57 @@ def test_gather_returns_the_stored_slots_and_checks_them():
     for bad in ([5], [-1], [0.5]):
         with pytest.raises(InputError, match="idx"):
             buf.gather(np.array(bad))
+
+
+# -- FieldReplay: any fields and dtypes -------------------------------------------------
+
+
+def _field_replay(capacity=5):
+    from frugalrl.core.replay import FieldReplay
+
+    fields = {"frame": ((2, 2), np.uint8), "value": ((), np.float32)}
+    return FieldReplay(capacity, fields)
+
+
+def test_field_replay_keeps_dtypes_wraps_and_counts_rows_ever_added():
+    replay = _field_replay()
+    frames = np.arange(7 * 4, dtype=np.uint8).reshape(7, 2, 2)
+    replay.add_rows({"frame": frames[:3], "value": np.arange(3.0)})
+    replay.add_rows({"frame": frames[3:], "value": np.arange(3.0, 7.0)})
+    assert len(replay) == 5 and replay.added == 7 and replay.pointer == 2
+    # rows 5 and 6 overwrote slots 0 and 1 (the oldest)
+    np.testing.assert_array_equal(replay.gather(np.arange(5))["value"], [5, 6, 2, 3, 4])
+    batch = replay.gather(np.array([0, 4]))
+    assert batch["frame"].dtype == np.uint8
+    np.testing.assert_array_equal(batch["frame"], frames[[5, 4]])
+
+
+def test_field_replay_samples_like_the_transition_buffer_and_round_trips():
+    replay = _field_replay(capacity=8)
+    replay.add_rows({"frame": np.zeros((6, 2, 2), np.uint8), "value": np.arange(6.0)})
+    key = jax.random.key(3)
+    idx = np.asarray(jax.random.randint(key, (2, 4), 0, 6, dtype=np.int32))
+    np.testing.assert_array_equal(replay.sample_many(key, 2, 4)["value"], idx.astype(np.float32))
+    again = _field_replay(capacity=8)
+    again.load_state_dict(replay.state_dict())
+    assert again.added == 6 and len(again) == 6
+    np.testing.assert_array_equal(again.sample(key, 5)["value"], replay.sample(key, 5)["value"])
+
+
+def test_field_replay_refuses_bad_rows_naming_the_field():
+    replay = _field_replay()
+    with pytest.raises(InputError, match="^rows: expected fields"):
+        replay.add_rows({"frame": np.zeros((1, 2, 2))})
+    with pytest.raises(InputError, match="^frame: expected shape"):
+        replay.add_rows({"frame": np.zeros((1, 3, 2)), "value": np.zeros(1)})
+    with pytest.raises(InputError, match="^value: 2 rows"):
+        replay.add_rows({"frame": np.zeros((1, 2, 2)), "value": np.zeros(2)})
+    with pytest.raises(InputError, match="^value: contains a non-finite"):
+        replay.add_rows({"frame": np.zeros((1, 2, 2)), "value": [np.nan]})
+    with pytest.raises(InputError, match="^rows: 6 rows do not fit"):
+        replay.add_rows({"frame": np.zeros((6, 2, 2)), "value": np.zeros(6)})
+    assert len(replay) == 0 and replay.added == 0
+    other = _field_replay()
+    other.fields["value"] = ((), np.dtype(np.float64))
+    with pytest.raises(InputError, match="^state.fields"):
+        other.load_state_dict(replay.state_dict())

@@ -8,7 +8,17 @@ from typing import Any
 
 from frugalrl.cli import _args
 
-LEARNER_NAMES = ("sac", "td3", "ddqn", "deep-sac", "deep-ddqn", "bbe-sac", "bbe-ddqn", "sac2q")
+LEARNER_NAMES = (
+    "sac",
+    "td3",
+    "ddqn",
+    "deep-sac",
+    "deep-ddqn",
+    "bbe-sac",
+    "bbe-ddqn",
+    "sac2q",
+    "dyne-td3",
+)
 """The names of :data:`frugalrl.loop.learners.LEARNERS` (kept here so ``--help`` imports no
 JAX; a test checks the two agree)."""
 
@@ -88,7 +98,11 @@ def _train(args: argparse.Namespace) -> int:
     from frugalrl.loop.overrides import parse_overrides
 
     explore = args.agent not in AGENT_NAMES
-    flags = (("--explore-preset", args.explore_preset), ("--bonus-scale", args.bonus_scale))
+    flags = (
+        ("--explore-preset", args.explore_preset),
+        ("--bonus-scale", args.bonus_scale),
+        ("--embedding", args.embedding),
+    )
     given = [flag for flag, value in flags if value is not None]
     if given and not explore:
         raise InputError(f"{given[0]}: only the exploration learners take it, not {args.agent}")
@@ -97,6 +111,7 @@ def _train(args: argparse.Namespace) -> int:
             preset=args.preset or "default",
             explore_preset=args.explore_preset or "paper",
             bonus_scale=1.0 if args.bonus_scale is None else args.bonus_scale,
+            embedding=None if args.embedding is None else str(Path(args.embedding).resolve()),
         )
         if explore
         else None
@@ -183,7 +198,7 @@ def register(sub: argparse._SubParsersAction[Any]) -> None:
     """Add ``train`` and ``envs`` to ``sub``."""
     p = sub.add_parser(
         "train",
-        help="train a learner (SAC, TD3, DDQN; DEEP, BBE around SAC or DDQN; SAC 2Q) on an env",
+        help="train a learner (SAC, TD3, DDQN; DEEP or BBE around SAC or DDQN; SAC 2Q; DynE-TD3)",
     )
     p.add_argument(
         "agent",
@@ -216,6 +231,12 @@ def register(sub: argparse._SubParsersAction[Any]) -> None:
         "--bonus-scale",
         type=float,
         help="bbe-*: the bonus scale; sac2q: the exploration value's weight (default 1)",
+    )
+    p.add_argument(
+        "--embedding",
+        type=_args.text,
+        metavar="DIR",
+        help="dyne-td3: the folder of a saved DynE embedding (frugalrl.dyne.save_embedding)",
     )
     p.add_argument("--steps", type=_int(1), default=100_000, help="env steps (default 100000)")
     seeds = p.add_mutually_exclusive_group()

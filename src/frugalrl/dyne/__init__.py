@@ -33,12 +33,12 @@ from frugalrl.dyne.pixel_wrapper import PixelEmbeddingWrapper
 from frugalrl.dyne.pixels import PixelStack, PixelWindowDataset, collect_pixel_windows
 from frugalrl.dyne.state_wrapper import DynEStateWrapper, encode_states
 from frugalrl.dyne.storage import check_compatible, load_embedding, save_embedding
-from frugalrl.dyne.td3 import (
-    DYNE_TD3_PRESETS,
+from frugalrl.dyne.td3 import DYNE_TD3_PRESETS, DynETD3State, init_dyne_td3
+from frugalrl.dyne.td3_learner import (
     DynETD3History,
-    DynETD3State,
+    DynETD3Learner,
+    DynETD3LearnerState,
     evaluate_dyne_td3,
-    init_dyne_td3,
     train_dyne_td3,
 )
 from frugalrl.dyne.td3_losses import PlanBatch, plan_targets
@@ -60,6 +60,8 @@ __all__ = [
     "train_pixel_model",
     "DYNE_TD3_PRESETS",
     "DynETD3History",
+    "DynETD3Learner",
+    "DynETD3LearnerState",
     "DynETD3State",
     "DynEStateWrapper",
     "PlanBatch",

@@ -12,17 +12,15 @@ is the TD3 step (Fujimoto et al. 2018) with the same pieces as
 ``-Q_1(s, π(s))`` and Polyak targets (:func:`~frugalrl.agents.td3.learner.
 delayed_actor_update`).
 
-:func:`train_td3_env` is a small online TD3 loop for a Gymnasium env object (the runner's
-:func:`frugalrl.loop.train` takes registered ids): uniform random actions for
-``warmup_steps``, then ``clip(π(s) + N(0, σ²), -1, 1)``; ``updates_per_step`` gradient
-steps per environment step once warm; a deterministic evaluation every ``eval_every``
-steps and at the end. Its replay keeps observations in their own dtype, so pixel stacks
-stay uint8.
+:class:`PixelTD3Learner` runs pixel TD3 on the one online loop
+(:class:`~frugalrl.loop.online.OnlineLoop`): uniform random actions for ``warmup_steps``,
+then ``clip(π(s) + N(0, σ²), -1, 1)``; ``updates_per_step`` gradient steps per
+environment step once warm. Its replay (a :class:`~frugalrl.core.replay.FieldReplay`)
+keeps frames uint8. :func:`train_td3_env` trains it, or plain TD3, on an env object.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass
 from functools import partial
 from typing import Any
@@ -40,10 +38,10 @@ from frugalrl.agents.td3.learner import fresh_learned_fields, td3_gradient_step
 from frugalrl.agents.td3.losses import clipped_double_q_target, smoothed_target_action
 from frugalrl.core.errors import InputError
 from frugalrl.core.networks import mlp_apply, mlp_init
-from frugalrl.core.types import Transition
+from frugalrl.core.replay import FieldReplay
+from frugalrl.core.types import EnvSpec, Transition
 from frugalrl.dyne.pixel_model import check_size, conv_encoder_apply, init_conv_encoder
-from frugalrl.loop.evaluate import EVAL, TRAIN, episode_seed
-from frugalrl.loop.online import StepKeys
+from frugalrl.loop.learner import AgentLearner, Carry, Learned, Learner
 
 Params = dict[str, Any]
 
@@ -244,22 +242,134 @@ def pixel_act(
     return jnp.clip(a + noise, -1.0, 1.0)
 
 
-# ---------------------------------------------------------------- the loop
+# ---------------------------------------------------------------- on the online loop
 
 
-@dataclass(frozen=True)
-class TD3Learner:
-    """The functions :func:`train_td3_env` calls.
+@dataclass(frozen=True, eq=False)
+class PixelTD3Learner:
+    """Pixel TD3 as a learner of :class:`~frugalrl.loop.online.OnlineLoop`.
 
-    Attributes:
-      init: ``key -> state``.
-      act: ``(state, obs, key, deterministic) -> action`` in ``[-1, 1]^|A|``.
-      update_many: ``(state, batch (U, B), key) -> (state, info)``.
+    It keeps its own replay (:meth:`make_replay`: frames stay uint8) and otherwise
+    learns as :class:`~frugalrl.loop.learner.AgentLearner` does: after ``warmup_steps``
+    uniform random actions, ``clip(π(s) + N(0, σ²), -1, 1)``, and once the replay holds
+    a batch ``updates_per_step`` gradient steps per env step fused in one call.
+
+    Args:
+      obs_shape: ``(size, size, 3F)`` frame stacks.
+      config: TD3 hyperparameters.
+      encoder: each network's convolutional encoder.
     """
 
-    init: Callable[[jax.Array], Any]
-    act: Callable[..., jax.Array]
-    update_many: Callable[[Any, Transition, jax.Array], tuple[Any, Info]]
+    obs_shape: tuple[int, int, int]
+    config: TD3Config
+    encoder: PixelEncoderConfig = PixelEncoderConfig()
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.config, TD3Config):
+            raise InputError(f"config: expected a TD3Config, got {type(self.config).__name__}")
+        if len(self.obs_shape) != 3:
+            raise InputError(f"obs_shape: expected (size, size, channels), got {self.obs_shape}")
+
+    @property
+    def name(self) -> str:
+        """``pixel-td3``."""
+        return "pixel-td3"
+
+    @property
+    def discrete(self) -> bool:
+        """Continuous actions."""
+        return False
+
+    @property
+    def random_steps(self) -> int:
+        """``warmup_steps``."""
+        return int(self.config.warmup_steps)
+
+    @property
+    def buffer_size(self) -> int:
+        """``buffer_size``."""
+        return int(self.config.buffer_size)
+
+    def spec(self, action_dim: int) -> EnvSpec:
+        """The loop's :class:`EnvSpec` (``obs_dim`` is the number of pixels)."""
+        return EnvSpec(obs_dim=int(np.prod(self.obs_shape)), action_dim=int(action_dim))
+
+    def init(self, key: jax.Array, spec: EnvSpec) -> PixelTD3State:
+        """Fresh networks for ``spec``'s action dimension."""
+        return init_pixel_td3(
+            key, self.obs_shape, int(spec.action_dim or 0), self.config, self.encoder
+        )
+
+    def act(
+        self, state: PixelTD3State, obs: Any, key: Any, deterministic: bool = False
+    ) -> jax.Array:
+        """:func:`pixel_act`."""
+        return pixel_act(state, obs, key, deterministic)
+
+    def observe_transition(
+        self, state: Any, obs: Any, action: Any, reward: float, key: Any
+    ) -> tuple[Any, float]:
+        """Nothing to count; the stored reward is the task reward."""
+        return state, reward
+
+    def make_replay(self, spec: EnvSpec, capacity: int) -> FieldReplay:
+        """Transitions with uint8 frame stacks."""
+        shape = tuple(int(s) for s in self.obs_shape)
+        return FieldReplay(
+            capacity,
+            {
+                "obs": (shape, np.uint8),
+                "action": ((int(spec.action_dim or 0),), np.float32),
+                "reward": ((), np.float32),
+                "next_obs": (shape, np.uint8),
+                "terminated": ((), np.float32),
+                "truncated": ((), np.float32),
+            },
+            Transition,
+        )
+
+    def store(
+        self,
+        replay: FieldReplay,
+        carry: Carry,
+        obs: Any,
+        action: Any,
+        reward: float,
+        next_obs: Any,
+        terminated: bool,
+        truncated: bool,
+    ) -> Carry:
+        """One transition, as it came."""
+        replay.add_rows(
+            {
+                "obs": np.asarray(obs)[None],
+                "action": np.asarray(action, np.float32)[None],
+                "reward": np.asarray([reward], np.float32),
+                "next_obs": np.asarray(next_obs)[None],
+                "terminated": np.asarray([terminated], np.float32),
+                "truncated": np.asarray([truncated], np.float32),
+            }
+        )
+        return carry
+
+    def learn(
+        self,
+        state: PixelTD3State,
+        replay: FieldReplay,
+        sample_key: Any,
+        update_key: Any,
+        *,
+        step: int,
+        episodes_done: int = 0,
+    ) -> Learned:
+        """``updates_per_step`` fused steps once warm and the replay holds a batch."""
+        c = self.config
+        if step < int(c.warmup_steps) or len(replay) < int(c.batch_size):
+            return Learned(state, {}, 0)
+        u = int(c.updates_per_step)
+        batch = replay.sample_many(sample_key, u, int(c.batch_size))
+        new_state, info = pixel_update_many(state, batch, update_key)
+        return Learned(new_state, info, u)
 
 
 def pixel_learner(
@@ -267,64 +377,16 @@ def pixel_learner(
     action_dim: int,
     config: TD3Config,
     encoder: PixelEncoderConfig = PixelEncoderConfig(),
-) -> TD3Learner:
-    """Pixel TD3 as a :class:`TD3Learner`."""
-    return TD3Learner(
-        init=lambda key: init_pixel_td3(key, obs_shape, action_dim, config, encoder),
-        act=pixel_act,
-        update_many=pixel_update_many,
-    )
+) -> PixelTD3Learner:
+    """Pixel TD3 (:class:`PixelTD3Learner`; ``action_dim`` is read from the env)."""
+    return PixelTD3Learner(tuple(int(s) for s in obs_shape), config, encoder)  # type: ignore[arg-type]
 
 
-def flat_learner(obs_dim: int, action_dim: int, config: TD3Config) -> TD3Learner:
-    """:mod:`frugalrl.agents.td3` (MLP actor and critics) as a :class:`TD3Learner`."""
+def flat_learner(obs_dim: int, action_dim: int, config: TD3Config) -> Learner:
+    """:mod:`frugalrl.agents.td3` (MLP actor and critics) as a loop learner."""
     from frugalrl.agents import get_agent
-    from frugalrl.core.types import EnvSpec
 
-    agent = get_agent("td3")
-    spec = EnvSpec(obs_dim=int(obs_dim), action_dim=int(action_dim))
-    return TD3Learner(
-        init=lambda key: agent.init(key, spec, config),
-        act=agent.act,
-        update_many=agent.update_many,
-    )
-
-
-@partial(jax.jit, static_argnums=1)
-def _draw(key: jax.Array, shape: tuple[int, ...], size: jax.Array) -> jax.Array:
-    return jax.random.randint(key, shape, 0, size, dtype=jnp.int32)
-
-
-class _Replay:
-    """A numpy ring buffer keeping observations in their own dtype (uint8 frames stay uint8)."""
-
-    def __init__(self, capacity: int, obs: np.ndarray, action_dim: int) -> None:
-        c = self.capacity = int(capacity)
-        self.size, self._next = 0, 0
-        self.obs = np.zeros((c, *obs.shape), obs.dtype)
-        self.next_obs = np.zeros((c, *obs.shape), obs.dtype)
-        self.action = np.zeros((c, action_dim), np.float32)
-        self.reward = np.zeros((c,), np.float32)
-        self.terminated = np.zeros((c,), np.float32)
-
-    def add(self, obs: Any, action: Any, reward: float, next_obs: Any, terminated: bool) -> None:
-        i = self._next
-        self.obs[i], self.action[i], self.reward[i] = obs, action, reward
-        self.next_obs[i], self.terminated[i] = next_obs, float(terminated)
-        self._next = (i + 1) % self.capacity
-        self.size = min(self.size + 1, self.capacity)
-
-    def sample(self, key: jax.Array, shape: tuple[int, ...]) -> Transition:
-        idx = np.asarray(_draw(key, shape, np.int32(self.size)))
-        zeros = np.zeros(idx.shape, np.float32)
-        return Transition(
-            self.obs[idx],
-            self.action[idx],
-            self.reward[idx],
-            self.next_obs[idx],
-            self.terminated[idx],
-            zeros,
-        )
+    return AgentLearner(get_agent("td3"), config)
 
 
 @dataclass(frozen=True)
@@ -342,34 +404,10 @@ class TD3EnvHistory:
     episode_returns: np.ndarray
 
 
-def evaluate_learner(
-    learner: TD3Learner,
-    state: Any,
-    env: gymnasium.Env,  # type: ignore[type-arg]
-    *,
-    episodes: int,
-    seed: int,
-) -> np.ndarray:
-    """Returns of ``episodes`` deterministic episodes (episode ``j`` resets with
-    ``episode_seed(seed, EVAL, j)``)."""
-    key = jax.random.PRNGKey(0)  # unused: deterministic
-    out = []
-    for ep in range(int(episodes)):
-        obs, _ = env.reset(seed=episode_seed(seed, EVAL, ep))
-        total, done = 0.0, False
-        while not done:
-            a = np.asarray(learner.act(state, obs, key, deterministic=True))
-            obs, r, term, trunc, _ = env.step(a)
-            total += float(r)
-            done = bool(term or trunc)
-        out.append(total)
-    return np.asarray(out)
-
-
 def train_td3_env(
     env: gymnasium.Env,  # type: ignore[type-arg]
-    learner: TD3Learner,
-    config: TD3Config,
+    learner: Learner,
+    config: TD3Config | None = None,
     *,
     steps: int,
     seed: int = 0,
@@ -377,17 +415,17 @@ def train_td3_env(
     eval_every: int = 5_000,
     eval_episodes: int = 10,
 ) -> tuple[Any, TD3EnvHistory]:
-    """Train TD3 online on an env object for ``steps`` environment steps.
+    """Train TD3 (:func:`pixel_learner` or :func:`flat_learner`) on an env object for
+    ``steps`` environment steps, on the online loop without a run folder.
 
-    Randomness: ``key = PRNGKey(seed)``; the learner is initialised from ``fold_in(key,
-    0)``, step ``t`` uses ``split(fold_in(fold_in(key, 1), t), 3)`` (act, sample, update);
-    training episode ``e`` resets with ``episode_seed(seed, TRAIN, e)``.
+    Randomness is the loop's: ``key = PRNGKey(seed)``; the learner is initialised from
+    ``fold_in(key, 0)``, step ``t`` uses ``split(fold_in(fold_in(key, 1), t), 3)`` (act,
+    sample, update); training episode ``e`` resets with ``episode_seed(seed, TRAIN, e)``.
 
     Args:
       env: a Gymnasium env with actions in ``[-1, 1]^|A|``; episodes must end.
       learner: :func:`pixel_learner` or :func:`flat_learner`.
-      config: TD3 hyperparameters (``warmup_steps``, ``batch_size``, ``buffer_size``,
-        ``updates_per_step`` are read here).
+      config: the learner's TD3 config, if given (it must be the learner's own).
       steps: environment steps (>= 1).
       seed: the run's seed.
       eval_env: a separate env for evaluation; ``None`` = no evaluation.
@@ -397,52 +435,34 @@ def train_td3_env(
     Returns:
       ``(state, history)``.
     """
+    from frugalrl.loop.online import OnlineLoop
+
     for name, v in (("steps", steps), ("eval_every", eval_every), ("eval_episodes", eval_episodes)):
         if isinstance(v, bool) or not isinstance(v, int | np.integer) or v < 1:
             raise InputError(f"{name}: must be a positive integer, got {v!r}")
-    if not isinstance(config, TD3Config):
+    own = getattr(learner, "config", None)
+    if config is not None and not isinstance(config, TD3Config):
         raise InputError(f"config: expected a TD3Config, got {type(config).__name__}")
+    if config is not None and config != own:
+        raise InputError("config: differs from the learner's own config (give it to the learner)")
     space = env.action_space
     if not isinstance(space, spaces.Box) or len(space.shape) != 1:
         raise InputError(f"env: needs a 1-D Box action space, got {space}")
     action_dim = int(space.shape[0])
-    base = jax.random.PRNGKey(seed)
-    state = learner.init(jax.random.fold_in(base, 0))
-    step_keys = jax.random.fold_in(base, 1)
-    obs, _ = env.reset(seed=episode_seed(seed, TRAIN, 0))
-    obs = np.asarray(obs)
-    replay = _Replay(min(config.buffer_size, int(steps)), obs, action_dim)
-    keys = StepKeys(step_keys)
-    ev_steps: list[int] = []
-    ev_returns: list[float] = []
-    ep_returns: list[float] = []
-    episode, ep_ret = 0, 0.0
-    upd = int(config.updates_per_step)
-    for t in range(int(steps)):
-        k_act, k_sample, k_update = keys(t)
-        if t < config.warmup_steps:
-            a = np.asarray(jax.random.uniform(k_act, (action_dim,), minval=-1.0, maxval=1.0))
-        else:
-            a = np.asarray(learner.act(state, obs, k_act, deterministic=False))
-        nxt, r, term, trunc, _ = env.step(a.astype(np.float32))
-        nxt = np.asarray(nxt)
-        replay.add(obs, a, float(r), nxt, bool(term))
-        ep_ret += float(r)
-        obs = nxt
-        if t + 1 >= config.warmup_steps and replay.size >= config.batch_size:
-            batch = replay.sample(k_sample, (upd, config.batch_size))
-            state, _ = learner.update_many(state, batch, k_update)
-        if term or trunc:
-            ep_returns.append(ep_ret)
-            episode, ep_ret = episode + 1, 0.0
-            obs = np.asarray(env.reset(seed=episode_seed(seed, TRAIN, episode))[0])
-        if eval_env is not None and ((t + 1) % eval_every == 0 or t + 1 == steps):
-            rets = evaluate_learner(learner, state, eval_env, episodes=eval_episodes, seed=seed)
-            ev_steps.append(t + 1)
-            ev_returns.append(float(rets.mean()))
+    obs_shape = tuple(int(s) for s in env.observation_space.shape or ())
+    spec = EnvSpec(obs_dim=int(np.prod(obs_shape)), action_dim=action_dim)
+    run = {
+        "seed": int(seed),
+        "env": "env",
+        "steps": int(steps),
+        "eval_every": int(eval_every) if eval_env is not None else 0,
+        "eval_episodes": int(eval_episodes),
+    }
+    loop = OnlineLoop(learner, spec, env, eval_env, run, None, 0)
+    loop.run(progress=False, tensorboard=False)
     history = TD3EnvHistory(
-        eval_steps=np.asarray(ev_steps, np.int64),
-        eval_returns=np.asarray(ev_returns, np.float64),
-        episode_returns=np.asarray(ep_returns, np.float64),
+        eval_steps=np.asarray([e["step"] for e in loop.evals], np.int64),
+        eval_returns=np.asarray([e["eval_return"] for e in loop.evals], np.float64),
+        episode_returns=np.asarray([e["return"] for e in loop.episodes], np.float64),
     )
-    return state, history
+    return loop.state, history

@@ -417,9 +417,9 @@ def _run_method(
                 eval_every=config.eval_every, eval_episodes=config.eval_episodes,
             )  # fmt: skip
             return {**out, **curve_metrics(dhist.eval_steps, dhist.eval_returns)}
-        learner = flat_learner(model.embed_dim, action_dim, td3)
+        flat = flat_learner(model.embed_dim, action_dim, td3)
         _, hist = train_td3_env(
-            env, learner, td3, steps=config.steps, seed=seed, eval_env=eval_env,
+            env, flat, td3, steps=config.steps, seed=seed, eval_env=eval_env,
             eval_every=config.eval_every, eval_episodes=config.eval_episodes,
         )  # fmt: skip
         return {**out, **curve_metrics(hist.eval_steps, hist.eval_returns)}

@@ -1,7 +1,8 @@
 """The one online loop: warm-up, updates, evaluation, exact checkpoint/resume.
 
 :class:`OnlineLoop` runs any :class:`Learner` (an agent through :class:`AgentLearner`,
-DEEP, BBE, SAC 2Q); :func:`train` runs one for a number of steps with a run directory,
+DEEP, BBE, SAC 2Q; pixel TD3, a :class:`ReplayOwner`; DynE-TD3, a :class:`PlanLearner`);
+:func:`train` runs one for a number of steps with a run directory,
 :func:`run_online` for a number of episodes with per-episode records.
 :mod:`frugalrl.loop.online` says how resuming reproduces an uninterrupted run exactly,
 :mod:`frugalrl.loop.outputs` what the run directory holds.
@@ -16,7 +17,7 @@ from frugalrl.loop.checkpoint import (
 )
 from frugalrl.loop.episodic import RunResult, VisitCounter, evaluate_episode, run_online
 from frugalrl.loop.evaluate import EvalResult, episode_seed, evaluate
-from frugalrl.loop.learner import AgentLearner, Learned, Learner
+from frugalrl.loop.learner import AgentLearner, Learned, Learner, PlanLearner, ReplayOwner
 from frugalrl.loop.online import OnlineLoop, StepKeys
 from frugalrl.loop.train import TIMING_KEYS, load_trained_agent, train
 
@@ -25,6 +26,8 @@ __all__ = [
     "AgentLearner",
     "Learned",
     "Learner",
+    "PlanLearner",
+    "ReplayOwner",
     "OnlineLoop",
     "RunResult",
     "StepKeys",

@@ -93,6 +93,8 @@ def evaluate(
     seed: int,
     env_id: str = "env",
     max_episode_steps: int = 100_000,
+    on_reset: Callable[[], None] | None = None,
+    clip: bool = True,
 ) -> EvalResult:
     """Run ``episodes`` deterministic episodes and collect their returns.
 
@@ -105,6 +107,8 @@ def evaluate(
       seed: the run's seed; episode ``j`` resets with ``episode_seed(seed, EVAL, j)``.
       env_id: name used in error messages.
       max_episode_steps: an episode that reaches it without ending is cut there.
+      on_reset: called after each episode's reset (a policy with memory starts afresh).
+      clip: clip continuous actions to ``[-1, 1]`` (``False``: sent as they are).
 
     Returns:
       :class:`EvalResult`.
@@ -118,10 +122,12 @@ def evaluate(
     returns, lengths = [], []
     for j in range(episodes):
         obs, _ = env.reset(seed=episode_seed(seed, EVAL, j))
+        if on_reset is not None:
+            on_reset()
         total, length, done = 0.0, 0, False
         while not done and length < max_episode_steps:
             action = np.asarray(jax.device_get(act(params, obs)))
-            env_action = int(action) if discrete else np.clip(action, -1.0, 1.0)
+            env_action = int(action) if discrete else np.clip(action, -1.0, 1.0) if clip else action
             obs, reward, terminated, truncated, _ = env.step(env_action)
             length += 1
             check_finite(obs, reward, step=length, env_id=env_id, what=f"evaluation episode {j}")

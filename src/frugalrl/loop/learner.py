@@ -1,9 +1,11 @@
 """What the online loop needs from a learner, and the adapter that makes an agent one.
 
 The loop (:class:`frugalrl.loop.online.OnlineLoop`) runs anything with this shape: plain
-SAC/TD3/DDQN (through :class:`AgentLearner`), DEEP and BBE around them, SAC 2Q. The loop
-owns the environment, the replay buffer, the keys, evaluation and checkpoints; the
-learner owns its state and decides, each env step, whether and how to update.
+SAC/TD3/DDQN (through :class:`AgentLearner`), DEEP and BBE around them, SAC 2Q, and
+through :class:`PlanLearner` learners that act with plans run open-loop and write their
+own replay rows (DynE-TD3). The loop owns the environment, the replay buffer, the keys,
+evaluation and checkpoints; the learner owns its state and decides, each env step,
+whether and how to update.
 """
 
 from __future__ import annotations
@@ -12,8 +14,9 @@ from dataclasses import dataclass
 from typing import Any, NamedTuple, Protocol, runtime_checkable
 
 import jax
+import numpy as np
 
-from frugalrl.core.replay import ReplayBuffer
+from frugalrl.core.replay import FieldReplay, ReplayBuffer
 from frugalrl.core.types import EnvSpec
 
 Array = jax.Array
@@ -86,6 +89,71 @@ class Learner(Protocol):
 
         ``step`` counts the env steps taken so far (this one included), ``episodes_done``
         the episodes finished before this step.
+        """
+        ...
+
+
+Carry = dict[str, Any]
+"""A :class:`PlanLearner`'s acting memory within one episode: numpy arrays by name."""
+
+
+@runtime_checkable
+class ReplayOwner(Protocol):
+    """A learner that builds its own replay and writes its rows (uint8 frames, plan rows)
+    instead of the loop's :class:`ReplayBuffer` of transitions."""
+
+    def make_replay(self, spec: EnvSpec, capacity: int) -> FieldReplay:
+        """The empty replay this learner samples from."""
+        ...
+
+    def store(
+        self,
+        replay: FieldReplay,
+        carry: Carry,
+        obs: Any,
+        action: Any,
+        reward: float,
+        next_obs: Any,
+        terminated: bool,
+        truncated: bool,
+    ) -> Carry:
+        """See one transition; add the rows it completes to ``replay``; the new carry."""
+        ...
+
+
+@runtime_checkable
+class PlanLearner(Learner, ReplayOwner, Protocol):
+    """A learner whose acting carries memory within an episode and that writes its own
+    replay rows: DynE-TD3 picks an embedded action at the start of each plan, runs its
+    ``k`` decoded raw actions open-loop and stores the plan's steps (with targets that
+    need all of its rewards) when the plan ends.
+
+    The loop starts a carry with :meth:`start_episode` at every reset (training and
+    evaluation alike), asks :meth:`act_in_plan` for each raw action, hands every
+    transition to :meth:`store` instead of adding it to a :class:`ReplayBuffer`
+    itself, and checkpoints the carry with the rest, so a resume mid-plan is exact.
+    Actions are sent to the environment as they are (the learner keeps them in its
+    action space's bounds; nothing is clipped to ``[-1, 1]``).
+    """
+
+    def start_episode(self, spec: EnvSpec) -> Carry:
+        """The carry at an episode's first step."""
+        ...
+
+    def act_in_plan(
+        self,
+        state: Any,
+        carry: Carry,
+        obs: Any,
+        key: Any,
+        *,
+        deterministic: bool,
+        explore_randomly: bool,
+    ) -> tuple[np.ndarray, Carry]:
+        """The raw action of this step and the new carry (``carry`` is not modified).
+
+        ``explore_randomly`` is true during the loop's random warm-up; a plan started
+        then runs to its end.
         """
         ...
 

@@ -2,7 +2,8 @@
 
 ``sac``, ``td3``, ``ddqn``: the agent alone. ``deep-sac`` / ``deep-ddqn``: DEEP (thesis
 Alg. 2) around SAC / DDQN; ``bbe-sac`` / ``bbe-ddqn``: bonus-based exploration (Alg. 1);
-``sac2q``: SAC with a separate bonus critic (App. 3.F). The exploration learners count
+``sac2q``: SAC with a separate bonus critic (App. 3.F); ``dyne-td3``: TD3 in a saved
+DynE action space (§5.3.2, ``embedding`` names its folder). The exploration learners count
 with a :class:`~frugalrl.explore.KernelCounter` whose key bounds are the observation
 space's when finite, else the stored per-task bounds of the DMC explore tasks
 (:func:`frugalrl.envs.dmc_explore.obs_bounds`); a discrete action is one key dimension
@@ -38,6 +39,9 @@ class LearnerOptions:
     """DEEP's preset (``paper``, ``fast``, ``gridworld``)."""
     bonus_scale: float = 1.0
     """BBE's bonus scale and SAC 2Q's weight of the exploration value (thesis: 1)."""
+    embedding: str | None = None
+    """``dyne-td3``: the folder of a saved DynE embedding
+    (:func:`frugalrl.dyne.save_embedding`)."""
     overrides: Mapping[str, Any] = field(default_factory=dict)
     """``frugalrl train --set`` values (parsed, :mod:`frugalrl.loop.overrides`) applied to
     the task agent's preset; ``explore.KEY`` ones to DEEP's ``DEEPConfig``."""
@@ -47,6 +51,8 @@ class LearnerOptions:
             isinstance(k, str) for k in self.overrides
         ):
             raise InputError(f"overrides: must map names to values, got {self.overrides!r}")
+        if self.embedding is not None and not (isinstance(self.embedding, str) and self.embedding):
+            raise InputError(f"embedding: must be a folder path, got {self.embedding!r}")
         if not (isinstance(self.bonus_scale, int | float) and math.isfinite(self.bonus_scale)):
             raise InputError(f"bonus_scale: must be a finite number, got {self.bonus_scale!r}")
         if not self.bonus_scale > 0:
@@ -59,6 +65,8 @@ class LearnerOptions:
         data["overrides"] = dict(self.overrides)
         if not data["overrides"]:
             del data["overrides"]
+        if data["embedding"] is None:  # as before the option existed
+            del data["embedding"]
         return data
 
     @classmethod
@@ -171,6 +179,26 @@ def _sac2q(env_id: str, env: Any, options: LearnerOptions) -> Learner:
     )
 
 
+def _dyne_td3(env_id: str, env: Any, options: LearnerOptions) -> Learner:
+    from frugalrl.dyne import DYNE_TD3_PRESETS, DynETD3Learner, load_embedding
+    from frugalrl.loop.overrides import apply_overrides, split_overrides
+
+    _no_explore_overrides("dyne-td3", options)
+    if options.embedding is None:
+        raise InputError(
+            "--embedding: dyne-td3 needs the folder of a saved DynE embedding "
+            "(frugalrl.dyne.save_embedding)"
+        )
+    preset = "paper" if options.preset == "default" else options.preset
+    if preset not in DYNE_TD3_PRESETS:
+        known = ", ".join(sorted(DYNE_TD3_PRESETS))
+        raise InputError(f"--preset: dyne-td3 has no preset {options.preset!r}; known: {known}")
+    task, _ = split_overrides(options.overrides)
+    config = apply_overrides(DYNE_TD3_PRESETS[preset], task, "dyne-td3")
+    embedding = load_embedding(options.embedding, action_space=env.action_space)
+    return DynETD3Learner(embedding, config)
+
+
 LEARNERS: dict[str, Callable[[str, Any, LearnerOptions], Learner]] = {
     "sac": _plain("sac"),
     "td3": _plain("td3"),
@@ -180,6 +208,7 @@ LEARNERS: dict[str, Callable[[str, Any, LearnerOptions], Learner]] = {
     "bbe-sac": _bbe("sac"),
     "bbe-ddqn": _bbe("ddqn"),
     "sac2q": _sac2q,
+    "dyne-td3": _dyne_td3,
 }
 """Learner name -> ``build(env_id, env, options)``."""
 

@@ -1,7 +1,10 @@
 """The one online loop: act, step, observe, store, learn; evaluate; checkpoint; resume exactly.
 
 It runs any :class:`frugalrl.loop.learner.Learner`: SAC/TD3/DDQN (through
-:class:`~frugalrl.loop.learner.AgentLearner`), DEEP, BBE, SAC 2Q. One environment step
+:class:`~frugalrl.loop.learner.AgentLearner`), DEEP, BBE, SAC 2Q; a
+:class:`~frugalrl.loop.learner.ReplayOwner` (pixel TD3) brings its own replay and rows,
+a :class:`~frugalrl.loop.learner.PlanLearner` (DynE-TD3) its acting carry and
+unclipped actions as well (see those protocols). One environment step
 ``t`` (0-based):
 
 1. action: from the warm-start policy during warm-start episodes; uniform random for
@@ -60,10 +63,12 @@ from frugalrl.core.types import EnvSpec
 from frugalrl.loop import checkpoint as ckpt
 from frugalrl.loop import outputs
 from frugalrl.loop.evaluate import TRAIN, check_finite, episode_seed, evaluate
-from frugalrl.loop.learner import Learner
+from frugalrl.loop.learner import Carry, Learner, PlanLearner, ReplayOwner
 
 SUMMARY_FILE = "summary.json"
 KEY_CHUNK = 1024
+CARRY_PREFIX = "carry."
+"""Checkpoint arrays of a :class:`PlanLearner`'s carry are named ``carry.<name>``."""
 
 WarmstartPolicy = Callable[[Any, np.random.Generator], Any]
 """``(obs, numpy generator) -> action`` of the warm-start episodes."""
@@ -125,6 +130,52 @@ def env_action(action: np.ndarray, discrete: bool) -> Any:
     return int(action) if discrete else np.clip(action, -1.0, 1.0).astype(np.float32)
 
 
+def evaluate_learner(
+    learner: Learner,
+    state: Any,
+    env: Any,
+    key: Any,
+    spec: EnvSpec,
+    *,
+    episodes: int,
+    seed: int,
+    env_id: str = "env",
+) -> Any:
+    """:func:`frugalrl.loop.evaluate.evaluate` of ``learner``'s deterministic policy; a
+    :class:`PlanLearner` starts a fresh carry at every evaluation episode's reset."""
+    if not isinstance(learner, PlanLearner):
+        return evaluate(
+            lambda s, o: learner.act(s, o, key, True),
+            state,
+            env,
+            episodes=episodes,
+            seed=seed,
+            env_id=env_id,
+        )
+    plan = learner
+    carry: list[Carry] = [plan.start_episode(spec)]
+
+    def act_in_plan(s: Any, o: np.ndarray) -> Any:
+        action, carry[0] = plan.act_in_plan(
+            s, carry[0], o, key, deterministic=True, explore_randomly=False
+        )
+        return action
+
+    def on_reset() -> None:
+        carry[0] = plan.start_episode(spec)
+
+    return evaluate(
+        act_in_plan,
+        state,
+        env,
+        episodes=episodes,
+        seed=seed,
+        env_id=env_id,
+        on_reset=on_reset,
+        clip=False,
+    )
+
+
 def _budget(run: Mapping[str, Any], name: str) -> int | None:
     value = run.get(name)
     return None if value is None else int(value)
@@ -174,6 +225,12 @@ class OnlineLoop:
         if self.warmstart_episodes and warmstart_policy is None:
             raise InputError("warmstart_policy: required when warmstart_episodes > 0")
         self.warmstart_policy = warmstart_policy
+        self.plan: PlanLearner | None = learner if isinstance(learner, PlanLearner) else None
+        if self.plan is not None and self.warmstart_episodes:
+            raise InputError(f"warmstart_episodes: {learner.name} plans its own actions")
+        self.owner: ReplayOwner | None = learner if isinstance(learner, ReplayOwner) else None
+        self.carry: Carry = {}
+        self._action_dtype = np.dtype(np.int32 if spec.discrete else np.float32)
         self.train_during_warmstart = bool(run.get("train_during_warmstart", False))
         self.eval_every = int(run.get("eval_every", 0))
         self.eval_every_episodes = int(run.get("eval_every_episodes", 0))
@@ -189,7 +246,11 @@ class OnlineLoop:
         self.state = learner.init(jax.random.fold_in(base, 0), spec)
         size = int(run.get("buffer_size", learner.buffer_size))
         capacity = max(1, min(size, self.steps) if self.steps is not None else size)
-        self.buffer = ReplayBuffer.for_spec(spec, capacity)
+        self.buffer: Any = (
+            self.owner.make_replay(spec, capacity)
+            if self.owner is not None
+            else ReplayBuffer.for_spec(spec, capacity)
+        )
         self.t = 0
         self.stopped = False
         self.episode = 0
@@ -222,6 +283,8 @@ class OnlineLoop:
     def _reset(self) -> Any:
         obs, _ = self.env.reset(seed=episode_seed(self.seed, TRAIN, self.episode))
         self._reset_pending = False
+        if self.plan is not None:
+            self.carry = self.plan.start_episode(self.spec)
         for o in self.observers:
             o.reset(obs, warm=self.warm)
         return obs
@@ -245,15 +308,16 @@ class OnlineLoop:
     def save(self) -> None:
         """Write the checkpoint (atomic)."""
         assert self.root is not None
-        shape = (len(self.ep_actions), *self.buffer.action_shape)
+        shape = (len(self.ep_actions), *self.spec.action_shape)
         actions = (
             np.stack(self.ep_actions) if self.ep_actions else np.zeros(shape, np.float32)
-        ).astype(self.buffer.action_dtype)
+        ).astype(self._action_dtype)
+        carry = {CARRY_PREFIX + name: np.asarray(v) for name, v in self.carry.items()}
         ckpt.save_checkpoint(
             self.root / ckpt.CHECKPOINT_FILE,
             self.state,
             self.buffer.state_dict(),
-            {"obs": self.obs, "ep_actions": actions},
+            {"obs": self.obs, "ep_actions": actions, **carry},
             self._meta(),
         )
 
@@ -294,13 +358,16 @@ class OnlineLoop:
         obs, _ = self.env.reset(seed=episode_seed(self.seed, TRAIN, self.episode))
         self.ep_actions = [a.copy() for a in actions]
         for action in self.ep_actions:
-            obs, *_ = self.env.step(env_action(action, self.spec.discrete))
+            obs, *_ = self.env.step(self._to_env(action))
         if not np.array_equal(obs, c.arrays["obs"]):
             raise InputError(
                 f"--resume: {self.env_id} did not reproduce its state from the episode seed "
                 "and actions (the environment is not deterministic); cannot resume exactly"
             )
         self.obs = obs
+        if self.plan is not None:
+            n = len(CARRY_PREFIX)
+            self.carry = {k[n:]: v for k, v in c.arrays.items() if k.startswith(CARRY_PREFIX)}
 
     # -- the loop --------------------------------------------------------------------
     @property
@@ -315,9 +382,24 @@ class OnlineLoop:
             assert self.warmstart_policy is not None
             rng = np.random.default_rng([self.seed, self.t])
             return np.asarray(self.warmstart_policy(self.obs, rng))
+        if self.plan is not None:
+            action, self.carry = self.plan.act_in_plan(
+                self.state,
+                self.carry,
+                self.obs,
+                key,
+                deterministic=False,
+                explore_randomly=self.t < self.learner.random_steps,
+            )
+            return action
         if self.t < self.learner.random_steps:
             return uniform_action(self.spec, key)
         return self.learner.act(self.state, self.obs, key, False)  # converted by env_phase
+
+    def _to_env(self, action: Any) -> Any:
+        if self.plan is not None:  # a plan learner's actions are in its env's bounds
+            return np.asarray(action, np.float32)
+        return env_action(np.asarray(action), self.spec.discrete)
 
     def step(self) -> bool:
         """One environment step and its updates; returns whether it ended an episode.
@@ -362,14 +444,26 @@ class OnlineLoop:
         _, k_sample, k_update = self.keys(self.t)
         warm, episodes_done = self.warm, self.episode
         self._pending = (warm, episodes_done, k_sample, k_update)
-        to_env = env_action(np.asarray(action), self.spec.discrete)
+        to_env = self._to_env(action)
         next_obs, reward, terminated, truncated, _ = self.env.step(to_env)
         check_finite(next_obs, reward, step=self.t, env_id=self.env_id)
-        stored = np.asarray(to_env, self.buffer.action_dtype)
+        stored = np.asarray(to_env, self._action_dtype)
         self.state, stored_reward = self.learner.observe_transition(
             self.state, self.obs, stored, float(reward), self.observe_keys(self.t)
         )
-        self.buffer.add(self.obs, stored, stored_reward, next_obs, terminated, truncated)
+        if self.owner is not None:
+            self.carry = self.owner.store(
+                self.buffer,
+                self.carry,
+                self.obs,
+                stored,
+                stored_reward,
+                next_obs,
+                bool(terminated),
+                bool(truncated),
+            )
+        else:
+            self.buffer.add(self.obs, stored, stored_reward, next_obs, terminated, truncated)
         self.ep_actions.append(stored)
         self.ep_return += float(reward)
         self.t += 1
@@ -426,15 +520,12 @@ class OnlineLoop:
 
     def evaluate(self) -> dict[str, Any]:
         """Evaluate the deterministic policy now; the row is appended to :attr:`evals`."""
-        key = self.eval_key
-
-        def act(state: Any, obs: np.ndarray) -> Any:
-            return self.learner.act(state, obs, key, True)
-
-        result = evaluate(
-            act,
+        result = evaluate_learner(
+            self.learner,
             self.state,
             self.eval_env,
+            self.eval_key,
+            self.spec,
             episodes=int(self.run_cfg["eval_episodes"]),
             seed=self.seed,
             env_id=self.env_id,

@@ -100,8 +100,12 @@ def run_config(
 def describe(obj: Any) -> Any:
     """The JSON form of a learner's configuration (hashed into its run's config).
 
-    Dataclasses field by field, an agent by its name, a function by its qualified name.
+    Dataclasses field by field, an agent by its name, a function by its qualified name;
+    an object with a ``describe()`` method (a learner holding arrays) by what it returns.
     """
+    own = getattr(obj, "describe", None)
+    if callable(own) and not isinstance(obj, type):
+        return own()
     if hasattr(obj, "presets") and hasattr(obj, "name") and hasattr(obj, "update_many"):
         return obj.name  # an Agent: its code is named, its config described beside it
     if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
