@@ -63,6 +63,12 @@ ENV_VARS: tuple[tuple[str, str], ...] = (
         "folder where generated offline datasets are cached (default "
         "`<XDG_DATA_HOME or ~/.local/share>/frugalrl/datasets`; `frugalrl.offline`)",
     ),
+    (
+        "MINARI_DATASETS_PATH",
+        "root of local Minari datasets, where a dataset id given to "
+        "`frugalrl.offline.load_dataset` is looked up (default `~/.minari/datasets`, "
+        "as Minari's own)",
+    ),
     ("XDG_CACHE_HOME", "base of the default `FRUGALRL_JAX_CACHE` folder"),
     ("XDG_DATA_HOME", "base of the default `FRUGALRL_DATA` folder"),
     (
