@@ -21,7 +21,8 @@ def fresh_interpreter():
             env=env,
             capture_output=True,
             text=True,
-            timeout=300,
+            # generous: a loaded 2-core machine has taken 314 s for the pixel cells
+            timeout=900,
         )
         assert out.returncode == 0, out.stderr[-3000:]
         return json.loads(out.stdout.split("RESULT ", 1)[1])
