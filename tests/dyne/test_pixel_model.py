@@ -13,26 +13,21 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from frugalrl.core.errors import InputError
-from frugalrl.dyne.pixel_model import (
-    PIXEL_PRESETS,
-    PixelDynEConfig,
-    bernoulli_nll,
+from frugalrl.core.conv import (
     conv_decoder_apply,
     conv_encoder_apply,
-    cyclic_kl_weight,
-    encode,
-    gaussian_nll,
     init_conv_decoder,
     init_conv_encoder,
-    init_pixel_params,
-    kl_std_normal,
-    load_pixel_model,
-    pixel_loss,
-    predict_future_frames,
-    save_pixel_model,
-    train_pixel_model,
 )
+from frugalrl.core.errors import InputError
+from frugalrl.dyne import pixel_model
+from frugalrl.dyne.model import kl_diag_gaussian_std_normal
+from frugalrl.dyne.pixel_config import PIXEL_PRESETS, PixelDynEConfig
+from frugalrl.dyne.pixel_encode import encode, predict_future_frames
+from frugalrl.dyne.pixel_losses import bernoulli_nll, cyclic_kl_weight, gaussian_nll, pixel_loss
+from frugalrl.dyne.pixel_params import init_pixel_params
+from frugalrl.dyne.pixel_storage import load_pixel_model, save_pixel_model
+from frugalrl.dyne.pixel_train import train_pixel_model
 from frugalrl.dyne.pixels import PixelWindowDataset
 
 TINY = PixelDynEConfig(
@@ -64,12 +59,22 @@ def data() -> PixelWindowDataset:
     )
 
 
+def test_pixel_model_module_still_exports_every_piece():
+    # code written against the single pixel-model module keeps running
+    for name in pixel_model.__all__:
+        assert getattr(pixel_model, name) is not None
+    assert pixel_model.init_conv_encoder is init_conv_encoder
+    assert pixel_model.train_pixel_model is train_pixel_model
+    assert pixel_model.kl_std_normal is kl_diag_gaussian_std_normal
+
+
 def test_kl_of_known_gaussian():
+    kl = kl_diag_gaussian_std_normal
     mu = jnp.array([[1.0, 0.0]])
     log_var = jnp.array([[0.0, math.log(2.0)]])
     # ½[(1 + 1 - 1 - 0) + (0 + 2 - 1 - log 2)] = 1 - ½ log 2
-    np.testing.assert_allclose(kl_std_normal(mu, log_var), [1.0 - 0.5 * math.log(2.0)], rtol=1e-6)
-    np.testing.assert_allclose(kl_std_normal(jnp.zeros((1, 3)), jnp.zeros((1, 3))), [0.0])
+    np.testing.assert_allclose(kl(mu, log_var), [1.0 - 0.5 * math.log(2.0)], rtol=1e-6)
+    np.testing.assert_allclose(kl(jnp.zeros((1, 3)), jnp.zeros((1, 3))), [0.0])
 
 
 def test_bernoulli_nll_on_two_pixels():

@@ -18,17 +18,13 @@ from frugalrl.dyne.model import (
     predict_delta,
     train_dyne,
 )
-from frugalrl.dyne.pixel_model import (
-    PIXEL_PRESETS,
-    PixelDynEConfig,
-    PixelModel,
-    load_pixel_model,
-    pixel_loss,
-    predict_future_frames,
-    save_pixel_model,
-    train_pixel_model,
-)
-from frugalrl.dyne.pixel_model import encode as encode_pixels
+from frugalrl.dyne.pixel_config import PIXEL_PRESETS, PixelDynEConfig
+from frugalrl.dyne.pixel_encode import encode as encode_pixels
+from frugalrl.dyne.pixel_encode import predict_future_frames
+from frugalrl.dyne.pixel_losses import pixel_loss
+from frugalrl.dyne.pixel_params import PixelModel
+from frugalrl.dyne.pixel_storage import load_pixel_model, save_pixel_model
+from frugalrl.dyne.pixel_train import train_pixel_model
 from frugalrl.dyne.pixel_wrapper import PixelEmbeddingWrapper
 from frugalrl.dyne.pixels import PixelStack, PixelWindowDataset, collect_pixel_windows
 from frugalrl.dyne.state_wrapper import DynEStateWrapper, encode_states

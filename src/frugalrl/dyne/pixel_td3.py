@@ -36,11 +36,11 @@ from frugalrl.agents.common import Info, make_update_fns
 from frugalrl.agents.td3.config import TD3Config
 from frugalrl.agents.td3.learner import fresh_learned_fields, td3_gradient_step
 from frugalrl.agents.td3.losses import clipped_double_q_target, smoothed_target_action
+from frugalrl.core.conv import check_size, conv_encoder_apply, init_conv_encoder
 from frugalrl.core.errors import InputError
 from frugalrl.core.networks import mlp_apply, mlp_init
 from frugalrl.core.replay import FieldReplay
 from frugalrl.core.types import EnvSpec, Transition
-from frugalrl.dyne.pixel_model import check_size, conv_encoder_apply, init_conv_encoder
 from frugalrl.loop.learner import AgentLearner, Carry, Learned, Learner
 
 Params = dict[str, Any]

@@ -254,7 +254,7 @@ def make_config(scale: str) -> DynEPixelsConfig:
 
 
 def _check(config: DynEPixelsConfig) -> None:
-    from frugalrl.dyne.pixel_model import check_size
+    from frugalrl.core.conv import check_size
 
     if not config.tasks:
         raise InputError("config.tasks: must name at least one task")
