@@ -13,7 +13,13 @@ Subpackages:
     runner      experiment registry, cells, backends, run directories, reports
     experiments one module per thesis experiment
     cli         the ``frugalrl`` command
+
+The agents themselves are at the top: ``frugalrl.SAC``, ``TD3``, ``DDQN``, ``DEEP`` and
+``BBE`` (online, :mod:`frugalrl.facade`) and ``frugalrl.OfflineAgent``
+(:mod:`frugalrl.offline`), each loaded on first use so that ``import frugalrl`` stays fast.
 """
+
+from typing import TYPE_CHECKING, Any
 
 from frugalrl._version import __version__
 from frugalrl.envs.registration import register_envs as _register_envs
@@ -21,4 +27,34 @@ from frugalrl.envs.registration import register_envs as _register_envs
 # Importing frugalrl makes every frugalrl/ environment id available to gymnasium.make.
 _register_envs()
 
-__all__ = ["__version__"]
+_LAZY = {
+    "SAC": "frugalrl.facade",
+    "TD3": "frugalrl.facade",
+    "DDQN": "frugalrl.facade",
+    "DEEP": "frugalrl.facade",
+    "BBE": "frugalrl.facade",
+    "OnlineAgent": "frugalrl.facade",
+    "OfflineAgent": "frugalrl.offline",
+}
+"""Top-level names imported from their module on first access (not at ``import frugalrl``)."""
+
+if TYPE_CHECKING:  # type checkers see the real classes
+    from frugalrl.facade import BBE, DDQN, DEEP, SAC, TD3, OnlineAgent
+    from frugalrl.offline import OfflineAgent
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        import importlib
+
+        value = getattr(importlib.import_module(_LAZY[name]), name)
+        globals()[name] = value  # later lookups skip this function
+        return value
+    raise AttributeError(f"module 'frugalrl' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_LAZY))
+
+
+__all__ = ["BBE", "DDQN", "DEEP", "SAC", "TD3", "OfflineAgent", "OnlineAgent", "__version__"]

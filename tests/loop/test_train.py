@@ -221,3 +221,111 @@ def test_stop_at_return_stops_at_the_first_evaluation_reaching_it(tiny, tmp_path
     assert _reproducible(_run(tiny, stop_at_return=high)) == _reproducible(full)
     with pytest.raises(InputError, match="stop_at_return"):
         _run(tiny, stop_at_return=float("nan"))
+
+
+# -- env objects -------------------------------------------------------------------------
+
+
+def _object_kw(out=None, **kw):
+    return {"steps": 150, "seed": 3, "eval_every": 150, "eval_episodes": 1, "out": out, **kw}
+
+
+def test_an_env_object_trains_as_its_id_does_and_is_not_closed(tiny, tmp_path):
+    by_id = train("sac", tiny("sac"), "Pendulum-v1", **_object_kw(tmp_path / "id"))
+    env = _CloseCounter(gymnasium.make("Pendulum-v1"))
+    by_object = train("sac", tiny("sac"), env, **_object_kw(tmp_path / "object"))
+    assert _reproducible(by_object) == _reproducible(by_id)
+    assert env.closed == 0  # the caller's env: train closes only the copy it evaluated on
+    # the run records the env's registered id: the same config (and hash) as the id's run
+    run_id = json.loads((tmp_path / "id" / "config.json").read_text())["run"]
+    run_object = json.loads((tmp_path / "object" / "config.json").read_text())["run"]
+    assert run_object == run_id and run_object["env"] == "Pendulum-v1"
+
+
+def test_an_env_object_without_a_spec_is_named_by_its_class_and_resumes(
+    tiny, tmp_path, monkeypatch
+):
+    config = tiny("sac", warmup_steps=20)
+    reference = train("sac", config, _Plain(), **_object_kw())
+    out = tmp_path / "run"
+    kw = _object_kw(out, checkpoint_every=100)
+    real_save = train_mod.ckpt.save_checkpoint
+
+    def crash(*args, **kwargs):
+        real_save(*args, **kwargs)
+        raise RuntimeError("simulated crash")
+
+    monkeypatch.setattr(train_mod.ckpt, "save_checkpoint", crash)
+    with pytest.raises(RuntimeError, match="simulated crash"):
+        train("sac", config, _Plain(), **kw)  # killed at its step-100 checkpoint
+    monkeypatch.setattr(train_mod.ckpt, "save_checkpoint", real_save)
+    assert json.loads((out / "config.json").read_text())["run"]["env"] == "_Plain"
+    saved = load_checkpoint(out / "checkpoint.npz")
+    assert saved.meta["t"] == 100 and len(saved.arrays["ep_actions"]) == 40  # mid-episode
+    # a new object of the same deterministic env: the episode is replayed, the run exact
+    resumed = train("sac", config, _Plain(), resume=True, **kw)
+    assert _reproducible(resumed) == _reproducible(reference)
+
+
+def test_an_env_object_that_ignores_its_seed_is_refused_on_resume(tiny, tmp_path):
+    out = tmp_path / "run"
+    kw = {"steps": 30, "eval_every": 30, "eval_episodes": 1, "out": out, "checkpoint_every": 20}
+    config = tiny("sac", warmup_steps=100)
+    train("sac", config, _Unseeded(), **kw)
+    (out / "summary.json").unlink()
+    with pytest.raises(InputError, match="not deterministic"):
+        train("sac", config, _Unseeded(), resume=True, **kw)
+
+
+def test_env_object_errors_name_the_argument(tiny):
+    with pytest.raises(InputError, match="env: must be an environment id or a gymnasium.Env"):
+        train("sac", tiny("sac"), 42, steps=10)
+    with pytest.raises(InputError, match="eval_env: an environment id makes its own"):
+        train("sac", tiny("sac"), "Pendulum-v1", steps=10, eval_env=gymnasium.make("Pendulum-v1"))
+    with pytest.raises(InputError, match="eval_env: must be a gymnasium.Env"):
+        train("sac", tiny("sac"), gymnasium.make("Pendulum-v1"), steps=10, eval_env="x")
+    with pytest.raises(InputError, match="env_id: a seed group"):
+        train_mod.train_seeds("sac", tiny("sac"), gymnasium.make("Pendulum-v1"), steps=10)
+
+
+def test_an_env_object_that_cannot_be_copied_needs_an_eval_env(tiny):
+    env = _Uncopyable()
+    with pytest.raises(InputError, match="eval_env: _Uncopyable cannot be copied"):
+        train("sac", tiny("sac"), env, steps=10, eval_every=10, eval_episodes=1)
+    m = train("sac", tiny("sac"), env, steps=10, eval_every=10, eval_episodes=1, eval_env=_Plain())
+    assert m["steps"] == 10 and len(m["eval_return"]) == 1
+
+
+class _CloseCounter(gymnasium.Wrapper):
+    def __init__(self, env):
+        super().__init__(env)
+        self.closed = 0
+
+    def close(self):
+        self.closed += 1
+        super().close()
+
+
+class _Plain(gymnasium.Env):
+    """A seeded, deterministic env with no registered spec and bounds other than [-1, 1]."""
+
+    observation_space = spaces.Box(-10.0, 10.0, (3,), np.float32)
+    action_space = spaces.Box(-2.0, 2.0, (1,), np.float32)
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self.t = 0
+        self.x = self.np_random.normal(size=3).astype(np.float32)
+        return self.x.copy(), {}
+
+    def step(self, action):
+        self.t += 1
+        a = float(np.asarray(action).reshape(()))
+        assert -2.0 <= a <= 2.0  # rescaled from the agent's [-1, 1]
+        self.x = np.clip(0.9 * self.x + 0.1 * a, -10, 10).astype(np.float32)
+        return self.x.copy(), -float(np.sum(self.x**2)), False, self.t >= 60, {}
+
+
+class _Uncopyable(_Plain):
+    def __deepcopy__(self, memo):
+        raise TypeError("holds a simulator handle")

@@ -8,6 +8,7 @@ this module resolves the agent, its config and the run directory around it.
 from __future__ import annotations
 
 import contextlib
+import copy
 import dataclasses
 import math
 from collections.abc import Mapping, Sequence
@@ -22,6 +23,7 @@ from frugalrl.core.errors import DamagedFileError, InputError
 from frugalrl.core.io import atomic_write_json, read_json, to_jsonable
 from frugalrl.core.paths import check_output_dir
 from frugalrl.envs import env_spec, make_env
+from frugalrl.envs.make import Float32Observation
 from frugalrl.loop import checkpoint as ckpt
 from frugalrl.loop.learner import AgentLearner, Learner
 from frugalrl.loop.learners import AGENT_NAMES, LEARNERS, LearnerOptions, build_learner
@@ -242,10 +244,92 @@ def prepare_run_dir(out: Path, run: dict[str, Any], resume: bool) -> bool:
     return False
 
 
+def _adapt(env: Any, name: str) -> Any:
+    """``env`` (not modified) inside the wrappers :func:`~frugalrl.envs.make_env` adds:
+    flat float32 observations, continuous actions in ``[-1, 1]``."""
+    import gymnasium
+    from gymnasium import spaces
+    from gymnasium.wrappers import FlattenObservation, RescaleAction
+
+    if not isinstance(env, gymnasium.Env):
+        raise InputError(f"env: must be an environment id or a gymnasium.Env, got {env!r}")
+    obs = env.observation_space
+    if not isinstance(obs, spaces.Box) or len(obs.shape) != 1:
+        env = FlattenObservation(env)
+    env = Float32Observation(env)
+    act = env.action_space
+    if isinstance(act, spaces.Box):
+        if not (np.all(np.isfinite(act.low)) and np.all(np.isfinite(act.high))):
+            raise InputError(f"env: {name} has unbounded actions {act}; cannot rescale")
+        if len(act.shape) != 1:
+            raise InputError(f"env: {name} has non-vector actions {act}; need shape (d,)")
+        # an env made by make_env already acts in [-1, 1]: rescaling again could round
+        if not (np.all(act.low == -1.0) and np.all(act.high == 1.0)):
+            ones = np.ones(act.shape, act.dtype)
+            env = RescaleAction(env, -ones, ones)
+    return env
+
+
+def env_name(env: Any) -> str:
+    """What a run records as ``env`` for an environment object: its registered id
+    (``env.spec.id``), else its class name."""
+    spec = getattr(env, "spec", None)
+    if spec is not None and getattr(spec, "id", None):
+        return str(spec.id)
+    return type(getattr(env, "unwrapped", env)).__name__
+
+
+def resolve_env(env: Any, eval_env: Any = None) -> tuple[str, Any, Any, list[Any]]:
+    """The run's ``env`` name, its training and evaluation environments, and those of
+    them to close when the run ends.
+
+    ``env`` is an id (:func:`~frugalrl.envs.make_env` makes both environments) or a
+    ``gymnasium.Env``: it is wrapped as ``make_env`` would wrap it (never closed here:
+    it is the caller's), and evaluation runs on ``eval_env`` or, without one, on a copy
+    of ``env`` (``copy.deepcopy``, else ``gymnasium.make(env.spec)``), closed at the end.
+
+    Raises:
+      InputError: naming ``env`` or ``eval_env``: neither an id nor an environment, an
+        ``eval_env`` beside an id, an environment that cannot be copied.
+    """
+    if isinstance(env, str):
+        if eval_env is not None:
+            raise InputError(
+                "eval_env: an environment id makes its own; give eval_env with an env object"
+            )
+        made = make_env(env)
+        try:
+            twin = make_env(env)
+        except BaseException:
+            made.close()
+            raise
+        return env, made, twin, [made, twin]
+    import gymnasium
+
+    if not isinstance(env, gymnasium.Env):
+        raise InputError(f"env: must be an environment id or a gymnasium.Env, got {env!r}")
+    name = env_name(env)
+    train_env = _adapt(env, name)
+    if eval_env is not None:
+        if not isinstance(eval_env, gymnasium.Env):
+            raise InputError(f"eval_env: must be a gymnasium.Env, got {eval_env!r}")
+        return name, train_env, _adapt(eval_env, name), []
+    try:
+        twin = copy.deepcopy(env)
+    except Exception as err:  # e.g. a simulator handle that cannot be copied
+        if env.spec is None:
+            raise InputError(
+                f"eval_env: {name} cannot be copied for evaluation ({ckpt.describe(err)}); "
+                "pass eval_env, a second environment like it"
+            ) from None
+        twin = gymnasium.make(env.spec)
+    return name, train_env, _adapt(twin, name), [twin]
+
+
 def train(
     agent: Any,
     config: Any = None,
-    env_id: str = "Pendulum-v1",
+    env_id: Any = "Pendulum-v1",
     steps: int = 10_000,
     seed: int = 0,
     out: str | Path | None = None,
@@ -261,6 +345,7 @@ def train(
     options: LearnerOptions | None = None,
     overrides: Mapping[str, Any] | None = None,
     skip_warmup_evals: bool = False,
+    eval_env: Any = None,
 ) -> dict[str, Any]:
     """Train a learner online; optionally write a run directory and checkpoints.
 
@@ -270,7 +355,11 @@ def train(
         ``"bbe-ddqn"``, ``"sac2q"`` (:mod:`frugalrl.loop.learners`); or any
         :class:`~frugalrl.loop.learner.Learner` object (e.g. ``deep("sac", counter, ...)``).
       config: the agent's config; ``None`` uses ``preset`` (default ``"default"``).
-      env_id: Gymnasium id or ``"dmc:DOMAIN-TASK"`` (:func:`frugalrl.envs.make_env`).
+      env_id: Gymnasium id or ``"dmc:DOMAIN-TASK"`` (:func:`frugalrl.envs.make_env`),
+        or a ``gymnasium.Env`` object, wrapped as ``make_env`` wraps (flat float32
+        observations, actions in ``[-1, 1]``), stepped but never closed; the run records
+        ``env`` as its ``spec.id`` (else its class name). Resuming with an object
+        replays the saved episode on it and refuses an env that does not reproduce it.
       steps: environment steps to train for.
       seed: seeds the agent's initialisation, every key and every episode's reset.
       out: run directory (``config.json``, ``metrics.csv``, ``episodes.csv``,
@@ -296,6 +385,8 @@ def train(
       skip_warmup_evals: no evaluation before the learner's ``random_steps`` (its
         policy is not acting yet), except at the last step; recorded as the run key
         ``eval_from``. The evaluations that remain are the same numbers either way.
+      eval_env: with an env object, the environment evaluations run on (``None``: a copy
+        of ``env_id``, :func:`resolve_env`); an id makes its own.
 
     Returns:
       Flat metrics: ``steps`` (taken), ``stopped_early``, ``episodes``, ``updates``,
@@ -316,22 +407,23 @@ def train(
     seed = _check_positive("seed", seed, 0, MAX_SEED)
     what = _resolve(agent, config, preset, options, overrides, skip_warmup_evals)
     root = check_output_dir(out, "--out") if out is not None else None
-    env = make_env(env_id)
-    eval_env = make_env(env_id)
+    name, env, evaluation_env, owned = resolve_env(env_id, eval_env)
     try:
-        learner = what.learner(env_id, env)
-        run = what.run(learner, env_id, steps, seed, eval_every, eval_episodes, stop_at_return)
-        spec = check_fit(learner, env, env_id)
+        learner = what.learner(name, env)
+        run = what.run(learner, name, steps, seed, eval_every, eval_episodes, stop_at_return)
+        spec = check_fit(learner, env, name)
         if root is not None:
             _precheck(root, resume)  # refuse a foreign folder before the lock writes into it
         with _locked(root):
-            loop = _open_loop(learner, spec, env, eval_env, run, root, checkpoint_every, resume)
+            loop = _open_loop(
+                learner, spec, env, evaluation_env, run, root, checkpoint_every, resume
+            )
             if isinstance(loop, dict):
                 return loop
             return loop.run(progress=progress, tensorboard=tensorboard)
     finally:
-        env.close()
-        eval_env.close()
+        for made in owned:
+            made.close()
 
 
 def _check_schedule(
@@ -533,6 +625,10 @@ def train_seeds(
     """
     from frugalrl.loop.seeds import SeedGroup, agents_only, resolve_strategy
 
+    if not isinstance(env_id, str):
+        raise InputError(
+            "env_id: a seed group makes one environment per seed: give an environment id"
+        )
     steps, eval_every, eval_episodes, checkpoint_every = _check_schedule(
         steps, eval_every, eval_episodes, checkpoint_every, stop_at_return, out, resume
     )
