@@ -58,16 +58,20 @@ from gymnasium import spaces
 from gymnasium.utils import EzPickle
 
 from frugalrl.core.errors import InputError
-from frugalrl.envs.make import headless_gl
+from frugalrl.core.extras import needs_extra
+from frugalrl.envs._dmc import EXPLORE_SUFFIX, EXPLORE_TASKS, headless_gl
+from frugalrl.envs._dmc import GYM_IDS as GYM_IDS  # re-exported: defined without dm_control
+from frugalrl.envs._dmc import ORIGINAL_OF as ORIGINAL_OF
+from frugalrl.envs._dmc import explore_ids as explore_ids
 
-with headless_gl({}):  # never renders unless asked: no GLFW probe, nothing left behind
+# never renders unless asked: no GLFW probe, nothing left behind
+with headless_gl({}), needs_extra("dmc", what=__name__):
     from dm_control.rl import control
     from dm_control.suite import ball_in_cup, base, finger, reacher, walker
     from dm_control.suite.utils import randomizers
     from shimmy.dm_control_compatibility import DmControlCompatibilityV0
     from shimmy.utils.dm_env import dm_spec2gym_space
 
-EXPLORE_SUFFIX = "_explore"
 DEFAULT_EPISODE_STEPS = 1000
 """Every task here runs 1000 control steps per episode by default (as the originals)."""
 WALKER_FALL_STEPS = 200
@@ -198,27 +202,6 @@ _BUILDERS = {
     ("finger", "turn_hard_explore"): _finger,
     ("walker", "walk_explore"): _walker,
 }
-
-EXPLORE_TASKS: tuple[tuple[str, str], ...] = tuple(_BUILDERS)
-"""``(domain, task)`` of the four explore variants."""
-
-ORIGINAL_OF: dict[tuple[str, str], tuple[str, str]] = {
-    (d, t): (d, t.removesuffix(EXPLORE_SUFFIX)) for d, t in EXPLORE_TASKS
-}
-"""Explore variant -> the original task it modifies."""
-
-GYM_IDS: dict[tuple[str, str], str] = {
-    ("ball_in_cup", "catch_explore"): "frugalrl/BallInCupCatchExplore-v0",
-    ("reacher", "hard_explore"): "frugalrl/ReacherHardExplore-v0",
-    ("finger", "turn_hard_explore"): "frugalrl/FingerTurnHardExplore-v0",
-    ("walker", "walk_explore"): "frugalrl/WalkerWalkExplore-v0",
-}
-"""Explore variant -> its registered Gymnasium id."""
-
-
-def explore_ids() -> list[str]:
-    """The explore variants as ``"dmc:DOMAIN-TASK"`` ids (sorted)."""
-    return sorted(f"dmc:{d}-{t}" for d, t in EXPLORE_TASKS)
 
 
 def _check_steps(episode_steps: Any) -> int:

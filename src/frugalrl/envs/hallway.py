@@ -35,11 +35,14 @@ from dataclasses import dataclass
 from typing import Any
 
 import gymnasium
-import mujoco
 import numpy as np
 from gymnasium import spaces
 
 from frugalrl.core.errors import InputError
+from frugalrl.core.extras import needs_extra
+
+with needs_extra("mujoco", what=__name__):
+    import mujoco
 
 TASKS = ("far-goal-with-distractor", "small-near-goal")
 """The reward variants of Fig 3.4: (a) and (b)."""

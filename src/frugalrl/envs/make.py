@@ -18,9 +18,6 @@ chapter-3 explore variants (``"dmc:ball_in_cup-catch_explore"``, ...) come from
 from __future__ import annotations
 
 import difflib
-import os
-from collections.abc import Iterator
-from contextlib import contextmanager
 from typing import Any
 
 import gymnasium
@@ -29,10 +26,11 @@ from gymnasium import spaces
 from gymnasium.wrappers import FlattenObservation, RescaleAction
 
 from frugalrl.core.errors import InputError
+from frugalrl.core.extras import MissingExtraError, missing_extra, require
 from frugalrl.core.types import EnvSpec
+from frugalrl.envs._dmc import DMC_PREFIX, GYM_IDS, explore_ids, headless_gl
 from frugalrl.envs.registration import register_envs
 
-DMC_PREFIX = "dmc:"
 _SHIMMY_NAMESPACE = "dm_control/"
 
 
@@ -54,37 +52,10 @@ class Float32Observation(gymnasium.ObservationWrapper):  # type: ignore[type-arg
         return np.asarray(observation, dtype=np.float32)
 
 
-@contextmanager
-def headless_gl(kwargs: dict[str, Any]) -> Iterator[None]:
-    """Import dm_control with its OpenGL probe off, without leaking the setting.
-
-    dm_control picks an OpenGL backend once, on import; frugalrl never renders unless
-    asked, so on a headless machine the (noisy, failing) GLFW probe is skipped by setting
-    ``MUJOCO_GL=disable`` around the import. The variable is removed again afterwards so
-    that worker processes started later (the runner spawns them) choose their own
-    backend, e.g. EGL for pixel observations.
-    """
-    set_here = (
-        "render_mode" not in kwargs
-        and not os.environ.get("DISPLAY")
-        and "MUJOCO_GL" not in os.environ
-    )
-    if set_here:
-        os.environ["MUJOCO_GL"] = "disable"
-    try:
-        yield
-    finally:
-        if set_here:
-            os.environ.pop("MUJOCO_GL", None)
-
-
 def dmc_ids() -> list[str]:
     """Every DeepMind Control Suite task and explore variant as a ``"dmc:DOMAIN-TASK"`` id."""
     with headless_gl({}):
-        from dm_control import suite
-
-        from frugalrl.envs.dmc_explore import explore_ids
-
+        suite = require("dm_control.suite", "dmc", what="listing the DeepMind Control ids")
     return sorted([f"{DMC_PREFIX}{d}-{t}" for d, t in suite.ALL_TASKS] + explore_ids())
 
 
@@ -104,14 +75,8 @@ def _unknown(env_id: str, candidates: list[str], why: str = "unknown environment
 
 def _make_dmc(env_id: str, kwargs: dict[str, Any]) -> gymnasium.Env:  # type: ignore[type-arg]
     with headless_gl(kwargs):
-        try:
-            import shimmy
-            from dm_control import suite
-        except ImportError as err:  # pragma: no cover - both are dependencies
-            raise InputError(
-                f"env: {env_id!r} needs dm_control and shimmy (pip install 'shimmy[dm-control]')"
-            ) from err
-        from frugalrl.envs.dmc_explore import GYM_IDS
+        suite = require("dm_control.suite", "dmc", what=f"env: {env_id!r}")
+        shimmy = require("shimmy", "dmc", what=f"env: {env_id!r}")
     name = env_id[len(DMC_PREFIX) :]
     domain, _, task = name.partition("-")
 
@@ -133,6 +98,8 @@ def _make_gymnasium(env_id: str, kwargs: dict[str, Any]) -> gymnasium.Env:  # ty
         )
     try:
         return gymnasium.make(env_id, **kwargs)
+    except MissingExtraError as err:  # frugalrl's own MuJoCo envs: name the id, not the module
+        raise err.needed_by(f"env: {env_id!r}") from None
     except (
         gymnasium.error.NameNotFound,
         gymnasium.error.NamespaceNotFound,
@@ -142,6 +109,8 @@ def _make_gymnasium(env_id: str, kwargs: dict[str, Any]) -> gymnasium.Env:  # ty
     ) as err:
         raise _unknown(env_id, gymnasium_ids()) from err
     except gymnasium.error.DependencyNotInstalled as err:
+        if "mujoco" in str(err).lower():  # Gymnasium's MuJoCo tasks (HalfCheetah-v5, ...)
+            raise missing_extra(f"env: {env_id!r}", "mujoco") from None
         raise InputError(f"env: {env_id!r} needs a package that is not installed: {err}") from err
     except gymnasium.error.Error as err:  # a malformed id ("Cart Pole") and the like
         close = difflib.get_close_matches(env_id, gymnasium_ids(), n=5, cutoff=0.5)

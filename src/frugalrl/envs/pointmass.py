@@ -15,11 +15,14 @@ from __future__ import annotations
 from typing import Any
 
 import gymnasium
-import mujoco
 import numpy as np
 from gymnasium import spaces
 
 from frugalrl.core.errors import InputError
+from frugalrl.core.extras import needs_extra
+
+with needs_extra("mujoco", what=__name__):
+    import mujoco
 
 MJCF = """
 <mujoco model="pointmass">

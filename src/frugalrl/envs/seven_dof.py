@@ -39,11 +39,14 @@ from pathlib import Path
 from typing import Any, ClassVar
 
 import gymnasium
-import mujoco
 import numpy as np
 from gymnasium import spaces
 
 from frugalrl.core.errors import InputError
+from frugalrl.core.extras import needs_extra
+
+with needs_extra("mujoco", what=__name__):
+    import mujoco
 
 ARM_BODIES = (
     "r_shoulder_pan_link",

@@ -22,12 +22,12 @@ from typing import Any
 
 from frugalrl.core.compile_cache import enable_compilation_cache
 from frugalrl.core.errors import InputError
+from frugalrl.core.extras import require
 from frugalrl.runner.experiment import Cell
 from frugalrl.runner.registry import load_module_experiment
 from frugalrl.runner.rundir import validate_metrics
 
 BACKENDS = ("local", "ray")
-RAY_MISSING = "--backend ray needs the optional dependency: pip install 'frugalrl[ray]'"
 
 
 @dataclass(frozen=True)
@@ -177,10 +177,7 @@ def _run_ray(
     workers: int | None,
     address: str | None,
 ) -> None:
-    try:
-        import ray
-    except ImportError:
-        raise InputError(RAY_MISSING) from None
+    ray = require("ray", "ray", what="--backend ray")
     started = False
     if not ray.is_initialized():
         if address is not None:
