@@ -117,7 +117,7 @@ def test_summary_lists_every_claim_at_every_scale(tmp_path):
     assert "| quick | standard |" in header
     rows = [ln for ln in text.splitlines() if ln.startswith("| `_selftest` |")]
     assert len(rows) == 2 and all(r.count("reproduced") >= 2 for r in rows)
-    assert "pip install . -c results/constraints.txt" in text
+    assert 'pip install ".[all]" -c results/constraints.txt' in text
     assert "[standard](standard/report.md)" in text
     with pytest.raises(InputError, match="DIR"):
         write_summary(tmp_path / "standard" / "cells")

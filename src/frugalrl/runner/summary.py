@@ -235,7 +235,7 @@ RERUN = """## Rerunning a row
 The runs used the exact library versions in `constraints.txt` (beside this file):
 
 ```bash
-pip install . -c results/constraints.txt
+pip install ".[all]" -c results/constraints.txt
 frugalrl run NAME --scale standard --out results/NAME-standard
 ```
 
