@@ -232,14 +232,20 @@ def _object_kw(out=None, **kw):
 
 def test_an_env_object_trains_as_its_id_does_and_is_not_closed(tiny, tmp_path):
     by_id = train("sac", tiny("sac"), "Pendulum-v1", **_object_kw(tmp_path / "id"))
-    env = _CloseCounter(gymnasium.make("Pendulum-v1"))
-    by_object = train("sac", tiny("sac"), env, **_object_kw(tmp_path / "object"))
-    assert _reproducible(by_object) == _reproducible(by_id)
-    assert env.closed == 0  # the caller's env: train closes only the copy it evaluated on
+    plain = train("sac", tiny("sac"), gymnasium.make("Pendulum-v1"), **_object_kw(tmp_path / "obj"))
+    assert _reproducible(plain) == _reproducible(by_id)
     # the run records the env's registered id: the same config (and hash) as the id's run
     run_id = json.loads((tmp_path / "id" / "config.json").read_text())["run"]
-    run_object = json.loads((tmp_path / "object" / "config.json").read_text())["run"]
+    run_object = json.loads((tmp_path / "obj" / "config.json").read_text())["run"]
     assert run_object == run_id and run_object["env"] == "Pendulum-v1"
+    env = _CloseCounter(gymnasium.make("Pendulum-v1"))
+    wrapped = train("sac", tiny("sac"), env, **_object_kw(tmp_path / "wrapped"))
+    assert _reproducible(wrapped) == _reproducible(by_id)
+    assert env.closed == 0  # the caller's env: train closes only the copy it evaluated on
+    # a wrapper or a changed make argument is part of the recorded env
+    run_wrapped = json.loads((tmp_path / "wrapped" / "config.json").read_text())["run"]
+    assert run_wrapped["env"] == "Pendulum-v1+_CloseCounter"
+    assert train_mod.env_name(gymnasium.make("Pendulum-v1", g=5.0)) == "Pendulum-v1(g=5.0)"
 
 
 def test_an_env_object_without_a_spec_is_named_by_its_class_and_resumes(

@@ -272,11 +272,27 @@ def _adapt(env: Any, name: str) -> Any:
 
 def env_name(env: Any) -> str:
     """What a run records as ``env`` for an environment object: its registered id
-    (``env.spec.id``), else its class name."""
+    (``env.spec.id``), with the ``make`` arguments that differ from the registered ones
+    and the wrappers added since (``"Pendulum-v1(g=5.0)+TimeAwareObservation"``), so that
+    a changed environment never passes for its id; else its class name."""
+    import gymnasium
+
     spec = getattr(env, "spec", None)
-    if spec is not None and getattr(spec, "id", None):
-        return str(spec.id)
-    return type(getattr(env, "unwrapped", env)).__name__
+    if spec is None or not getattr(spec, "id", None):
+        return type(getattr(env, "unwrapped", env)).__name__
+    name = str(spec.id)
+    try:
+        registered = gymnasium.spec(name)
+    except gymnasium.error.Error:
+        registered = None
+    missing = object()
+    ref = dict(registered.kwargs) if registered is not None else {}
+    changed = {k: v for k, v in spec.kwargs.items() if ref.get(k, missing) != v}
+    if registered is not None and spec.max_episode_steps != registered.max_episode_steps:
+        changed["max_episode_steps"] = spec.max_episode_steps
+    if changed:
+        name += "(" + ", ".join(f"{k}={v!r}" for k, v in sorted(changed.items())) + ")"
+    return name + "".join(f"+{w.name}" for w in spec.additional_wrappers)
 
 
 def resolve_env(env: Any, eval_env: Any = None) -> tuple[str, Any, Any, list[Any]]:
@@ -358,7 +374,8 @@ def train(
       env_id: Gymnasium id or ``"dmc:DOMAIN-TASK"`` (:func:`frugalrl.envs.make_env`),
         or a ``gymnasium.Env`` object, wrapped as ``make_env`` wraps (flat float32
         observations, actions in ``[-1, 1]``), stepped but never closed; the run records
-        ``env`` as its ``spec.id`` (else its class name). Resuming with an object
+        ``env`` as :func:`env_name` names it (its ``spec.id``, with changed ``make``
+        arguments and added wrappers; else its class name). Resuming with an object
         replays the saved episode on it and refuses an env that does not reproduce it.
       steps: environment steps to train for.
       seed: seeds the agent's initialisation, every key and every episode's reset.
