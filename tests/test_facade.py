@@ -140,6 +140,31 @@ def test_an_env_object_gives_the_numbers_of_its_id():
     assert env.action_space.contains(by_object.predict(obs))
 
 
+class _Plain(gymnasium.Env):
+    """A deterministic env of Pendulum's sizes with no registered id."""
+
+    observation_space = gymnasium.spaces.Box(-10.0, 10.0, (3,), np.float32)
+    action_space = gymnasium.spaces.Box(-2.0, 2.0, (1,), np.float32)
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self.t, self.x = 0, self.np_random.normal(size=3).astype(np.float32)
+        return self.x.copy(), {}
+
+    def step(self, action):
+        self.t += 1
+        self.x = np.clip(0.9 * self.x + 0.1 * float(action[0]), -10, 10).astype(np.float32)
+        return self.x.copy(), -float(np.sum(self.x**2)), False, self.t >= 40, {}
+
+
+def test_a_run_on_an_env_object_resumes_with_the_env_given_again(tmp_path):
+    agent = frugalrl.SAC(_Plain(), **SAC_TINY).learn(60, out=tmp_path / "run", **FAST)
+    with pytest.raises(InputError, match="trained on '_Plain'.*pass the environment as env"):
+        frugalrl.SAC.resume(tmp_path / "run")
+    resumed = frugalrl.SAC.resume(tmp_path / "run", env=_Plain())
+    assert np.array_equal(resumed.predict(OBS), agent.predict(OBS))
+
+
 def test_td3_trains_predicts_and_reloads(tmp_path):
     agent = frugalrl.TD3("Pendulum-v1", **TD3_TINY).learn(100, **FAST)
     assert agent.predict(OBS[0]).shape == (1,) and agent.predict(OBS).shape == (5, 1)

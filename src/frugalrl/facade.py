@@ -528,7 +528,15 @@ class OnlineAgent:
         run = _read_run_config(root / CONFIG_FILE, "folder")
         kwargs = cls._kwargs_of(run, root)
         make: Any = cls  # the subclasses take the env and their own keywords
-        agent: A = make(run["env"] if env is None else env, eval_env=eval_env, **kwargs)
+        try:
+            agent: A = make(run["env"] if env is None else env, eval_env=eval_env, **kwargs)
+        except InputError as err:
+            if env is not None or not str(err).startswith("env:"):
+                raise
+            raise InputError(
+                f"env: the run in {root} trained on {run['env']!r}, which make_env cannot "
+                "make again (an env object's run); pass the environment as env"
+            ) from None
         return agent.learn(
             int(run["steps"]),
             out=root,
