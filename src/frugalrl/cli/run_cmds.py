@@ -97,6 +97,7 @@ def _run(args: argparse.Namespace) -> int:
         workers=args.workers,
         address=args.address,
         progress=not args.no_progress,
+        seed_group=args.seed_group,
     )
     return _summarise_any(result)
 
@@ -166,6 +167,14 @@ def register(sub: argparse._SubParsersAction[Any]) -> None:
         help=f"number of seeds, at most {_args.MAX_SEEDS} (default: the preset's)",
     )
     p.add_argument("--out", help="run directory (default runs/NAME-SCALE); reruns resume")
+    p.add_argument(
+        "--seed-group",
+        type=_args.int_range(1, 64),
+        default=1,
+        metavar="N",
+        help="train up to N cells that differ only by seed in one process, in lock-step, "
+        "where the experiment supports it (same numbers; default 1: one cell at a time)",
+    )
     _add_backend_args(p)
     p.set_defaults(func=_run)
 

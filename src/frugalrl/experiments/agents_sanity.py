@@ -27,6 +27,7 @@ per-seed best evaluation returns lies wholly on one side of its threshold.
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -184,6 +185,38 @@ def run_cell(config: AgentsSanityConfig, cell: Cell, workdir: Path) -> Metrics:
     return {k: v for k, v in metrics.items() if not k.startswith("train/")}
 
 
+def run_seed_group(
+    config: AgentsSanityConfig, cells: Sequence[Cell], workdirs: Sequence[Path]
+) -> list[Metrics]:
+    """Cells of one agent, their seeds trained in lock-step in this process
+    (:func:`frugalrl.loop.train_seeds`, ``calls``: each seed's numbers are its cell's).
+
+    The group's run folders are ``seed<s>/`` in the first cell's folder; a rerun of the
+    same group resumes them.
+    """
+    from frugalrl.loop.train import train_seeds
+
+    agent = str(cells[0].params["agent"])
+    steps, every = _budget(config, agent)
+    out = workdirs[0] / ("group-" + "-".join(str(c.seed) for c in cells))
+    threshold = _threshold(config, agent)
+    by_seed = train_seeds(
+        agent,
+        agent_config(config, agent),
+        TASKS[agent],
+        steps=steps,
+        seeds=[c.seed for c in cells],
+        out=out,
+        eval_every=every,
+        eval_episodes=config.eval_episodes,
+        checkpoint_every=every,
+        resume=out.is_dir(),
+        stop_at_return=threshold if config.stop_at_threshold else None,
+        strategy="calls",
+    )
+    return [{k: v for k, v in by_seed[c.seed].items() if not k.startswith("train/")} for c in cells]
+
+
 def _cells_of(metrics: dict[str, Metrics], agent: str) -> list[Metrics]:
     return [m for cid, m in metrics.items() if cid.startswith(f"{agent}-")]
 
@@ -266,4 +299,5 @@ EXPERIMENT = Experiment(
     claims=claims,
     plots=plots,
     scales=SCALES,
+    run_seed_group=run_seed_group,
 )

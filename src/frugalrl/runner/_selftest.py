@@ -10,6 +10,7 @@ from __future__ import annotations
 import os
 import time
 import uuid
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -118,6 +119,13 @@ def plots(config: SelfTestConfig, metrics: dict[str, Metrics], outdir: Path) -> 
     return [path]
 
 
+def run_seed_group(
+    config: SelfTestConfig, cells: Sequence[Cell], workdirs: Sequence[Path]
+) -> list[Metrics]:
+    """The cells of one grid point in turn, in this one process (their ``pid`` shows it)."""
+    return [run_cell(config, cell, wd) for cell, wd in zip(cells, workdirs, strict=True)]
+
+
 EXPERIMENT = Experiment(
     name="_selftest",
     summary="Runner self-test (pure numpy).",
@@ -127,4 +135,5 @@ EXPERIMENT = Experiment(
     claims=claims,
     plots=plots,
     scales=SCALES,
+    run_seed_group=run_seed_group,
 )

@@ -9,6 +9,7 @@ workers only compute (and write artifacts into the cell's own folder).
 
 from __future__ import annotations
 
+import json
 import multiprocessing
 import os
 import threading
@@ -23,6 +24,7 @@ from typing import Any
 from frugalrl.core.compile_cache import enable_compilation_cache
 from frugalrl.core.errors import InputError
 from frugalrl.core.extras import require
+from frugalrl.core.io import to_jsonable
 from frugalrl.runner.experiment import Cell
 from frugalrl.runner.registry import load_module_experiment
 from frugalrl.runner.rundir import validate_metrics
@@ -68,6 +70,48 @@ def execute_cell(module: str, config: Any, cell: Cell, workdir: str) -> CellOutc
         return CellOutcome(cell.id, None, traceback.format_exc())
 
 
+def execute_group(
+    module: str, config: Any, cells: Sequence[Cell], workdirs: Sequence[str]
+) -> list[CellOutcome]:
+    """Run a seed group (cells equal but for their seeds) with the experiment's
+    ``run_seed_group``, or one cell with :func:`execute_cell`; never raises ``Exception``.
+
+    A failure inside the group fails each of its cells with the same traceback.
+    """
+    if len(cells) == 1:
+        return [execute_cell(module, config, cells[0], workdirs[0])]
+    try:
+        enable_compilation_cache()
+        folders = [Path(w) for w in workdirs]
+        for folder in folders:
+            folder.mkdir(parents=True, exist_ok=True)
+        experiment = load_module_experiment(module)
+        assert experiment.run_seed_group is not None
+        metrics = experiment.run_seed_group(config, cells, folders)
+        if len(metrics) != len(cells):
+            raise RuntimeError(f"run_seed_group gave {len(metrics)} results for {len(cells)} cells")
+        return [
+            CellOutcome(cell.id, validate_metrics(m), None)
+            for cell, m in zip(cells, metrics, strict=True)
+        ]
+    except Exception:  # recorded in each cell's error.txt
+        error = traceback.format_exc()
+        return [CellOutcome(cell.id, None, error) for cell in cells]
+
+
+def seed_groups(cells: Sequence[Cell], size: int) -> list[list[int]]:
+    """Indices of ``cells`` in groups of at most ``size`` with equal ``params`` (cells that
+    differ only by seed), in the order each group's first cell comes."""
+    by_params: dict[str, list[int]] = {}
+    for i, cell in enumerate(cells):
+        by_params.setdefault(json.dumps(to_jsonable(cell.params), sort_keys=True), []).append(i)
+    return [
+        members[j : j + size]
+        for members in by_params.values()
+        for j in range(0, len(members), size)
+    ]
+
+
 OnDone = Callable[[CellOutcome], None]
 
 
@@ -81,6 +125,7 @@ def run_cells(
     backend: str = "local",
     workers: int | None = None,
     address: str | None = None,
+    seed_group: int = 1,
 ) -> None:
     """Run ``cells`` on a backend, calling ``on_done`` in this process as each one ends.
 
@@ -94,9 +139,18 @@ def run_cells(
         ``"ray"``.
       workers: local processes / Ray CPUs; default ``min(len(cells), os.cpu_count())``.
       address: Ray cluster address (``ray.init(address=...)``); a local Ray instance if ``None``.
+      seed_group: run up to this many cells that differ only by seed as one unit, in one
+        process (:func:`execute_group`), when the experiment defines ``run_seed_group``
+        (local backend only).
     """
     if not cells:
         return
+    if seed_group > 1:
+        if backend != "local":
+            raise InputError("--seed-group: seed groups run on the local backend only")
+        if load_module_experiment(module).run_seed_group is not None:
+            _run_groups(module, config, cells, workdirs, on_done, workers, seed_group)
+            return
     if backend == "ray":
         _run_ray(module, config, cells, workdirs, on_done, workers, address)
         return
@@ -111,6 +165,41 @@ def run_cells(
     # per process) cannot change how it runs.
     n = workers if workers is not None else min(len(cells), os.cpu_count() or 1)
     _run_processes(module, config, cells, workdirs, on_done, max(n, 1))
+
+
+def _run_groups(
+    module: str,
+    config: Any,
+    cells: Sequence[Cell],
+    workdirs: Sequence[Path],
+    on_done: OnDone,
+    workers: int | None,
+    size: int,
+) -> None:
+    groups = seed_groups(cells, size)
+    units = [([cells[i] for i in g], [str(workdirs[i]) for i in g]) for g in groups]
+    if workers is not None and workers <= 1:
+        for unit_cells, unit_dirs in units:
+            for outcome in execute_group(module, config, unit_cells, unit_dirs):
+                on_done(outcome)
+        return
+    ctx = multiprocessing.get_context("spawn")  # JAX is not fork-safe
+    n = workers if workers is not None else min(len(units), os.cpu_count() or 1)
+    with ProcessPoolExecutor(
+        max_workers=max(1, min(n, len(units))),
+        mp_context=ctx,
+        initializer=_exit_with_parent,
+        initargs=(os.getpid(),),
+    ) as pool:
+        futures = {pool.submit(execute_group, module, config, c, d): c for c, d in units}
+        for fut in as_completed(futures):
+            try:
+                outcomes = fut.result()
+            except Exception:  # e.g. a worker killed by the OS
+                error = traceback.format_exc()
+                outcomes = [CellOutcome(c.id, None, error) for c in futures[fut]]
+            for outcome in outcomes:
+                on_done(outcome)
 
 
 def _exit_with_parent(parent: int, poll_s: float = 1.0) -> None:

@@ -8,7 +8,7 @@ Ray) can import it by the experiment's name.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -84,6 +84,10 @@ class Experiment:
       claims: ``(config, {cell_id: Metrics}) -> [Claim]``; reads numbers only.
       plots: ``(config, {cell_id: Metrics}, outdir) -> [paths of PNGs written]``.
       scales: the scales ``make_config`` defines (``frugalrl run`` refuses the others).
+      run_seed_group: optional ``(config, cells, workdirs) -> [Metrics]``: cells whose
+        ``params`` are equal (they differ only by seed) run together in one process, in
+        lock-step (:func:`frugalrl.loop.train_seeds`); each cell's metrics, in order, the
+        numbers ``run_cell`` gives it (timings aside). Used with ``--seed-group N``.
     """
 
     name: str
@@ -94,3 +98,4 @@ class Experiment:
     claims: Callable[[Any, dict[str, Metrics]], list[Claim]]
     plots: Callable[[Any, dict[str, Metrics], Path], list[Path]]
     scales: tuple[str, ...] = ("quick", "paper")
+    run_seed_group: Callable[[Any, Sequence[Cell], Sequence[Path]], list[Metrics]] | None = None

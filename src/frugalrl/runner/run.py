@@ -192,6 +192,7 @@ def run_experiment(
     address: str | None = None,
     progress: bool = True,
     overrides: Mapping[str, Any] | None = None,
+    seed_group: int = 1,
 ) -> RunResult:
     """Run a registered experiment into a run directory and report its claims.
 
@@ -210,6 +211,10 @@ def run_experiment(
       address: Ray cluster address; a local Ray instance when ``None``.
       progress: show a progress bar over cells (on stderr).
       overrides: config fields to replace (``dataclasses.replace``), e.g. ``{"steps": 100}``.
+      seed_group: train up to this many cells that differ only by seed in one process,
+        in lock-step, where the experiment supports it (its ``run_seed_group``); the
+        numbers are those of separate cells (timings aside), so it is not part of the
+        run's identity and a run may be continued with another value.
 
     Returns:
       The run's result; ``exit_code`` is 1 if any cell failed.
@@ -218,6 +223,7 @@ def run_experiment(
       InputError: bad arguments, or ``out`` holds a different run.
     """
     _check_common(scale, backend, workers, address)
+    _check_count(seed_group, "seed_group")
     module = module_path(name)
     experiment = load_module_experiment(module)
     check_scale(experiment, scale)
@@ -271,6 +277,7 @@ def run_experiment(
                 backend=backend,
                 workers=workers,
                 address=address,
+                seed_group=seed_group,
             )
         if clock is not None:
             clock.record(cells_run=finished[0])
