@@ -1,4 +1,5 @@
-"""The agent facade: frugalrl.SAC / TD3 / DDQN / DEEP / BBE (train, predict, save, resume)."""
+"""The agent facade: frugalrl.SAC / TD3 / DDQN / DEEP / BBE / SAC2Q (train, predict, save,
+resume)."""
 
 import json
 
@@ -202,6 +203,18 @@ def test_bbe_trains_and_reloads(tmp_path):
     assert np.array_equal(loaded.predict(OBS), agent.predict(OBS))
     resumed = frugalrl.BBE.resume(agent.save_checkpoint(tmp_path / "run"))
     assert np.array_equal(resumed.predict(OBS), agent.predict(OBS))
+
+
+def test_sac2q_trains_predicts_its_sac_policy_and_reloads(tmp_path):
+    agent = frugalrl.SAC2Q("Pendulum-v1", bonus_scale=0.5, **SAC_TINY).learn(100, **FAST)
+    assert agent.predict(OBS).shape == (5, 1)
+    loaded = frugalrl.SAC2Q.load(agent.save(tmp_path / "sac2q.npz"))
+    assert np.array_equal(loaded.predict(OBS), agent.predict(OBS))
+    resumed = frugalrl.SAC2Q.resume(agent.save_checkpoint(tmp_path / "run"))
+    assert np.array_equal(resumed.predict(OBS), agent.predict(OBS))
+    with pytest.raises(InputError, match="not sac2q"):
+        frugalrl.SAC2Q.resume(frugalrl.SAC("Pendulum-v1", **SAC_TINY).learn(60, **FAST)
+                              .save_checkpoint(tmp_path / "sac-run"))  # fmt: skip
 
 
 def test_bad_arguments_are_clear_input_errors():

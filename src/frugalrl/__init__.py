@@ -33,13 +33,14 @@ _LAZY = {
     "DDQN": "frugalrl.facade",
     "DEEP": "frugalrl.facade",
     "BBE": "frugalrl.facade",
+    "SAC2Q": "frugalrl.facade",
     "OnlineAgent": "frugalrl.facade",
     "OfflineAgent": "frugalrl.offline",
 }
 """Top-level names imported from their module on first access (not at ``import frugalrl``)."""
 
 if TYPE_CHECKING:  # type checkers see the real classes
-    from frugalrl.facade import BBE, DDQN, DEEP, SAC, TD3, OnlineAgent
+    from frugalrl.facade import BBE, DDQN, DEEP, SAC, SAC2Q, TD3, OnlineAgent
     from frugalrl.offline import OfflineAgent
 
 
@@ -57,4 +58,14 @@ def __dir__() -> list[str]:
     return sorted(set(globals()) | set(_LAZY))
 
 
-__all__ = ["BBE", "DDQN", "DEEP", "SAC", "TD3", "OfflineAgent", "OnlineAgent", "__version__"]
+__all__ = [
+    "BBE",
+    "DDQN",
+    "DEEP",
+    "SAC",
+    "SAC2Q",
+    "TD3",
+    "OfflineAgent",
+    "OnlineAgent",
+    "__version__",
+]

@@ -1,7 +1,8 @@
 """One object per online agent, in the shape Stable-Baselines3 and d3rlpy users know.
 
 ``frugalrl.SAC(env, **overrides).learn(steps).predict(obs)``; likewise :class:`TD3`,
-:class:`DDQN`, :class:`DEEP` and :class:`BBE` (``task="sac"`` or ``"ddqn"``). Each is a
+:class:`DDQN`, :class:`DEEP` and :class:`BBE` (``task="sac"`` or ``"ddqn"``) and
+:class:`SAC2Q`. Each is a
 thin shell over the functional core: the agent's config is its preset with the given
 fields replaced (:mod:`frugalrl.loop.overrides` checks them), training is the one online
 loop :func:`frugalrl.loop.train` runs (:class:`~frugalrl.loop.online.OnlineLoop`, the same
@@ -582,6 +583,10 @@ class OnlineAgent:
 
 def _task_of(learner: Any) -> tuple[Any, Any]:
     """The agent (SAC, TD3, DDQN) whose policy ``learner`` evaluates, and its config."""
+    if getattr(learner, "name", None) == "sac2q":  # SAC 2Q acts with its SAC part
+        from frugalrl.agents import get_agent
+
+        return get_agent("sac"), learner.config
     if hasattr(learner, "task_agent"):  # DEEP
         return learner.task_agent, learner.task_config
     return learner.agent, learner.config  # an AgentLearner, BBE
@@ -589,6 +594,8 @@ def _task_of(learner: Any) -> tuple[Any, Any]:
 
 def _task_state(learner: Any, state: Any) -> Any:
     """The task agent's part of ``learner``'s state."""
+    if getattr(learner, "name", None) == "sac2q":
+        return state.sac
     if hasattr(learner, "task_agent"):
         return state.task
     if hasattr(learner, "counter"):  # BBE
@@ -771,6 +778,50 @@ class BBE(OnlineAgent):
         task, options = _learner_kwargs(run, "bbe-", root)
         return {
             "task": task,
+            "preset": options.preset,
+            "bonus_scale": options.bonus_scale,
+            **dict(options.overrides),
+        }
+
+
+class SAC2Q(OnlineAgent):
+    """SAC with a second critic for the count bonus (thesis App. 3.F,
+    :mod:`frugalrl.explore.sac2q`); continuous actions.
+
+    Args:
+      env, preset, eval_env, **overrides: as :class:`SAC`'s.
+      bonus_scale: the weight of the exploration value beside the task value (thesis: 1).
+
+    :meth:`predict` is its SAC policy.
+    """
+
+    kind = "SAC2Q"
+
+    def __init__(
+        self,
+        env: Any,
+        *,
+        preset: str = "default",
+        bonus_scale: float = 1.0,
+        eval_env: Any = None,
+        **overrides: Any,
+    ) -> None:
+        from frugalrl.agents import get_agent
+        from frugalrl.loop.learners import LearnerOptions
+
+        _check_fields(overrides, get_agent("sac").config_cls, "SAC")
+        options = LearnerOptions(preset=preset, bonus_scale=bonus_scale, overrides=overrides)
+        self._setup(env, eval_env, "sac2q", preset, {}, options)
+
+    @classmethod
+    def _kwargs_of(cls, run: Mapping[str, Any], root: Path) -> dict[str, Any]:
+        from frugalrl.loop.learners import LearnerOptions
+
+        if run.get("learner") != "sac2q" or run.get("options") is None:
+            what = run.get("agent") or run.get("learner")
+            raise InputError(f"folder: {root} holds a {what} run, not sac2q")
+        options = LearnerOptions.from_dict(run["options"])
+        return {
             "preset": options.preset,
             "bonus_scale": options.bonus_scale,
             **dict(options.overrides),
