@@ -83,8 +83,10 @@ def _is_concrete(x: Any) -> bool:
     return not isinstance(x, jax.core.Tracer)
 
 
-def check_finite(x: Any, name: str) -> None:
-    """Raise InputError if a concrete array has NaN/inf (no-op on traced values)."""
+def check_finite_argument(x: Any, name: str) -> None:
+    """Raise InputError naming the argument ``name`` if its concrete array has NaN/inf
+    (no-op on traced values). Environment outputs are checked by
+    :func:`frugalrl.loop.evaluate.check_finite`, which names the env and the step."""
     if _is_concrete(x):
         arr = np.asarray(x)
         if arr.dtype.kind == "f" and not np.all(np.isfinite(arr)):
@@ -417,8 +419,8 @@ class KernelCounter:
         Returns:
           The new table; its total weight grew by exactly 1.
         """
-        check_finite(obs, "obs")
-        check_finite(action, "action")
+        check_finite_argument(obs, "obs")
+        check_finite_argument(action, "action")
         sk = self.state_key(obs)
         ak = self.action_key(jnp.reshape(jnp.asarray(action, jnp.float32), (self.action_dim,)))
         valid = jnp.arange(self.capacity) < state.size
@@ -467,8 +469,8 @@ class KernelCounter:
         Returns:
           The new table.
         """
-        check_finite(obs, "obs")
-        check_finite(action, "action")
+        check_finite_argument(obs, "obs")
+        check_finite_argument(action, "action")
         obs = jnp.asarray(obs, jnp.float32)
         action = jnp.reshape(jnp.asarray(action, jnp.float32), (obs.shape[0], self.action_dim))
         keys = jax.random.split(key, obs.shape[0])
@@ -519,7 +521,7 @@ class KernelCounter:
         Returns:
           ``(M,)`` counts.
         """
-        check_finite(obs, "obs")
+        check_finite_argument(obs, "obs")
         obs = jnp.asarray(obs, jnp.float32)
         q = self.state_key(obs)
         if self.action_dim:
@@ -548,7 +550,7 @@ class KernelCounter:
         Returns:
           ``(M, K)`` counts.
         """
-        check_finite(obs, "obs")
+        check_finite_argument(obs, "obs")
         obs = jnp.asarray(obs, jnp.float32)
         m, k = obs.shape[0], actions.shape[0]
         if not self.action_dim:
@@ -584,7 +586,7 @@ class KernelCounter:
         Returns:
           ``(M, K)`` counts.
         """
-        check_finite(obs, "obs")
+        check_finite_argument(obs, "obs")
         obs = jnp.asarray(obs, jnp.float32)
         m = obs.shape[0]
         if not self.action_dim:
@@ -654,7 +656,7 @@ class TabularCounter:
     def insert(self, state: TabularCountState, obs: Array, action: Array, key: Array) -> Any:
         """Count one visit of ``(s, a)`` (``key`` unused)."""
         del key
-        check_finite(obs, "obs")
+        check_finite_argument(obs, "obs")
         i = self.index(obs)
         a = jnp.asarray(action, jnp.int32).reshape(())
         return TabularCountState(state.table.at[i, a].add(1.0), state.inserted + 1.0)
@@ -662,7 +664,7 @@ class TabularCounter:
     def insert_batch(self, state: TabularCountState, obs: Array, action: Array, key: Array) -> Any:
         """Count ``N`` visits: ``obs (N, d)``, ``action (N,)``."""
         del key
-        check_finite(obs, "obs")
+        check_finite_argument(obs, "obs")
         i = self.index(obs)
         a = jnp.asarray(action, jnp.int32).reshape(i.shape)
         return TabularCountState(state.table.at[i, a].add(1.0), state.inserted + i.shape[0])
@@ -723,6 +725,6 @@ __all__ = [
     "TabularCountState",
     "TabularCounter",
     "brute_force_counts",
-    "check_finite",
+    "check_finite_argument",
     "rule_of_thumb_bandwidth",
 ]

@@ -395,15 +395,11 @@ class DEEP:
         return state.replace(explore=es), jax.tree.map(jnp.mean, infos)
 
     def update_task(self, state: DEEPState, batch: Transition, key: Array) -> tuple[Any, Any]:
-        """``U_t`` task-agent steps on ``(U_t, B_t)`` batches of *task* rewards."""
-        step = self.task_agent.update_step
-
-        def body(ts: Any, xs: tuple[Transition, Array]) -> tuple[Any, Any]:
-            return step(ts, xs[0], xs[1])
-
-        keys = jax.random.split(key, batch.reward.shape[0])
-        task, infos = jax.lax.scan(body, state.task, (batch, keys))
-        return state.replace(task=task), jax.tree.map(jnp.mean, infos)
+        """``U_t`` task-agent steps on ``(U_t, B_t)`` batches of *task* rewards: the task
+        agent's own ``update_many``, traced into DEEP's update program (called outside a
+        trace it donates ``state.task``, as ``update_many`` does)."""
+        task, info = self.task_agent.update_many(state.task, batch, key)
+        return state.replace(task=task), info
 
     def query_rows(self, state: DEEPState) -> int | None:
         """Count-table rows the queries of this step need (``None``: the whole table).
