@@ -77,7 +77,7 @@ def check_probabilities(name: str, probs: object, n: int | None = None, atol: fl
         raise InputError(f"{name}: row {i} sums to {s[i]:.6g}, not 1")
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False)
 class BanditDataset:
     """An offline contextual-bandit dataset S = {x_i, r_i, a_i, p_i} (§6.2.1).
 
@@ -100,6 +100,26 @@ class BanditDataset:
     full_rewards: np.ndarray | None = None
     expected_rewards: np.ndarray | None = None
     behaviour: np.ndarray | None = None
+
+    def __repr__(self) -> str:
+        """One line of sizes and shapes (the generated one printed every array).
+
+        E.g. ``BanditDataset(N=100 rounds, contexts (10,) float32, K=2 actions,
+        with full_rewards, expected_rewards)``.
+        """
+        parts = [
+            f"N={len(self)} rounds",
+            f"contexts {tuple(self.contexts.shape[1:])} {self.contexts.dtype}",
+            f"K={self.num_actions} actions",
+        ]
+        optional = [
+            name
+            for name in ("full_rewards", "expected_rewards", "behaviour")
+            if getattr(self, name) is not None
+        ]
+        if optional:
+            parts.append("with " + ", ".join(optional))
+        return f"{type(self).__name__}({', '.join(parts)})"
 
     def __len__(self) -> int:
         return int(self.contexts.shape[0])

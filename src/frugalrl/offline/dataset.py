@@ -26,8 +26,11 @@ import numpy as np
 
 from frugalrl.core.errors import InputError
 
+_REPR_META = ("env_id", "source")
+"""Metadata keys :meth:`OfflineDataset.__repr__` shows: where the data came from."""
 
-@dataclass(frozen=True)
+
+@dataclass(frozen=True, repr=False)
 class OfflineDataset:
     """Logged transitions of a behaviour policy, ready for offline learning.
 
@@ -54,6 +57,23 @@ class OfflineDataset:
     has_next_obs: np.ndarray
     metadata: dict[str, Any] = field(default_factory=dict)
     extras: dict[str, np.ndarray] = field(default_factory=dict)
+
+    def __repr__(self) -> str:
+        """One line of sizes, shapes and provenance (the generated one printed every array).
+
+        E.g. ``OfflineDataset(N=1000 transitions, obs (17,) float32, action (6,) float32,
+        5 episodes, env_id='Hopper-v5')``.
+        """
+        parts = [
+            f"N={self.size} transitions",
+            f"obs {tuple(self.observations.shape[1:])} {self.observations.dtype}",
+            f"action {tuple(self.actions.shape[1:])} {self.actions.dtype}",
+            f"{self.num_episodes} episodes",
+        ]
+        if self.extras:
+            parts.append(f"extras={sorted(self.extras)}")
+        parts += [f"{k}={self.metadata[k]!r}" for k in _REPR_META if k in self.metadata]
+        return f"{type(self).__name__}({', '.join(parts)})"
 
     @property
     def size(self) -> int:
