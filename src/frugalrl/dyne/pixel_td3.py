@@ -2,7 +2,7 @@
 (thesis §5.6.2, Fig 5.6: the "TD3 from pixels" baseline and TD3 on learned representations).
 
 Pixel TD3: the actor and each of the twin critics has its own DCGAN-style convolutional
-encoder (:func:`~frugalrl.dyne.pixel_model.init_conv_encoder`, the state encoder of the
+encoder (:func:`~frugalrl.core.conv.init_conv_encoder`, the state encoder of the
 pixel models; its mean head gives ``feature_dim`` features), followed by the TD3 MLP
 (``actor_hidden`` / ``critic_hidden``). Frames are uint8 ``(size, size, 3F)`` stacks
 (:class:`~frugalrl.dyne.PixelStack`) scaled to [0, 1] inside the networks. Separate
