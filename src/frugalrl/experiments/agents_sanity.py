@@ -180,6 +180,7 @@ def run_cell(config: AgentsSanityConfig, cell: Cell, workdir: Path) -> Metrics:
         eval_episodes=config.eval_episodes,
         checkpoint_every=every,
         resume=(out / "config.json").is_file(),
+        progress=False,  # a runner cell: the runner draws its own bar over cells
         stop_at_return=threshold if config.stop_at_threshold else None,
     )
     return {k: v for k, v in metrics.items() if not k.startswith("train/")}
@@ -211,6 +212,7 @@ def run_seed_group(
         eval_episodes=config.eval_episodes,
         checkpoint_every=every,
         resume=out.is_dir(),
+        progress=False,  # a runner cell: the runner draws its own bar over cells
         stop_at_return=threshold if config.stop_at_threshold else None,
         strategy="calls",
     )

@@ -307,7 +307,7 @@ def _train_td3(config: DynEStateValueConfig, seed: int, workdir: Path) -> tuple[
     every = max(config.td3_steps // 4, 1)
     metrics = train(
         "td3", td3, ENV_ID, steps=config.td3_steps, seed=seed, out=out,
-        eval_every=every, eval_episodes=5, tensorboard=False,
+        eval_every=every, eval_episodes=5, progress=False, tensorboard=False,
     )  # fmt: skip
     _, _, state = load_trained_agent(out)
     return state, metrics

@@ -458,6 +458,7 @@ def run_cell(config: DynETD3ExpConfig, cell: Cell, workdir: Path) -> Metrics:
         seed=cell.seed,
         eval_every=config.eval_every,
         eval_episodes=config.eval_episodes,
+        progress=False,  # a runner cell: the runner draws its own bar over cells
         tensorboard=False,
     )
     return {**base, **curve_metrics(out["eval_step"], out["eval_return"])}

@@ -22,6 +22,7 @@ from frugalrl._version import __version__
 from frugalrl.core.errors import DamagedFileError, InputError
 from frugalrl.core.io import atomic_write_json, read_json, to_jsonable
 from frugalrl.core.paths import check_output_dir
+from frugalrl.core.progress import interactive
 from frugalrl.envs import env_spec, make_env
 from frugalrl.envs.make import Float32Observation
 from frugalrl.loop import checkpoint as ckpt
@@ -342,6 +343,15 @@ def resolve_env(env: Any, eval_env: Any = None) -> tuple[str, Any, Any, list[Any
     return name, train_env, _adapt(twin, name), [twin]
 
 
+def _watched(progress: bool) -> bool:
+    """``progress``, but only where someone sees the bar.
+
+    On by default, so a script or a job under a scheduler must not fill its log with a
+    bar nobody watches.
+    """
+    return bool(progress) and interactive()
+
+
 def train(
     agent: Any,
     config: Any = None,
@@ -353,7 +363,7 @@ def train(
     eval_episodes: int = 10,
     checkpoint_every: int = 0,
     resume: bool = False,
-    progress: bool = False,
+    progress: bool = True,
     *,
     preset: str | None = None,
     tensorboard: bool = True,
@@ -387,7 +397,9 @@ def train(
       checkpoint_every: checkpoint every this many steps (``0``: only at the end); needs
         ``out``.
       resume: continue the run in ``out`` from its checkpoint (same arguments required).
-      progress: show a progress bar with env-steps/s.
+      progress: show a progress bar with env-steps/s (default) while a person is
+        watching: a terminal on stderr or a notebook; a pipe, a log file or a test gets
+        none. ``False``: no bar.
       preset: name of one of ``agent.presets`` (when ``config`` is ``None``).
       tensorboard: also log evaluation rows to ``out/tb`` when ``tensorboardX`` is installed.
       stop_at_return: stop at the first evaluation whose mean return is at least this
@@ -437,7 +449,7 @@ def train(
             )
             if isinstance(loop, dict):
                 return loop
-            return loop.run(progress=progress, tensorboard=tensorboard)
+            return loop.run(progress=_watched(progress), tensorboard=tensorboard)
     finally:
         for made in owned:
             made.close()
@@ -612,7 +624,7 @@ def train_seeds(
     eval_episodes: int = 10,
     checkpoint_every: int = 0,
     resume: bool = False,
-    progress: bool = False,
+    progress: bool = True,
     *,
     preset: str | None = None,
     tensorboard: bool = True,
@@ -631,6 +643,8 @@ def train_seeds(
     the learners run (:mod:`frugalrl.loop.seeds`): ``"calls"`` gives each seed exactly
     the numbers of ``train(..., seed=s)``, ``"vmap"`` (agents only) the same within
     :data:`~frugalrl.loop.seeds.VMAP_RTOL`; ``"auto"`` picks ``"calls"`` on the CPU.
+    The progress bar (on by default, shown as :func:`train` shows it) counts the env
+    steps of the whole group.
 
     Returns:
       Each seed's :func:`train` metrics, by seed (in the order given).
@@ -685,7 +699,7 @@ def train_seeds(
                     loops.append(loop)
             if loops:
                 group = SeedGroup(loops, strategy)
-                metrics = group.run(progress=progress, tensorboard=tensorboard)
+                metrics = group.run(progress=_watched(progress), tensorboard=tensorboard)
                 results.update((loop.seed, m) for loop, m in zip(loops, metrics, strict=True))
         return {s: results[s] for s in seed_list}
     finally:

@@ -68,14 +68,15 @@ class OfflineAgent:
         self.act_dim: int | None = None
         self._key = jax.random.PRNGKey(self.seed + 1)
 
-    def fit(self, dataset: OfflineDataset, *, progress: Any = None) -> OfflineAgent:
+    def fit(self, dataset: OfflineDataset, *, progress: Any = True) -> OfflineAgent:
         """Train on ``dataset`` (normalising observations first if the config says).
 
         Args:
           dataset: the logged data.
-          progress: ``True``: one progress bar per phase (BC, Q, policy); ``False``: none;
-            ``None`` (default): bars when a terminal or notebook is watching; or a
-            ``(phase, done, total)`` callback of one's own.
+          progress: ``True`` (default): one progress bar per phase (BC, Q, policy) while a
+            terminal or notebook is watching (a pipe, a log file or a test gets none);
+            ``False``: none; ``None``: as ``True``; or a ``(phase, done, total)``
+            callback of one's own.
 
         Returns:
           ``self``.
@@ -89,7 +90,9 @@ class OfflineAgent:
             self.obs_mean = np.asarray(dataset.metadata["obs_mean"], np.float32)
             self.obs_std = np.asarray(dataset.metadata["obs_std"], np.float32)
         self.obs_dim, self.act_dim = dataset.obs_dim, dataset.act_dim
-        with resolve_progress(progress) as callback:
+        # True means "where someone watches", resolve_progress's automatic mode (None):
+        # on by default, a script's log must not fill with bars
+        with resolve_progress(None if progress is True else progress) as callback:
             self.result = fit(jax.random.PRNGKey(self.seed), dataset, self.config, callback)
         return self
 

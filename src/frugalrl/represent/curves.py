@@ -19,9 +19,11 @@ from functools import partial
 import jax
 import jax.numpy as jnp
 import numpy as np
+from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
 from frugalrl.core.errors import InputError
+from frugalrl.core.progress import interactive
 from frugalrl.represent.data import ProbeData, Task
 from frugalrl.represent.probes import (
     DEFAULT_PROBE_CONFIG,
@@ -145,7 +147,9 @@ def loss_data_curve(
       config: probe configuration.
       key: root PRNG key; default ``jax.random.key(seed)``.
       seed: seed of the root key when ``key`` is None.
-      progress: show a rich progress bar over probe chunks.
+      progress: show a progress bar over probe chunks on stderr (default) while a
+        terminal or notebook is watching (a pipe, a log file or a test gets none);
+        ``False``: no bar.
 
     Returns:
       A :class:`LossDataCurve` with (K, S) mean validation losses per metric.
@@ -163,7 +167,11 @@ def loss_data_curve(
         MofNCompleteColumn(),
         TimeElapsedColumn(),
     )
-    with Progress(*columns, disable=not progress) as bar:
+    # on stderr, and only where someone watches: stdout stays the caller's, and a
+    # script's log gets no bar (on by default)
+    shown = bool(progress) and interactive()
+    console = Console(stderr=True)
+    with Progress(*columns, console=console, disable=not shown) as bar:
         task_id = bar.add_task(f"{name}: probes", total=len(subsets))
         params = train_probes(
             data, subsets, keys, config, progress=lambda k: bar.advance(task_id, k)
@@ -194,7 +202,7 @@ def refine_esc(
     key: jax.Array | None = None,
     seed: int = 0,
     max_rounds: int = 3,
-    progress: bool = False,
+    progress: bool = True,
 ) -> tuple[int, bool]:
     """Refine εSC (eq. 4.12) by recursive grid search (§4.4.2, App. 4.A.2).
 
@@ -214,7 +222,8 @@ def refine_esc(
       config: probe configuration (should be the curve's).
       key, seed: root key as in :func:`loss_data_curve`.
       max_rounds: most refinement rounds (0 = the grid estimate).
-      progress: show a progress bar for each round.
+      progress: show a progress bar for each round, as :func:`loss_data_curve` does
+        (default); ``False``: no bar.
 
     Returns:
       ``(n, False)``: the smallest size measured with mean loss <= eps (after refinement;

@@ -180,7 +180,8 @@ def evaluate_representations(
       val_inputs: raw validation inputs for callable representations.
       n_boot: bootstrap resamples for the intervals.
       ci: confidence level of the intervals.
-      progress: show a progress bar while probes train.
+      progress: show a progress bar while probes train (default; on stderr, only while a
+        terminal or notebook is watching); ``False``: no bar.
       convention: Riemann-sum convention of MDL and SDL (:func:`~frugalrl.represent.mdl`):
         "left" (default; App. 4.A's text: left edges, first block at the uniform code) or
         "right" (the authors' reprieve code, from which Table 4.1's numbers come).
