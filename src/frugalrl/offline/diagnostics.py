@@ -16,13 +16,23 @@
   ``a' ~ pi``) from scratch on held-out data (App. 7.C.2, the control of Fig 7.3/7.5).
 - :func:`shared_histograms`: histograms of several error samples on common bins (the
   side-by-side panels of Fig 7.5).
+- :func:`diagnose_policy` (one policy: KL, training and independent Q minus Monte-Carlo
+  Q^pi at tracked state-actions) and :func:`summarize_diagnoses` (its rows as curves and
+  final-policy statistics).
+
+Fit hooks: :func:`~frugalrl.offline.fit` calls ``critic_checkpoint(done, policy params,
+Q params)`` after each chunk of policy improvement. :class:`EveryHook` records a function
+of those every ``every`` policy steps; :func:`score_hook` (learning curves) and
+:func:`diagnosis_hook` (Fig 7.3's curves) are two of them, and :func:`chain_hooks` runs
+several at the same points.
 """
 
 from __future__ import annotations
 
 import functools
 from collections.abc import Callable
-from typing import Any
+from dataclasses import dataclass, field
+from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -411,3 +421,294 @@ def shared_histograms(
         lo, hi = lo - 0.5, hi + 0.5
     edges = np.linspace(lo, hi, bins + 1)
     return edges, {k: np.histogram(a, bins=edges)[0] for k, a in arrays.items()}
+
+
+@functools.partial(jax.jit, static_argnames=("cfg",))
+def _clipped_sample(params: Any, obs: jax.Array, key: jax.Array, cfg: PolicyConfig) -> jax.Array:
+    return jnp.clip(policy_sample(key, params, obs, cfg), -1.0, 1.0)
+
+
+def policy_sampler(params: Any, cfg: PolicyConfig) -> BatchedPolicy:
+    """The :data:`BatchedPolicy` that samples ``pi(.|s)`` (clipped to ``[-1, 1]``).
+
+    Args:
+      params: policy parameters.
+      cfg: their network's config.
+
+    Returns:
+      ``(obs batch, key) -> actions`` as a NumPy array (one jitted call per batch).
+    """
+    return lambda obs, k: np.asarray(_clipped_sample(params, jnp.asarray(obs), k, cfg))
+
+
+def behaviour_heldout(
+    key: jax.Array,
+    env_id: str,
+    beta_params: Any,
+    cfg: PolicyConfig,
+    steps: int,
+    *,
+    seed: int = 0,
+) -> OfflineDataset:
+    """Held-out data sampled with ``beta_hat`` (App. 7.C.2: the training set's size).
+
+    The control of Fig 7.3/7.5 evaluates a policy on transitions it was not trained on:
+    :func:`collect_batched` of :func:`policy_sampler` ``(beta_params)``.
+
+    Args:
+      key: PRNG key of the behaviour policy's samples.
+      env_id: environment id.
+      beta_params: behaviour-cloned parameters.
+      cfg: their network's config.
+      steps: transitions to log.
+      seed: reset seed.
+
+    Returns:
+      The dataset (``metadata["policy"] == "beta_hat"``).
+    """
+    return collect_batched(
+        env_id, policy_sampler(beta_params, cfg), steps, key=key, seed=seed,
+        metadata={"policy": "beta_hat"},
+    )  # fmt: skip
+
+
+class TrackedPairs(NamedTuple):
+    """Logged state-actions whose Q errors are tracked (App. 7.C.2: 1000 of them)."""
+
+    obs: jax.Array
+    """``(K, obs_dim)`` observations."""
+    actions: np.ndarray
+    """``(K, act_dim)`` logged actions."""
+    qpos: np.ndarray
+    """``(K, nq)`` MuJoCo positions there."""
+    qvel: np.ndarray
+    """``(K, nv)`` MuJoCo velocities there."""
+
+
+def tracked_pairs(dataset: OfflineDataset, idx: np.ndarray) -> TrackedPairs:
+    """The state-actions ``idx`` of ``dataset`` with their MuJoCo states.
+
+    Raises:
+      InputError: the dataset logs no MuJoCo states (``infos/qpos``, ``infos/qvel``).
+    """
+    if "infos/qpos" not in dataset.extras or "infos/qvel" not in dataset.extras:
+        raise InputError("dataset: logs no MuJoCo states (infos/qpos, infos/qvel)")
+    return TrackedPairs(
+        jnp.asarray(dataset.observations[idx]),
+        dataset.actions[idx],
+        dataset.extras["infos/qpos"][idx],
+        dataset.extras["infos/qvel"][idx],
+    )
+
+
+def diagnose_policy(
+    key: jax.Array,
+    env_id: str,
+    pi_params: Any,
+    q_params: Any,
+    beta_params: Any,
+    cfg: Any,
+    kl_obs: jax.Array,
+    pairs: TrackedPairs,
+    *,
+    kl_key: jax.Array | None = None,
+    rollouts: int = 3,
+    horizon: int = 1000,
+    seed: int = 0,
+    heldout: OfflineDataset | None = None,
+    heldout_steps: int = 1,
+) -> dict[str, Any]:
+    """The §7.6 diagnostics of one policy and the Q it is improved against.
+
+    Args:
+      key: PRNG key: ``fold_in(key, 1)`` samples the Monte-Carlo rollouts'
+        actions, ``fold_in(key, 2)`` trains the independent ``Q^pi``.
+      env_id: the MuJoCo task.
+      pi_params: the policy.
+      q_params: the training Q (see ``critic_checkpoint`` of :func:`~frugalrl.offline.fit`).
+      beta_params: ``beta_hat``.
+      cfg: the :class:`~frugalrl.offline.drivers.OfflineConfig` of the networks (its
+        ``q.gamma`` discounts the rollouts).
+      kl_obs: ``(B, obs_dim)`` states of the KL estimate.
+      pairs: the tracked state-actions (:func:`tracked_pairs`).
+      kl_key: key of the KL estimate (``None``: ``fold_in(key, 0)``).
+      rollouts: Monte-Carlo rollouts per pair.
+      horizon: steps per rollout at most.
+      seed: reset seed of the rollouts.
+      heldout: data to train an independent ``Q^pi`` on (:func:`fit_q_pi`); ``None``: none.
+      heldout_steps: its FQE steps.
+
+    Returns:
+      ``{"kl": float, "q_mc": (K,), "train": (K,) training Q - q_mc}`` and, with
+      ``heldout``, ``"heldout": (K,)`` independent Q - q_mc.
+    """
+    from frugalrl.offline.fqe import q_apply
+
+    kl_key = jax.random.fold_in(key, 0) if kl_key is None else kl_key
+    kl = kl_to_behaviour(kl_key, pi_params, beta_params, kl_obs, cfg.policy)
+    q_mc = monte_carlo_q_batched(
+        env_id, policy_sampler(pi_params, cfg.policy), pairs.qpos, pairs.qvel, pairs.actions,
+        key=jax.random.fold_in(key, 1), rollouts=rollouts, gamma=cfg.q.gamma, horizon=horizon,
+        seed=seed,
+    )  # fmt: skip
+    acts = jnp.asarray(pairs.actions)
+    row: dict[str, Any] = {
+        "kl": float(kl),
+        "q_mc": q_mc,
+        "train": np.asarray(q_apply(q_params, pairs.obs, acts)) - q_mc,
+    }
+    if heldout is not None:
+        q_ind = fit_q_pi(jax.random.fold_in(key, 2), heldout, pi_params, cfg, heldout_steps)
+        row["heldout"] = np.asarray(q_apply(q_ind, pairs.obs, acts)) - q_mc
+    return row
+
+
+def summarize_diagnoses(rows: list[tuple[int, dict[str, Any]]], curve: bool) -> dict[str, Any]:
+    """Curves and final-policy statistics of one run's :func:`diagnose_policy` rows.
+
+    Args:
+      rows: ``(policy steps, row)`` in order; the last is the final policy.
+      curve: also the independent Q's MSE at every row (where every row has one).
+
+    Returns:
+      ``diag_steps``, ``kl_curve``, ``mse_curve`` and ``overest_curve`` (mean squared and
+      mean training-Q error per row), the final policy's ``mc_q`` (mean Monte-Carlo Q),
+      ``train_q_errors``, ``train_overest``, ``train_mse`` and, where it has one, the same
+      ``heldout_*`` of the independent Q; with ``curve``, ``heldout_mse_curve``.
+    """
+    train = [r["train"] for _, r in rows]
+    m: dict[str, Any] = {
+        "diag_steps": [float(d) for d, _ in rows],
+        "kl_curve": [r["kl"] for _, r in rows],
+        "mse_curve": [float(np.mean(e**2)) for e in train],
+        "overest_curve": [float(np.mean(e)) for e in train],
+        "mc_q": float(np.mean(rows[-1][1]["q_mc"])),
+        "train_q_errors": train[-1].tolist(),
+        "train_overest": float(np.mean(train[-1])),
+        "train_mse": float(np.mean(train[-1] ** 2)),
+    }
+    final = rows[-1][1]
+    if "heldout" in final:
+        m["heldout_q_errors"] = final["heldout"].tolist()
+        m["heldout_overest"] = float(np.mean(final["heldout"]))
+        m["heldout_mse"] = float(np.mean(final["heldout"] ** 2))
+    if curve and all("heldout" in r for _, r in rows):
+        m["heldout_mse_curve"] = [float(np.mean(r["heldout"] ** 2)) for _, r in rows]
+    return m
+
+
+# ---------------------------------------------------------------- fit hooks
+
+HookFn = Callable[[int, Any, Any], Any]
+"""``(policy steps done, policy params, Q params) -> value`` recorded by a hook."""
+
+
+@dataclass
+class EveryHook:
+    """A ``critic_checkpoint`` of :func:`~frugalrl.offline.fit` that records ``fn``.
+
+    ``fit`` calls it after each chunk (``log_every`` steps) of policy improvement; it
+    records ``(done, fn(done, params, q_params))`` whenever ``done`` has passed a
+    multiple of ``every`` since its last row (so a chunk longer than ``every`` gives one
+    row), and never at or after ``until`` (the final policy, evaluated after ``fit``).
+    """
+
+    every: int
+    """Policy steps between rows."""
+    fn: HookFn
+    """What to record."""
+    until: int | None = None
+    """No row at this many policy steps or more (``None``: no limit)."""
+    rows: list[tuple[int, Any]] = field(default_factory=list)
+    """``(policy steps, value)`` recorded so far."""
+
+    def __post_init__(self) -> None:
+        if self.every < 1:
+            raise InputError(f"every: must be >= 1, got {self.every}")
+
+    def __call__(self, done: int, params: Any, q_params: Any) -> None:
+        if self.until is not None and done >= self.until:
+            return
+        last = self.rows[-1][0] if self.rows else 0
+        if done // self.every > last // self.every:
+            self.rows.append((done, self.fn(done, params, q_params)))
+
+
+def chain_hooks(*hooks: Callable[[int, Any, Any], None]) -> Callable[[int, Any, Any], None]:
+    """One ``critic_checkpoint`` that calls ``hooks`` in order."""
+
+    def run(done: int, params: Any, q_params: Any) -> None:
+        for hook in hooks:
+            hook(done, params, q_params)
+
+    return run
+
+
+def _score_at(
+    done: int, params: Any, q_params: Any, *, beta: Any, cfg: Any, env_id: str,
+    episodes: int, key: jax.Array, seed: int, ref_min: float, ref_max: float,
+) -> float:  # fmt: skip
+    from frugalrl.offline.drivers import FitResult
+    from frugalrl.offline.evaluation import evaluate_fit
+    from frugalrl.offline.scores import mean_score
+
+    partial = FitResult(beta, None, params, None, [])
+    roll = evaluate_fit(partial, cfg, env_id, episodes, key=key, seed=seed)
+    return mean_score(roll.returns, ref_min=ref_min, ref_max=ref_max)
+
+
+def score_hook(
+    every: int,
+    until: int | None,
+    *,
+    beta: Any,
+    cfg: Any,
+    env_id: str,
+    episodes: int,
+    key: jax.Array,
+    seed: int = 0,
+    ref_min: float,
+    ref_max: float,
+) -> EveryHook:
+    """A learning curve (Fig 7.2 left): the mean normalised score of the policy mean.
+
+    Args:
+      every: policy steps between evaluations.
+      until: no evaluation from this many policy steps on (``cfg.pi_steps``: the final
+        policy is evaluated after ``fit``).
+      beta: ``beta_hat`` (kept in the evaluated :class:`~frugalrl.offline.FitResult`).
+      cfg: the fit's config.
+      env_id: evaluation task.
+      episodes: evaluation episodes (side by side, :func:`evaluate_fit`).
+      key: key of the policy's actions.
+      seed: reset seed of the first episode.
+      ref_min: random return of the score.
+      ref_max: expert return of the score.
+
+    Returns:
+      The hook; its ``rows`` are ``(policy steps, score)``.
+    """
+    fn = functools.partial(_score_at, beta=beta, cfg=cfg, env_id=env_id, episodes=episodes,
+                           key=key, seed=seed, ref_min=ref_min, ref_max=ref_max)  # fmt: skip
+    return EveryHook(every, fn, until)
+
+
+def _diagnose_at(done: int, params: Any, q_params: Any, *, key: jax.Array, **kw: Any) -> Any:
+    return diagnose_policy(jax.random.fold_in(key, done), pi_params=params, q_params=q_params,
+                           **kw)  # fmt: skip
+
+
+def diagnosis_hook(key: jax.Array, every: int, until: int | None, **kwargs: Any) -> EveryHook:
+    """Fig 7.3's curves: :func:`diagnose_policy` every ``every`` policy steps.
+
+    Args:
+      key: the row at ``done`` policy steps uses ``fold_in(key, done)``.
+      every: policy steps between rows.
+      until: no row from this many policy steps on.
+      **kwargs: the other arguments of :func:`diagnose_policy` (``env_id``,
+        ``beta_params``, ``cfg``, ``kl_obs``, ``pairs``, ...), not ``pi_params``/``q_params``.
+
+    Returns:
+      The hook; its ``rows`` are ``(policy steps, diagnose_policy's dict)``.
+    """
+    return EveryHook(every, functools.partial(_diagnose_at, key=key, **kwargs), until)

@@ -18,10 +18,14 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from frugalrl.core.errors import InputError
+
+if TYPE_CHECKING:
+    import jax
 
 
 @dataclass(frozen=True)
@@ -102,3 +106,50 @@ def rollout_returns(
             e.close()
     assert first_act is not None
     return Rollouts(returns, discounted, first_obs, first_act, lengths)
+
+
+def evaluate_fit(
+    result: Any, cfg: Any, env_id: str, episodes: int, *, key: jax.Array, seed: int = 0
+) -> Rollouts:
+    """The policy mean of a fit (:func:`~frugalrl.offline.act`) on episodes side by side.
+
+    Args:
+      result: a :class:`~frugalrl.offline.FitResult`.
+      cfg: the config it was fitted with.
+      env_id: the evaluation task.
+      episodes: number of episodes.
+      key: key of the operator's action sampling (Easy BCQ's argmax over samples; the
+        same key at every step).
+      seed: seed of the first episode.
+
+    Returns:
+      :class:`Rollouts` (discounted with 0.99).
+    """
+    import jax.numpy as jnp
+
+    from frugalrl.offline.drivers import act
+
+    def policy(obs: np.ndarray) -> np.ndarray:
+        return np.asarray(act(result, jnp.asarray(obs), cfg, key=key, deterministic=True))
+
+    return rollout_returns(policy, env_id, episodes, seed=seed)
+
+
+def first_step_q_errors(q_params: Any, rollouts: Rollouts) -> np.ndarray:
+    """``Q(s_0, a_0)`` minus each episode's discounted return: the learned Q's error
+    against a one-rollout Monte-Carlo ``Q^pi`` (exact for a deterministic policy and
+    simulator when the discount matches the Q's).
+
+    Args:
+      q_params: Q parameters (:func:`~frugalrl.offline.fqe.q_apply`).
+      rollouts: from :func:`rollout_returns` or :func:`evaluate_fit`.
+
+    Returns:
+      ``(N,)`` errors (positive = over-estimation).
+    """
+    import jax.numpy as jnp
+
+    from frugalrl.offline.fqe import q_apply
+
+    q0 = q_apply(q_params, jnp.asarray(rollouts.first_obs), jnp.asarray(rollouts.first_actions))
+    return np.asarray(q0) - rollouts.discounted

@@ -87,3 +87,17 @@ def normalized_score(
     ref = reference_returns(name, ref_min, ref_max)
     r = np.asarray(returns, dtype=np.float64)
     return 100.0 * (r - ref["min"]) / (ref["max"] - ref["min"])
+
+
+def mean_score(returns: Any, *, ref_min: float, ref_max: float) -> float:
+    """Mean normalised score of episode returns against one's own references.
+
+    Args:
+      returns: undiscounted episode returns.
+      ref_min: random-policy return (score 0).
+      ref_max: expert return (score 100).
+
+    Returns:
+      ``mean(100 (R - ref_min) / (ref_max - ref_min))``.
+    """
+    return float(normalized_score(returns, ref_min=ref_min, ref_max=ref_max).mean())
