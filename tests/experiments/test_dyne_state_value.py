@@ -12,20 +12,16 @@ import numpy as np
 import pytest
 
 from frugalrl.core.errors import InputError
+from frugalrl.dyne import active_dims, final_distance, knn_value_variance, linear_r2, neighbours
+from frugalrl.dyne import reacher_policy_values as policy_values
 from frugalrl.experiments.dyne_state_value import (
     EXPERIMENT,
     DynEStateValueConfig,
-    active_dims,
     cells,
     claims,
     collect_states,
-    final_distance,
-    knn_value_variance,
-    linear_r2,
     make_config,
-    neighbours,
     plots,
-    policy_values,
 )
 from frugalrl.runner.registry import module_path
 

@@ -38,6 +38,18 @@ from frugalrl.dyne.td3_learner import (
     train_dyne_td3,
 )
 from frugalrl.dyne.td3_losses import PlanBatch, plan_targets
+from frugalrl.dyne.value_smoothness import (
+    active_dims,
+    collect_reacher_states,
+    final_distance,
+    knn_value_variance,
+    linear_r2,
+    neighbours,
+    reacher_policy_values,
+    standardise,
+    td3_state_values,
+    tsne_2d,
+)
 from frugalrl.dyne.wrapper import DynEActionWrapper
 
 __all__ = [
@@ -85,4 +97,14 @@ __all__ = [
     "save_embedding",
     "train_decoder",
     "train_dyne",
+    "active_dims",
+    "collect_reacher_states",
+    "final_distance",
+    "knn_value_variance",
+    "linear_r2",
+    "neighbours",
+    "reacher_policy_values",
+    "standardise",
+    "td3_state_values",
+    "tsne_2d",
 ]

@@ -17,7 +17,8 @@ Per seed (one cell):
    frame stack (:class:`~frugalrl.dyne.PixelStack`);
 3. value of each state (``value``): by default ``"mc"``, the discounted return of the
    deterministic policy over ``value_horizon`` steps from the restored simulator state
-   (:func:`policy_values`; the environment is deterministic, so it is exact). The other
+   (:func:`~frugalrl.dyne.reacher_policy_values`; the environment is deterministic, so it
+   is exact). The other
    estimate, the critic's clipped double-Q ``min_j Q_j(s, pi(s))``, is reported beside it
    (``knn_var_ratio_other_value_*``, ``value_critic_mc_spearman``): the critic is an MLP
    of the low-d state, so its values are smooth in that representation by construction,
@@ -75,12 +76,22 @@ from typing import Any
 
 import gymnasium
 import jax
-import jax.numpy as jnp
 import numpy as np
 from scipy.stats import spearmanr
 
 import frugalrl.dyne.pixels  # noqa: F401  (chooses EGL before MuJoCo loads, so cells can render)
 from frugalrl.core.errors import InputError
+from frugalrl.dyne.value_smoothness import (
+    active_dims,
+    collect_reacher_states,
+    final_distance,
+    knn_value_variance,
+    linear_r2,
+    reacher_policy_values,
+    standardise,
+    td3_state_values,
+    tsne_2d,
+)
 from frugalrl.runner.evidence import compare, decide
 from frugalrl.runner.experiment import SCALES, Cell, Claim, Experiment, Metrics
 
@@ -115,7 +126,7 @@ class DynEStateValueConfig:
     value: str = "mc"
     """How a state's value is estimated: ``"mc"``, the discounted return of the
     deterministic policy over ``value_horizon`` steps from the restored state
-    (:func:`policy_values`), or ``"critic"``, ``min_j Q_j(s, pi(s))``."""
+    (:func:`~frugalrl.dyne.reacher_policy_values`), or ``"critic"``, ``min_j Q_j(s, pi(s))``."""
     value_horizon: int = 100
     """Steps of each Monte-Carlo rollout (gamma^H of the tail is left out)."""
     k: int = 4
@@ -224,59 +235,6 @@ def cells(config: DynEStateValueConfig) -> list[Cell]:
     return [Cell(id=f"seed{s}", params={}, seed=s) for s in range(config.seeds)]
 
 
-# ---------------------------------------------------------------- the measure
-
-
-def standardise(x: np.ndarray) -> np.ndarray:
-    """Per-dimension z-scores of ``(N, D)`` features; constant dimensions become 0."""
-    x = np.asarray(x, np.float64)
-    std = x.std(0)
-    return (x - x.mean(0)) / np.where(std > 1e-12, std, 1.0)
-
-
-def active_dims(z: np.ndarray, threshold: float) -> np.ndarray:
-    """Indices of latents whose value varies by more than ``threshold`` (variance) over the
-    states (Burda et al. 2016's active units); every index when none does."""
-    var = np.asarray(z, np.float64).var(0)
-    keep = np.flatnonzero(var > threshold)
-    return keep if keep.size else np.arange(var.shape[0])
-
-
-def neighbours(x: np.ndarray, knn: int) -> np.ndarray:
-    """``(N, knn)`` indices of each point's nearest neighbours (Euclidean), itself excluded."""
-    from sklearn.neighbors import NearestNeighbors
-
-    n = x.shape[0]
-    if not 1 <= knn < n:
-        raise InputError(f"knn: must be in [1, {n - 1}] for {n} states, got {knn}")
-    idx = NearestNeighbors(n_neighbors=knn + 1).fit(x).kneighbors(x, return_distance=False)
-    own = idx == np.arange(n)[:, None]
-    # a duplicate point may come before the point itself: then drop the farthest instead
-    own[~own.any(1), -1] = True
-    return idx[~own].reshape(n, knn)
-
-
-def knn_value_variance(x: np.ndarray, values: np.ndarray, knn: int, scale: bool = True) -> float:
-    """Mean variance of values among each state's ``knn`` nearest neighbours, over the
-    variance of all values (0: neighbours share their value; ~(knn-1)/knn: random).
-
-    Args:
-      x: ``(N, D)`` a representation of N states.
-      values: ``(N,)`` their values.
-      knn: neighbours per state.
-      scale: standardise every dimension first (:func:`standardise`).
-    """
-    v = np.asarray(values, np.float64)
-    if v.ndim != 1 or v.shape[0] != np.shape(x)[0]:
-        raise InputError(f"values: expected ({np.shape(x)[0]},), got {v.shape}")
-    feats = standardise(x) if scale else np.asarray(x, np.float64)
-    idx = neighbours(feats, knn)
-    total = float(v.var())
-    if total <= 0:
-        return float("nan")
-    return float(v[idx].var(axis=1).mean() / total)
-
-
 # ---------------------------------------------------------------- the cell
 
 
@@ -313,121 +271,19 @@ def _train_td3(config: DynEStateValueConfig, seed: int, workdir: Path) -> tuple[
     return state, metrics
 
 
-def _critic_value(state: Any, obs: np.ndarray) -> np.ndarray:
-    from frugalrl.agents.common import critic_values
-    from frugalrl.agents.td3.losses import policy
-
-    @jax.jit
-    def value(s: Any, o: jax.Array) -> jax.Array:
-        q = critic_values(s.critic, o, policy(s.actor, o, s.config), s.config.activation)
-        return jnp.min(q, axis=0)
-
-    return np.asarray(value(state, jnp.asarray(obs, jnp.float32)), np.float64)
-
-
 def collect_states(
     config: DynEStateValueConfig, state: Any, seed: int, pixels: bool
 ) -> dict[str, np.ndarray]:
-    """Roll the policy (with behaviour noise) and the random policy; keep every visited state.
-
-    Returns:
-      ``obs (N, 10)``, ``t (N,)`` (step in its episode), ``policy (N,)`` (1 for policy
-      rollouts), ``reward (N,)`` (of the action taken in the state), the simulator state
-      ``qpos (N, 2)``, ``qvel (N, 2)``, ``target (N, 2)`` (to restart from it,
-      :func:`policy_values`) and, with ``pixels``, ``frames (N, size, size, 12)`` uint8
-      stacks.
-    """
-    from frugalrl.agents.td3.losses import policy
-
-    pi = jax.jit(lambda actor, o: policy(actor, o, state.config))
+    """The config's policy and random rollouts (:func:`~frugalrl.dyne.collect_reacher_states`)."""
     env = _make_env(pixels, config.frame_size)
-    rng = np.random.default_rng(seed + 1234)
-    names = ("obs", "t", "policy", "reward", "qpos", "qvel", "target", "frames")
-    out: dict[str, list[Any]] = {k: [] for k in names}
     try:
-        n_ep = config.policy_episodes + config.random_episodes
-        for ep in range(n_ep):
-            use_policy = ep < config.policy_episodes
-            first, info = env.reset(seed=seed * 100003 + 50_000 + ep)
-            low = info["state"] if pixels else first
-            frames = first
-            t, done = 0, False
-            while not done:
-                out["obs"].append(np.asarray(low, np.float32))
-                for name in ("qpos", "qvel", "target"):
-                    out[name].append(np.asarray(info[name], np.float64))
-                if pixels:
-                    out["frames"].append(frames)
-                out["t"].append(t)
-                out["policy"].append(float(use_policy))
-                if use_policy:
-                    a = np.asarray(pi(state.actor, jnp.asarray(low, jnp.float32)))
-                    a = np.clip(a + config.behaviour_noise * rng.normal(size=a.shape), -1, 1)
-                else:
-                    a = rng.uniform(-1.0, 1.0, env.action_space.shape)
-                nxt, r, terminated, truncated, info = env.step(a.astype(np.float32))
-                out["reward"].append(float(r))
-                low = info["state"] if pixels else nxt
-                frames = nxt
-                t += 1
-                done = bool(terminated or truncated)
+        return collect_reacher_states(
+            env, state, policy_episodes=config.policy_episodes,
+            random_episodes=config.random_episodes, behaviour_noise=config.behaviour_noise,
+            seed=seed, pixels=pixels,
+        )  # fmt: skip
     finally:
         env.close()
-    result = {k: np.asarray(v) for k, v in out.items() if v}
-    result["obs"] = result["obs"].astype(np.float32)
-    return result
-
-
-def policy_values(
-    state: Any,
-    starts: dict[str, np.ndarray],
-    horizon: int,
-    chunk: int = 250,
-) -> np.ndarray:
-    """Discounted returns of the deterministic policy ``pi`` from each state (Monte Carlo).
-
-    Every state is restored exactly in a fresh ReacherVertical simulator (joint positions,
-    velocities and target) and ``pi`` is rolled for ``horizon`` steps; the environment is
-    deterministic, so one rollout gives ``V_H(s) = sum_{t < H} gamma^t r_t`` exactly.
-    Simulators step in lockstep, ``chunk`` at a time, with one batched policy call per step.
-
-    Args:
-      state: a trained TD3 state (its actor and ``config.gamma`` are used).
-      starts: ``obs (N, 10)``, ``qpos``, ``qvel``, ``target`` as :func:`collect_states`
-        gives them.
-      horizon: steps per rollout (>= 1).
-      chunk: simulators stepped together.
-
-    Returns:
-      ``(N,)`` float64 values.
-    """
-    from frugalrl.agents.td3.losses import policy
-    from frugalrl.envs.reacher import ReacherVerticalEnv
-
-    if isinstance(horizon, bool) or int(horizon) != horizon or horizon < 1:
-        raise InputError(f"horizon: must be an integer >= 1, got {horizon!r}")
-    pi = jax.jit(lambda actor, o: policy(actor, o, state.config))
-    gamma = float(state.config.gamma)
-    n = len(starts["obs"])
-    pool = [ReacherVerticalEnv() for _ in range(min(chunk, n))]
-    values = np.zeros(n)
-    for lo in range(0, n, chunk):
-        idx = np.arange(lo, min(lo + chunk, n))
-        envs = pool[: len(idx)]
-        for env, i in zip(envs, idx, strict=True):
-            env.reset(seed=0)
-            env.set_target(starts["target"][i])
-            env.set_state(starts["qpos"][i], starts["qvel"][i])
-        obs = np.asarray(starts["obs"][idx], np.float32)
-        discount = 1.0
-        for _ in range(int(horizon)):
-            actions = np.asarray(pi(state.actor, jnp.asarray(obs)))
-            for j, env in enumerate(envs):
-                o, r, *_ = env.step(actions[j])
-                obs[j] = o
-                values[idx[j]] += discount * r
-            discount *= gamma
-    return values
 
 
 def _dyne_embedding(config: DynEStateValueConfig, seed: int, obs: np.ndarray) -> tuple[Any, float]:
@@ -475,41 +331,6 @@ def _pixel_dyne_embedding(
     return z, float(losses[-max(len(losses) // 10, 1) :].mean())
 
 
-def _tsne(x: np.ndarray, seed: int, iterations: int) -> np.ndarray:
-    """2-D t-SNE (PCA to 50 dimensions first for wide inputs), single-threaded: beside
-    JAX's threads, sklearn's thread pools oversubscribe a small CPU (~6x slower)."""
-    from sklearn.decomposition import PCA
-    from sklearn.manifold import TSNE
-    from threadpoolctl import threadpool_limits
-
-    with threadpool_limits(1):
-        if x.shape[1] > 50:
-            x = PCA(50, random_state=seed).fit_transform(x)
-        perplexity = min(30.0, (x.shape[0] - 1) / 3.0)
-        tsne = TSNE(2, perplexity=perplexity, max_iter=iterations, init="pca", random_state=seed)
-        return np.asarray(tsne.fit_transform(x))
-
-
-def linear_r2(x: np.ndarray, y: np.ndarray) -> float:
-    """R^2 of the least-squares affine map from ``x (N, D)`` to ``y (N, P)`` (in-sample)."""
-    x1 = np.concatenate([np.asarray(x, np.float64), np.ones((len(x), 1))], axis=1)
-    y = np.asarray(y, np.float64)
-    coef, *_ = np.linalg.lstsq(x1, y, rcond=None)
-    resid = ((y - x1 @ coef) ** 2).sum()
-    total = ((y - y.mean(0)) ** 2).sum()
-    return float(1.0 - resid / total) if total > 0 else float("nan")
-
-
-def final_distance(data: dict[str, np.ndarray]) -> float:
-    """Mean ``||tip - target||`` in the last state of the policy's rollouts (``nan`` without
-    any): how far the trained policy is from reaching (a near-optimal one ends near 0)."""
-    t = np.asarray(data["t"])
-    last = (np.asarray(data["policy"]) == 1) & np.append(t[1:] == 0, True)
-    if not last.any():
-        return float("nan")
-    return float(np.linalg.norm(data["obs"][last, 8:10], axis=1).mean())
-
-
 def run_cell(config: DynEStateValueConfig, cell: Cell, workdir: Path) -> Metrics:
     """Train TD3, collect states, embed them every way, measure each one's value smoothness."""
     seed = cell.seed
@@ -523,8 +344,8 @@ def run_cell(config: DynEStateValueConfig, cell: Cell, workdir: Path) -> Metrics
     if not pixels:
         data = collect_states(config, state, seed, pixels=False)
     obs = data["obs"]
-    critic = _critic_value(state, obs)
-    mc = policy_values(state, data, config.value_horizon)
+    critic = td3_state_values(state, obs)
+    mc = reacher_policy_values(state, data, config.value_horizon)
     values = mc if config.value == "mc" else critic
     z_dyne, dyne_loss = _dyne_embedding(config, seed, obs)
     keep = active_dims(z_dyne, config.active_threshold)
@@ -569,7 +390,7 @@ def run_cell(config: DynEStateValueConfig, cell: Cell, workdir: Path) -> Metrics
         other = critic if config.value == "mc" else mc
         metrics[f"knn_var_ratio_other_value_{name}"] = knn_value_variance(x, other, config.knn)
         metrics[f"dims_{name}"] = float(x.shape[1])
-        xy = _tsne(standardise(x[sub]), seed, config.tsne_iterations)
+        xy = tsne_2d(standardise(x[sub]), seed, config.tsne_iterations)
         metrics[f"tsne_{name}_x"], metrics[f"tsne_{name}_y"] = xy[:, 0], xy[:, 1]
     return metrics
 
