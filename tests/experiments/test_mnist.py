@@ -11,7 +11,7 @@ import pytest
 from frugalrl.core.errors import InputError
 from frugalrl.experiments import mnist
 from frugalrl.experiments._common import curve_measures
-from frugalrl.experiments._representations import TrainConfig
+from frugalrl.represent.encoders import TrainConfig
 
 
 def test_configs_and_cells():

@@ -41,15 +41,15 @@ from frugalrl.experiments._common import (
     unanimous_decision,
 )
 from frugalrl.experiments._digits import load_mnist_digits, load_pretraining_digits, split_indices
-from frugalrl.experiments._representations import (
+from frugalrl.represent.curves import LossDataCurve, loss_data_curve
+from frugalrl.represent.data import prepare_probe_data
+from frugalrl.represent.encoders import (
     TrainConfig,
     cnn_features,
     train_cnn,
     train_vae,
     vae_features,
 )
-from frugalrl.represent.curves import LossDataCurve, loss_data_curve
-from frugalrl.represent.data import prepare_probe_data
 from frugalrl.represent.evaluate import auto_epsilon
 from frugalrl.represent.measures import esc, mdl, sdl, va
 from frugalrl.represent.probes import ProbeConfig

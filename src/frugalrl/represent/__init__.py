@@ -7,6 +7,19 @@ several representations at once (:func:`evaluate_representations` -> :class:`Com
 
 from frugalrl.represent.curves import LossDataCurve, default_sizes, loss_data_curve, refine_esc
 from frugalrl.represent.data import ProbeData, prepare_probe_data
+from frugalrl.represent.encoders import (
+    TrainConfig,
+    VAEArchitecture,
+    cnn_features,
+    cnn_init,
+    cnn_logits,
+    cnn_loss,
+    train_cnn,
+    train_vae,
+    vae_features,
+    vae_init,
+    vae_loss,
+)
 from frugalrl.represent.evaluate import auto_epsilon, evaluate_representations
 from frugalrl.represent.measures import (
     Measure,
@@ -48,4 +61,15 @@ __all__ = [
     "train_probe",
     "train_probes",
     "va",
+    "TrainConfig",
+    "VAEArchitecture",
+    "cnn_features",
+    "cnn_init",
+    "cnn_logits",
+    "cnn_loss",
+    "train_cnn",
+    "train_vae",
+    "vae_features",
+    "vae_init",
+    "vae_loss",
 ]
