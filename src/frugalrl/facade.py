@@ -248,7 +248,11 @@ class OnlineAgent:
             if loop.finished:  # a finished run resumed: nothing left to train
                 self.metrics = loop.metrics() if self._summary_ok() else loop.finish()
             else:
-                self.metrics = loop.run(progress=progress, tensorboard=tensorboard)
+                from frugalrl.core.progress import interactive
+
+                # a bar only where someone watches (a terminal or a notebook), as train's
+                shown = bool(progress) and interactive()
+                self.metrics = loop.run(progress=shown, tensorboard=tensorboard)
         return self
 
     def _start(

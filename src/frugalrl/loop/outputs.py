@@ -112,6 +112,7 @@ class ProgressBar:
         self._done0, self._t0 = done, time.perf_counter()
         if not enabled:
             return
+        from rich.console import Console
         from rich.progress import (
             BarColumn,
             MofNCompleteColumn,
@@ -129,6 +130,7 @@ class ProgressBar:
             TextColumn("eval {task.fields[ret]}"),
             TimeElapsedColumn(),
             TimeRemainingColumn(),
+            console=Console(stderr=True),  # stdout stays the program's own output
         )
         self._progress.start()
         self._task = self._progress.add_task(title, total=total, completed=done, sps="-", ret="-")
