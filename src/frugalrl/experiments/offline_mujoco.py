@@ -45,7 +45,6 @@ paired difference it needs lies wholly on one side of 0.
 
 from __future__ import annotations
 
-import functools
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -56,7 +55,6 @@ import numpy as np
 
 from frugalrl.agents.sac.config import SACConfig
 from frugalrl.core.errors import InputError
-from frugalrl.offline.bc import policy_sample
 from frugalrl.offline.behaviour import MIX_PROPORTIONS, PRESETS, GenerateConfig
 from frugalrl.runner.evidence import MIN_SEEDS, Part, compare, decide, part
 from frugalrl.runner.experiment import SCALES, Cell, Claim, Experiment, Metrics
@@ -334,16 +332,6 @@ def _offline_config(config: OfflineMujocoConfig, algo: str, name: str | None, va
     return offline_config(algo, config.preset, **overrides)
 
 
-@functools.partial(jax.jit, static_argnames=("cfg",))
-def _sample(params: Any, obs: jax.Array, key: jax.Array, cfg: Any) -> jax.Array:
-    return jnp.clip(policy_sample(key, params, obs, cfg), -1.0, 1.0)
-
-
-def _sampler(params: Any, cfg: Any) -> Any:
-    """``(obs batch, key) -> actions`` sampled from the policy (the Monte-Carlo policy)."""
-    return lambda obs, k: np.asarray(_sample(params, jnp.asarray(obs), k, cfg))
-
-
 def heldout_q_steps(config: OfflineMujocoConfig) -> int:
     """FQE steps of an independently trained Q^pi (see ``heldout_q_steps``)."""
     if config.heldout_q_steps is not None:
@@ -357,170 +345,129 @@ def diagnoses(config: OfflineMujocoConfig, env: str, kind: str) -> bool:
     return env in envs and kind in config.diag_kinds
 
 
-def _crosses(points: list, done: int, every: int) -> bool:
-    last = points[-1][0] if points else 0
-    return done // every > last // every
+def _needs_heldout(config: OfflineMujocoConfig, kind: str) -> bool:
+    """Whether some diagnosed run of ``kind`` gets an independently trained Q^pi."""
+    wanted = {*config.heldout_algos, *config.heldout_curve_algos} & set(config.diag_algos)
+    return any(algo in wanted and _operator(algo).improves for algo, _, _ in runs_of(config, kind))
+
+
+@dataclass(frozen=True)
+class _CellData:
+    """What every policy of a cell shares: the data, beta_hat and Q^beta, the keys and the
+    states and state-actions the diagnostics read."""
+
+    env_id: str
+    ds: Any
+    base: Any
+    key: jax.Array
+    eval_seed: int
+    ref_min: float
+    ref_max: float
+    kl_obs: jax.Array
+    pairs: Any
+    heldout: Any
 
 
 def run_cell(config: OfflineMujocoConfig, cell: Cell, workdir: Path) -> Metrics:
     """Generate (or reuse) the data, train beta_hat and Q^beta once, then every policy."""
-    from frugalrl.offline import FitResult, fit, load_d4rl, normalized_score
+    from frugalrl.offline import fit, load_d4rl
     from frugalrl.offline.behaviour import generate
-    from frugalrl.offline.diagnostics import (
-        collect_batched,
-        fit_q_pi,
-        kl_to_behaviour,
-        monte_carlo_q_batched,
-    )
-    from frugalrl.offline.drivers import act
-    from frugalrl.offline.evaluation import rollout_returns
-    from frugalrl.offline.fqe import q_apply
+    from frugalrl.offline.diagnostics import behaviour_heldout, tracked_pairs
 
     env_id, kind = str(cell.params["env"]), str(cell.params["kind"])
     data_dir = None if config.data_dir is None else Path(config.data_dir) / env_id
-    gen = generate(
-        env_id,
-        _all_kinds(config),
-        seed=config.data_seed,
-        out_dir=data_dir,
-        config=config.generation,
-    )
-    ref = gen.references
+    gen = generate(env_id, _all_kinds(config), seed=config.data_seed, out_dir=data_dir,
+                   config=config.generation)  # fmt: skip
     ds = load_d4rl(gen.paths[kind])
     key = jax.random.PRNGKey(cell.seed)
     base_cfg = _offline_config(config, "onestep-easybcq", "M", 10)
     base = fit(key, ds, base_cfg)
+    # one generator draws the KL states, then the tracked pairs (Fig 7.3/7.5)
     rng = np.random.default_rng(cell.seed)
     kl_obs = ds.observations[rng.choice(ds.size, min(config.kl_states, ds.size), replace=False)]
+    diag = diagnoses(config, env_id, kind) and "infos/qpos" in ds.extras
+    pairs = None
+    if diag:
+        pairs = tracked_pairs(ds, rng.choice(ds.size, min(config.mc_pairs, ds.size), replace=False))
+    heldout = None
+    if diag and _needs_heldout(config, kind):
+        heldout = behaviour_heldout(jax.random.fold_in(key, 5000), env_id, base.beta,
+                                    base_cfg.policy, config.heldout_steps or ds.size,
+                                    seed=50_000 + 1000 * cell.seed)  # fmt: skip
+    data = _CellData(env_id, ds, base, key, 10_000 * (cell.seed + 1),
+                     float(gen.references["random_return"]),
+                     float(gen.references["expert_return"]), jnp.asarray(kl_obs),
+                     pairs, heldout)  # fmt: skip
     out: Metrics = {
         "dataset_size": float(ds.size),
         "dataset_return": float(gen.dataset_returns.get(kind, float("nan"))),
-        "random_return": float(ref["random_return"]),
-        "expert_return": float(ref["expert_return"]),
+        "random_return": data.ref_min,
+        "expert_return": data.ref_max,
         "datasets_cached": float(kind in gen.cached),
     }
-    eval_seed = 10_000 * (cell.seed + 1)
-
-    # Fig 7.3/7.5: the tracked training state-actions and (lazily) the held-out data.
-    diag = diagnoses(config, env_id, kind) and "infos/qpos" in ds.extras
-    mc_idx = rng.choice(ds.size, min(config.mc_pairs, ds.size), replace=False)
-    mc_obs, mc_act = jnp.asarray(ds.observations[mc_idx]), ds.actions[mc_idx]
-    heldout: list[Any] = []
-
-    def heldout_data() -> Any:
-        if not heldout:
-            heldout.append(collect_batched(
-                env_id, _sampler(base.beta, base_cfg.policy), config.heldout_steps or ds.size,
-                key=jax.random.fold_in(key, 5000), seed=50_000 + 1000 * cell.seed,
-                metadata={"policy": "beta_hat"},
-            ))  # fmt: skip
-        return heldout[0]
-
-    def diagnose(
-        params: Any, q_params: Any, cfg: Any, k: jax.Array, kl_key: jax.Array, independent: bool
-    ) -> dict[str, Any]:
-        """KL, and training (and independent) Q minus Monte-Carlo Q^pi at the pairs."""
-        kl = kl_to_behaviour(kl_key, params, base.beta, jnp.asarray(kl_obs), cfg.policy)
-        q_mc = monte_carlo_q_batched(
-            env_id, _sampler(params, cfg.policy), ds.extras["infos/qpos"][mc_idx],
-            ds.extras["infos/qvel"][mc_idx], mc_act, key=jax.random.fold_in(k, 1),
-            rollouts=config.mc_rollouts, gamma=cfg.q.gamma, horizon=config.mc_horizon,
-            seed=eval_seed,
-        )  # fmt: skip
-        train = np.asarray(q_apply(q_params, mc_obs, jnp.asarray(mc_act))) - q_mc
-        row = {"kl": float(kl), "q_mc": q_mc, "train": train}
-        if independent:
-            q_ind = fit_q_pi(jax.random.fold_in(k, 2), heldout_data(), params, cfg,
-                             heldout_q_steps(config))  # fmt: skip
-            row["heldout"] = np.asarray(q_apply(q_ind, mc_obs, jnp.asarray(mc_act))) - q_mc
-        return row
-
-    def evaluate(result: Any, cfg: Any, k: jax.Array) -> Any:
-        """The policy mean of ``result`` on the evaluation episodes (all side by side)."""
-        return rollout_returns(
-            lambda o: np.asarray(act(result, jnp.asarray(o), cfg, key=k, deterministic=True)),
-            env_id, config.eval_episodes, seed=eval_seed,
-        )  # fmt: skip
-
-    def score_of(returns: np.ndarray) -> float:
-        lo, hi = ref["random_return"], ref["expert_return"]
-        return float(normalized_score(returns, ref_min=lo, ref_max=hi).mean())
-
     for i, (algo, name, value) in enumerate(runs_of(config, kind)):
-        cfg = _offline_config(config, algo, name, value)
-        curve: list[tuple[int, float]] = []
-        rows: list[tuple[int, dict[str, Any]]] = []
-        run_diag = diag and algo in config.diag_algos
-        k_diag = jax.random.fold_in(key, 3000 + i)
-
-        def checkpoint(
-            done: int, params: Any, q_params: Any, cfg: Any = cfg, curve: list = curve,
-            rows: list = rows, run_diag: bool = run_diag, algo: str = algo,
-            k_diag: jax.Array = k_diag,
-        ) -> None:  # fmt: skip
-            if done >= cfg.pi_steps:
-                return  # the final policy is evaluated (and diagnosed) below
-            if _crosses(curve, done, config.curve_every):
-                partial = FitResult(base.beta, None, params, None, [])
-                curve.append((done, score_of(evaluate(partial, cfg, key).returns)))
-            if run_diag and _crosses(rows, done, config.diag_every):
-                k = jax.random.fold_in(k_diag, done)
-                rows.append((done, diagnose(params, q_params, cfg, k, jax.random.fold_in(k, 0),
-                                            algo in config.heldout_curve_algos)))  # fmt: skip
-
-        improves = cfg.op.improves  # trains a policy: curves, KL and diagnostics apply
-        result = fit(key, ds, cfg, warm_start=base,
-                     critic_checkpoint=checkpoint if improves else None)  # fmt: skip
-        roll = evaluate(result, cfg, jax.random.fold_in(key, 1000 + i))
-        d4rl = normalized_score(roll.returns, env_id)
-        prefix = run_key(algo, value)
-        out[f"{prefix}:return"] = float(roll.returns.mean())
-        out[f"{prefix}:score"] = score_of(roll.returns)
-        if improves:
-            curve.append((cfg.pi_steps, out[f"{prefix}:score"]))
-            out[f"{prefix}:curve_steps"] = [float(d) for d, _ in curve]
-            out[f"{prefix}:curve_score"] = [v for _, v in curve]
-        out[f"{prefix}:d4rl_score"] = float(d4rl.mean())
-        if result.q is not None:
-            q0 = np.asarray(
-                q_apply(result.q, jnp.asarray(roll.first_obs), jnp.asarray(roll.first_actions))
-            )
-            out[f"{prefix}:q_minus_mc"] = (q0 - roll.discounted).tolist()
-        kl_key = jax.random.fold_in(key, 2000 + i)
-        if improves:
-            kl = kl_to_behaviour(kl_key, result.policy, result.beta,
-                                 jnp.asarray(kl_obs), cfg.policy)  # fmt: skip
-            out[f"{prefix}:kl"] = float(kl)
-        if run_diag and improves:
-            independent = algo in config.heldout_algos or algo in config.heldout_curve_algos
-            rows.append((cfg.pi_steps, diagnose(result.policy, result.q, cfg,
-                                                jax.random.fold_in(k_diag, cfg.pi_steps),
-                                                kl_key, independent)))  # fmt: skip
-            out.update(_diag_metrics(prefix, rows, algo in config.heldout_curve_algos))
+        out.update(_run_policy(config, data, i, algo, _offline_config(config, algo, name, value),
+                               run_key(algo, value)))  # fmt: skip
     return out
 
 
-def _diag_metrics(prefix: str, rows: list[tuple[int, dict[str, Any]]], curve: bool) -> Metrics:
-    """The metrics of one run's diagnosed points (the last one is the final policy)."""
-    train = [r["train"] for _, r in rows]
-    m: Metrics = {
-        f"{prefix}:diag_steps": [float(d) for d, _ in rows],
-        f"{prefix}:kl_curve": [r["kl"] for _, r in rows],
-        f"{prefix}:mse_curve": [float(np.mean(e**2)) for e in train],
-        f"{prefix}:overest_curve": [float(np.mean(e)) for e in train],
-        f"{prefix}:mc_q": float(np.mean(rows[-1][1]["q_mc"])),
-        f"{prefix}:train_q_errors": train[-1].tolist(),
-        f"{prefix}:train_overest": float(np.mean(train[-1])),
-        f"{prefix}:train_mse": float(np.mean(train[-1] ** 2)),
-    }
-    final = rows[-1][1]
-    if "heldout" in final:
-        m[f"{prefix}:heldout_q_errors"] = final["heldout"].tolist()
-        m[f"{prefix}:heldout_overest"] = float(np.mean(final["heldout"]))
-        m[f"{prefix}:heldout_mse"] = float(np.mean(final["heldout"] ** 2))
-    if curve and all("heldout" in r for _, r in rows):
-        m[f"{prefix}:heldout_mse_curve"] = [float(np.mean(r["heldout"] ** 2)) for _, r in rows]
-    return m
+def _run_policy(
+    config: OfflineMujocoConfig, c: _CellData, i: int, algo: str, cfg: Any, prefix: str
+) -> Metrics:
+    """Fit the ``i``-th policy of a cell from the shared beta_hat and Q^beta; evaluate and
+    (on a diagnostic dataset) diagnose it at checkpoints and at the end."""
+    from frugalrl.offline import fit, kl_to_behaviour, normalized_score
+    from frugalrl.offline.diagnostics import (
+        chain_hooks,
+        diagnose_policy,
+        diagnosis_hook,
+        score_hook,
+        summarize_diagnoses,
+    )
+    from frugalrl.offline.evaluation import evaluate_fit, first_step_q_errors
+    from frugalrl.offline.scores import mean_score
+
+    improves = cfg.op.improves  # trains a policy: curves, KL and diagnostics apply
+    run_diag = c.pairs is not None and algo in config.diag_algos and improves
+    k_diag = jax.random.fold_in(c.key, 3000 + i)
+    diag_args = {"env_id": c.env_id, "beta_params": c.base.beta, "cfg": cfg,
+                 "kl_obs": c.kl_obs, "pairs": c.pairs, "rollouts": config.mc_rollouts,
+                 "horizon": config.mc_horizon, "seed": c.eval_seed,
+                 "heldout_steps": heldout_q_steps(config)}  # fmt: skip
+    curve = score_hook(config.curve_every, cfg.pi_steps, beta=c.base.beta, cfg=cfg,
+                       env_id=c.env_id, episodes=config.eval_episodes, key=c.key,
+                       seed=c.eval_seed, ref_min=c.ref_min, ref_max=c.ref_max)  # fmt: skip
+    curve_heldout = c.heldout if algo in config.heldout_curve_algos else None
+    tracked = diagnosis_hook(k_diag, config.diag_every, cfg.pi_steps, heldout=curve_heldout,
+                             **diag_args)  # fmt: skip
+    hooks = chain_hooks(curve, tracked) if run_diag else curve
+    result = fit(c.key, c.ds, cfg, warm_start=c.base,
+                 critic_checkpoint=hooks if improves else None)  # fmt: skip
+    roll = evaluate_fit(result, cfg, c.env_id, config.eval_episodes,
+                        key=jax.random.fold_in(c.key, 1000 + i), seed=c.eval_seed)  # fmt: skip
+    score = mean_score(roll.returns, ref_min=c.ref_min, ref_max=c.ref_max)
+    out: Metrics = {f"{prefix}:return": float(roll.returns.mean()), f"{prefix}:score": score}
+    if improves:
+        points = [*curve.rows, (cfg.pi_steps, score)]
+        out[f"{prefix}:curve_steps"] = [float(d) for d, _ in points]
+        out[f"{prefix}:curve_score"] = [v for _, v in points]
+    out[f"{prefix}:d4rl_score"] = float(normalized_score(roll.returns, c.env_id).mean())
+    if result.q is not None:
+        out[f"{prefix}:q_minus_mc"] = first_step_q_errors(result.q, roll).tolist()
+    kl_key = jax.random.fold_in(c.key, 2000 + i)
+    if improves:
+        kl = kl_to_behaviour(kl_key, result.policy, result.beta, c.kl_obs, cfg.policy)
+        out[f"{prefix}:kl"] = float(kl)
+    if run_diag:
+        independent = algo in config.heldout_algos or algo in config.heldout_curve_algos
+        final = diagnose_policy(jax.random.fold_in(k_diag, cfg.pi_steps),
+                                pi_params=result.policy, q_params=result.q, kl_key=kl_key,
+                                heldout=c.heldout if independent else None,
+                                **diag_args)  # fmt: skip
+        rows = [*tracked.rows, (cfg.pi_steps, final)]
+        summary = summarize_diagnoses(rows, algo in config.heldout_curve_algos)
+        out.update({f"{prefix}:{k}": v for k, v in summary.items()})
+    return out
 
 
 # ---------------------------------------------------------------- aggregation and claims
