@@ -77,3 +77,20 @@ def test_report_on_a_folder_that_is_not_a_run_and_out_that_differs(tmp_path, cap
     assert _exit(["run", "_selftest", "--out", out, "--seeds", "5", "--no-progress"]) == 2
     err = capsys.readouterr().err
     assert len(err.strip().splitlines()) == 1 and "--out" in err and "seeds" in err
+
+
+def test_run_set_replaces_typed_config_fields_and_refuses_bad_ones(tmp_path, capsys):
+    import json
+
+    out = tmp_path / "run"
+    argv = ["run", "_selftest", "--workers", "1", "--no-progress", "--out", str(out)]
+    assert main([*argv, "--set", "draws=6", "--set", "scales=[1.0]"]) == 0
+    cells = sorted((out / "cells").glob("*/metrics.json"))
+    assert len(cells) == 2  # one grid point x 2 seeds
+    assert all(len(json.loads(p.read_text())["values"]) == 6 for p in cells)
+    capsys.readouterr()
+    bad = tmp_path / "bad"
+    for item, words in (("drawz=6", "close matches"), ("draws=abc", "draws")):
+        assert main(["run", "_selftest", "--no-progress", "--out", str(bad), "--set", item]) == 2
+        err = capsys.readouterr().err
+        assert "--set" in err and words in err and "Traceback" not in err

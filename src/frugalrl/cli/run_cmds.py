@@ -82,12 +82,29 @@ def _damaged_cells(root: Path) -> list[Path]:
     return bad
 
 
+def _config_overrides(name: str, scale: str, items: list[str]) -> dict[str, Any] | None:
+    """``--set KEY=VALUE`` items checked against the experiment config's field types
+    (the run records them, so a rerun into the same folder needs the same ``--set``)."""
+    if not items:
+        return None
+    from frugalrl.loop.overrides import apply_overrides, parse_overrides
+    from frugalrl.runner import get_experiment
+    from frugalrl.runner.run import check_scale
+
+    experiment = get_experiment(name)
+    check_scale(experiment, scale)
+    parsed = parse_overrides(items)
+    typed = apply_overrides(experiment.make_config(scale), parsed, name)
+    return {key: getattr(typed, key) for key in parsed}
+
+
 def _run(args: argparse.Namespace) -> int:
     from frugalrl.core.paths import check_output_dir
     from frugalrl.runner import run_experiment
 
     out = Path(args.out) if args.out is not None else Path("runs") / f"{args.name}-{args.scale}"
     check_output_dir(out, "--out")
+    overrides = _config_overrides(args.name, args.scale, args.set or [])
     result = run_experiment(
         args.name,
         scale=args.scale,
@@ -98,6 +115,7 @@ def _run(args: argparse.Namespace) -> int:
         address=args.address,
         progress=not args.no_progress,
         seed_group=args.seed_group,
+        overrides=overrides,
     )
     return _summarise_any(result)
 
@@ -167,6 +185,14 @@ def register(sub: argparse._SubParsersAction[Any]) -> None:
         help=f"number of seeds, at most {_args.MAX_SEEDS} (default: the preset's)",
     )
     p.add_argument("--out", help="run directory (default runs/NAME-SCALE); reruns resume")
+    p.add_argument(
+        "--set",
+        action="append",
+        metavar="KEY=VALUE",
+        help="replace one field of the experiment's config at this scale, e.g. "
+        "--set steps=5000 --set eval_episodes=3 (repeatable; VALUE is JSON where it "
+        "parses, else text; recorded in the run, so a rerun into --out needs the same)",
+    )
     p.add_argument(
         "--seed-group",
         type=_args.int_range(1, 64),
