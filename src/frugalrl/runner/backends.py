@@ -114,6 +114,10 @@ def seed_groups(cells: Sequence[Cell], size: int) -> list[list[int]]:
 
 OnDone = Callable[[CellOutcome], None]
 
+Unit = tuple[list[Cell], list[str]]
+"""What one worker runs with :func:`execute_group`: a single cell, or a seed group of
+cells, with their folders."""
+
 
 def run_cells(
     module: str,
@@ -145,61 +149,28 @@ def run_cells(
     """
     if not cells:
         return
+    grouped = False
     if seed_group > 1:
         if backend != "local":
             raise InputError("--seed-group: seed groups run on the local backend only")
-        if load_module_experiment(module).run_seed_group is not None:
-            _run_groups(module, config, cells, workdirs, on_done, workers, seed_group)
-            return
+        grouped = load_module_experiment(module).run_seed_group is not None
     if backend == "ray":
         _run_ray(module, config, cells, workdirs, on_done, workers, address)
         return
     if backend != "local":
         raise InputError(f"backend: unknown backend {backend!r}; choose one of {BACKENDS}")
+    members = seed_groups(cells, seed_group) if grouped else [[i] for i in range(len(cells))]
+    units = [([cells[i] for i in m], [str(workdirs[i]) for i in m]) for m in members]
     if workers is not None and workers <= 1:  # asked for: run in this process
-        for cell, wd in zip(cells, workdirs, strict=True):
-            on_done(execute_cell(module, config, cell, str(wd)))
-        return
-    # By default even a single cell gets a fresh worker process, so that what earlier
-    # experiments of a `reproduce` loaded here (e.g. MuJoCo's OpenGL backend, chosen once
-    # per process) cannot change how it runs.
-    n = workers if workers is not None else min(len(cells), os.cpu_count() or 1)
-    _run_processes(module, config, cells, workdirs, on_done, max(n, 1))
-
-
-def _run_groups(
-    module: str,
-    config: Any,
-    cells: Sequence[Cell],
-    workdirs: Sequence[Path],
-    on_done: OnDone,
-    workers: int | None,
-    size: int,
-) -> None:
-    groups = seed_groups(cells, size)
-    units = [([cells[i] for i in g], [str(workdirs[i]) for i in g]) for g in groups]
-    if workers is not None and workers <= 1:
         for unit_cells, unit_dirs in units:
             for outcome in execute_group(module, config, unit_cells, unit_dirs):
                 on_done(outcome)
         return
-    ctx = multiprocessing.get_context("spawn")  # JAX is not fork-safe
+    # By default even a single cell gets a fresh worker process, so that what earlier
+    # experiments of a `reproduce` loaded here (e.g. MuJoCo's OpenGL backend, chosen once
+    # per process) cannot change how it runs.
     n = workers if workers is not None else min(len(units), os.cpu_count() or 1)
-    with ProcessPoolExecutor(
-        max_workers=max(1, min(n, len(units))),
-        mp_context=ctx,
-        initializer=_exit_with_parent,
-        initargs=(os.getpid(),),
-    ) as pool:
-        futures = {pool.submit(execute_group, module, config, c, d): c for c, d in units}
-        for fut in as_completed(futures):
-            try:
-                outcomes = fut.result()
-            except Exception:  # e.g. a worker killed by the OS
-                error = traceback.format_exc()
-                outcomes = [CellOutcome(c.id, None, error) for c in futures[fut]]
-            for outcome in outcomes:
-                on_done(outcome)
+    _run_processes(module, config, units, on_done, max(n, 1))
 
 
 def _exit_with_parent(parent: int, poll_s: float = 1.0) -> None:
@@ -222,30 +193,33 @@ def _exit_with_parent(parent: int, poll_s: float = 1.0) -> None:
 def _run_processes(
     module: str,
     config: Any,
-    cells: Sequence[Cell],
-    workdirs: Sequence[Path],
+    units: Sequence[Unit],
     on_done: OnDone,
     workers: int,
 ) -> None:
+    """Run each unit in a worker process, calling ``on_done`` for its cells as it ends; a
+    worker that dies fails its unit's cells only."""
     # JAX is not fork-safe: always spawn fresh interpreters.
     ctx = multiprocessing.get_context("spawn")
     pool = ProcessPoolExecutor(
-        max_workers=min(workers, len(cells)),
+        max_workers=min(workers, len(units)),
         mp_context=ctx,
         initializer=_exit_with_parent,
         initargs=(os.getpid(),),
     )
     try:
-        futures: dict[Future[CellOutcome], Cell] = {
-            pool.submit(execute_cell, module, config, cell, str(wd)): cell
-            for cell, wd in zip(cells, workdirs, strict=True)
+        futures: dict[Future[list[CellOutcome]], list[Cell]] = {
+            pool.submit(execute_group, module, config, unit_cells, unit_dirs): unit_cells
+            for unit_cells, unit_dirs in units
         }
         for fut in as_completed(futures):
             try:
-                outcome = fut.result()
+                outcomes = fut.result()
             except Exception:  # e.g. a worker killed by the OS
-                outcome = CellOutcome(futures[fut].id, None, traceback.format_exc())
-            on_done(outcome)
+                error = traceback.format_exc()
+                outcomes = [CellOutcome(cell.id, None, error) for cell in futures[fut]]
+            for outcome in outcomes:
+                on_done(outcome)
     except BaseException:
         # Interrupted: stop the workers now rather than wait for their cells to end
         # (finished cells are already on disk; a rerun resumes).
