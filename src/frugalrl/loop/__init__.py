@@ -15,7 +15,14 @@ from frugalrl.loop.checkpoint import (
     restore_agent_state,
     save_checkpoint,
 )
-from frugalrl.loop.episodic import RunResult, VisitCounter, evaluate_episode, run_online
+from frugalrl.loop.episodic import (
+    OnlineResult,
+    OnlineRun,
+    VisitCounter,
+    evaluate_episode,
+    run_online,
+    run_online_seeds,
+)
 from frugalrl.loop.evaluate import EvalResult, episode_seed, evaluate
 from frugalrl.loop.learner import AgentLearner, Learned, Learner, PlanLearner, ReplayOwner
 from frugalrl.loop.online import OnlineLoop, StepKeys
@@ -29,7 +36,9 @@ __all__ = [
     "PlanLearner",
     "ReplayOwner",
     "OnlineLoop",
-    "RunResult",
+    "OnlineResult",
+    "OnlineRun",
+    "run_online_seeds",
     "StepKeys",
     "VisitCounter",
     "evaluate_episode",

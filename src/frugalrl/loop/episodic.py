@@ -4,12 +4,14 @@
 a plain agent) for a number of episodes on a Gymnasium env object, through the one loop
 (:class:`~frugalrl.loop.online.OnlineLoop`, which gives the warm-up, keys and
 evaluation), and returns per-episode arrays: training return, cumulative distinct states
-visited, evaluation return (NaN where not evaluated).
+visited, evaluation return (NaN where not evaluated). :func:`run_online_seeds` runs
+several such runs, equal but for their seed, in lock-step in one process (a
+:class:`~frugalrl.loop.seeds.SeedGroup`); each gives the numbers it gives alone.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -20,11 +22,12 @@ from frugalrl.core.errors import InputError
 from frugalrl.envs import env_spec
 from frugalrl.loop.learner import Learner
 from frugalrl.loop.online import OnlineLoop, WarmstartPolicy
+from frugalrl.loop.seeds import SeedGroup
 
 
 @dataclass
-class RunResult:
-    """What :func:`run_online` returns (plus the learner's final state)."""
+class OnlineResult:
+    """What :func:`run_online` returns for one run (plus the learner's final state)."""
 
     train_return: np.ndarray
     """``(E,)`` undiscounted task return of each training episode."""
@@ -70,6 +73,114 @@ class VisitCounter:
             self.last_trajectory = self.trajectory
 
 
+@dataclass(frozen=True)
+class OnlineRun:
+    """The settings of one episode-budget run (the arguments of :func:`run_online`)."""
+
+    method: Learner
+    """What learns: ``deep(...)``, ``bbe(...)``, ``plain(...)``, ``sac2q(...)``."""
+    env: Any
+    """A Gymnasium env; training episode ``k`` resets with ``episode_seed(seed, TRAIN, k)``
+    (warm-start episodes first)."""
+    episodes: int
+    """Training episodes after the warm start."""
+    seed: int
+    """Run seed (keys, env seeds and the warm-start generator derive from it)."""
+    warmstart_episodes: int = 0
+    """Episodes acted by ``warmstart_policy`` first."""
+    warmstart_policy: WarmstartPolicy | None = None
+    """``(obs, numpy generator) -> action``."""
+    eval_every: int = 0
+    """Evaluate (one deterministic episode, DEEP: the task policy alone) every this many
+    training episodes; 0 = never."""
+    eval_env: Any = None
+    """Env for evaluation (``env`` if ``None``)."""
+    buffer_size: int = 100_000
+    """Replay capacity."""
+    state_id: Callable[[Any], Any] | None = None
+    """``obs -> hashable`` for the distinct-state count (default: the bytes)."""
+    train_during_warmstart: bool = False
+    """Also run the method's updates during the warm start (default: the warm-start
+    episodes only fill the replay and the counts)."""
+
+
+class _Episodic:
+    """One :class:`OnlineRun` on an :class:`OnlineLoop`, with its per-episode records."""
+
+    def __init__(self, run: OnlineRun, progress: Callable[[int], None] | None = None) -> None:
+        _check(run)
+        self.run = run
+        self.progress = progress
+        self.counter = VisitCounter(run.state_id or _default_state_id)
+        self.distinct: list[int] = []
+        env = run.env
+        config = {
+            "learner": run.method.name,
+            "env": getattr(getattr(env, "spec", None), "id", None) or type(env).__name__,
+            "seed": int(run.seed),
+            "episodes": run.episodes,
+            "warmstart_episodes": run.warmstart_episodes,
+            "train_during_warmstart": run.train_during_warmstart,
+            "eval_every_episodes": run.eval_every,
+            "eval_episodes": 1,
+            "buffer_size": run.buffer_size,
+        }
+        self.loop = OnlineLoop(
+            run.method,
+            env_spec(env),
+            env,
+            run.eval_env if run.eval_env is not None else env,
+            config,
+            None,
+            0,
+            warmstart_policy=run.warmstart_policy,
+            observers=[self.counter],
+        )
+
+    def on_episode(self, loop: OnlineLoop) -> None:
+        """After each finished episode: the distinct-state count of a training one."""
+        if loop.warm or loop.episodes[-1].get("warmstart"):
+            return
+        self.distinct.append(len(self.counter.visits))
+        if self.progress is not None:
+            self.progress(loop.training_episodes)
+
+    def result(self) -> OnlineResult:
+        """The records of the finished run."""
+        loop = self.loop
+        train = [e["return"] for e in loop.episodes if not e.get("warmstart")]
+        evals = np.full(len(train), np.nan)
+        for row in loop.evals:
+            evals[int(row["episodes"]) - self.run.warmstart_episodes - 1] = row["eval_return"]
+        return OnlineResult(
+            np.asarray(train),
+            np.asarray(self.distinct),
+            evals,
+            loop.state,
+            self.counter.last_trajectory,
+            self.counter.visits,
+        )
+
+
+def _check(run: OnlineRun) -> None:
+    episodes, warm, every = run.episodes, run.warmstart_episodes, run.eval_every
+    if not isinstance(episodes, int) or isinstance(episodes, bool) or episodes < 1:
+        raise InputError(f"episodes: must be a positive integer, got {episodes!r}")
+    if not isinstance(warm, int) or isinstance(warm, bool) or warm < 0:
+        raise InputError(f"warmstart_episodes: must be a non-negative integer, got {warm!r}")
+    if warm and run.warmstart_policy is None:
+        raise InputError("warmstart_policy: required when warmstart_episodes > 0")
+    if not isinstance(every, int) or isinstance(every, bool) or every < 0:
+        raise InputError(f"eval_every: must be a non-negative integer, got {every!r}")
+    spec = env_spec(run.env)
+    method = run.method
+    if spec.discrete != method.discrete:
+        raise InputError(
+            f"env: {'discrete' if spec.discrete else 'continuous'} actions but the method's agent "
+            f"is {'discrete' if method.discrete else 'continuous'}"
+        )
+
+
 def run_online(
     method: Learner,
     env: Any,
@@ -84,95 +195,85 @@ def run_online(
     state_id: Callable[[Any], Any] | None = None,
     progress: Callable[[int], None] | None = None,
     train_during_warmstart: bool = False,
-) -> RunResult:
+) -> OnlineResult:
     """Train ``method`` online for ``episodes`` episodes (after the warm-start ones).
 
-    Args:
-      method: a :class:`~frugalrl.loop.learner.Learner` (``deep(...)``, ``bbe(...)``,
-        ``plain(...)``, ``sac2q(...)``).
-      env: a Gymnasium env; training episode ``k`` resets with
-        ``episode_seed(seed, TRAIN, k)`` (warm-start episodes first).
-      episodes: training episodes after the warm start.
-      seed: run seed (keys, env seeds and the warm-start generator derive from it).
-      warmstart_episodes: episodes acted by ``warmstart_policy`` first.
-      warmstart_policy: ``(obs, numpy generator) -> action``.
-      eval_every: evaluate (one deterministic episode, DEEP: the task policy alone) every
-        this many training episodes; 0 = never.
-      eval_env: env for evaluation (``env`` if ``None``).
-      buffer_size: replay capacity.
-      state_id: ``obs -> hashable`` for the distinct-state count (default: the bytes).
-      progress: called with the training episode number after each training episode.
-      train_during_warmstart: also run the method's updates during the warm start
-        (default: the warm-start episodes only fill the replay and the counts).
+    The arguments but ``progress`` are those of :class:`OnlineRun` (see there);
+    ``progress`` is called with the training episode number after each training episode.
 
     Returns:
-      A :class:`RunResult`.
+      An :class:`OnlineResult`.
 
     Raises:
       InputError: bad counts, a warm start without a policy, or an env whose action
         space the method cannot act in.
     """
-    if not isinstance(episodes, int) or isinstance(episodes, bool) or episodes < 1:
-        raise InputError(f"episodes: must be a positive integer, got {episodes!r}")
-    if not isinstance(warmstart_episodes, int) or warmstart_episodes < 0:
-        raise InputError(
-            f"warmstart_episodes: must be a non-negative integer, got {warmstart_episodes!r}"
-        )
-    if warmstart_episodes and warmstart_policy is None:
-        raise InputError("warmstart_policy: required when warmstart_episodes > 0")
-    if not isinstance(eval_every, int) or eval_every < 0:
-        raise InputError(f"eval_every: must be a non-negative integer, got {eval_every!r}")
-    spec = env_spec(env)
-    if spec.discrete != method.discrete:
-        raise InputError(
-            f"env: {'discrete' if spec.discrete else 'continuous'} actions but the method's agent "
-            f"is {'discrete' if method.discrete else 'continuous'}"
-        )
-    run = {
-        "learner": method.name,
-        "env": getattr(getattr(env, "spec", None), "id", None) or type(env).__name__,
-        "seed": int(seed),
-        "episodes": episodes,
-        "warmstart_episodes": warmstart_episodes,
-        "train_during_warmstart": train_during_warmstart,
-        "eval_every_episodes": eval_every,
-        "eval_episodes": 1,
-        "buffer_size": buffer_size,
-    }
-    counter = VisitCounter(state_id or _default_state_id)
-    loop = OnlineLoop(
+    run = OnlineRun(
         method,
-        spec,
         env,
-        eval_env if eval_env is not None else env,
-        run,
-        None,
-        0,
-        warmstart_policy=warmstart_policy,
-        observers=[counter],
+        episodes,
+        seed,
+        warmstart_episodes,
+        warmstart_policy,
+        eval_every,
+        eval_env,
+        buffer_size,
+        state_id,
+        train_during_warmstart,
     )
-    distinct: list[int] = []
+    episodic = _Episodic(run, progress)
+    episodic.loop.run(progress=False, tensorboard=False, on_episode=episodic.on_episode)
+    return episodic.result()
 
-    def on_episode(lp: OnlineLoop) -> None:
-        if lp.warm or lp.episodes[-1].get("warmstart"):
-            return
-        distinct.append(len(counter.visits))
-        if progress is not None:
-            progress(lp.training_episodes)
 
-    loop.run(progress=False, tensorboard=False, on_episode=on_episode)
-    train = [e["return"] for e in loop.episodes if not e.get("warmstart")]
-    evals = np.full(len(train), np.nan)
-    for row in loop.evals:
-        evals[int(row["episodes"]) - warmstart_episodes - 1] = row["eval_return"]
-    return RunResult(
-        np.asarray(train),
-        np.asarray(distinct),
-        evals,
-        loop.state,
-        counter.last_trajectory,
-        counter.visits,
-    )
+def _envs_of(run: OnlineRun) -> list[Any]:
+    if run.eval_env is None or run.eval_env is run.env:
+        return [run.env]
+    return [run.env, run.eval_env]
+
+
+def run_online_seeds(
+    runs: Sequence[OnlineRun],
+    *,
+    strategy: str = "auto",
+    progress: Sequence[Callable[[int], None] | None] = (),
+) -> list[OnlineResult]:
+    """Several runs in lock-step in one process (a :class:`~frugalrl.loop.seeds.SeedGroup`).
+
+    Each run has its own envs, replay and keys; with the ``"calls"`` strategy (the CPU
+    default of ``"auto"``) run ``i`` gives bit for bit what ``run_online`` gives it alone,
+    while the learners' jitted calls of one seed overlap the env steps of the next.
+
+    Args:
+      runs: the runs, one seed each (each seed at most once; every env object its own).
+      strategy: ``"auto"``, ``"calls"`` or ``"vmap"`` (:mod:`frugalrl.loop.seeds`).
+      progress: per run (empty: none), called as :func:`run_online`'s ``progress``.
+
+    Returns:
+      One :class:`OnlineResult` per run, in order.
+
+    Raises:
+      InputError: no runs, a seed or env given twice, a ``progress`` of another length,
+        or bad settings of a run.
+    """
+    runs = list(runs)
+    if not runs:
+        raise InputError("runs: give at least one run")
+    envs = [id(e) for r in runs for e in _envs_of(r)]
+    if len(set(envs)) != len(envs):
+        raise InputError("runs: every run needs its own env and eval_env objects")
+    if progress and len(progress) != len(runs):
+        raise InputError(f"progress: one per run ({len(runs)}), got {len(progress)}")
+    hooks = list(progress) or [None] * len(runs)
+    episodics = [_Episodic(run, hook) for run, hook in zip(runs, hooks, strict=True)]
+    by_loop = {id(e.loop): e for e in episodics}
+
+    def on_episode(loop: OnlineLoop) -> None:
+        by_loop[id(loop)].on_episode(loop)
+
+    group = SeedGroup([e.loop for e in episodics], strategy)
+    group.run(progress=False, tensorboard=False, on_episode=on_episode)
+    return [e.result() for e in episodics]
 
 
 def evaluate_episode(method: Learner, state: Any, env: Any, key: jax.Array, *, seed: int) -> float:

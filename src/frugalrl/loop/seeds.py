@@ -37,7 +37,7 @@ the ones behind up to the others with single-seed steps, bit-exact only for "cal
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from functools import cache, partial
 from typing import Any
 
@@ -160,6 +160,11 @@ class SeedGroup:
         """Env steps taken by the whole group."""
         return sum(loop.t for loop in self.loops)
 
+    @property
+    def progress(self) -> int:
+        """The group's progress: the sum of its loops' (steps or training episodes)."""
+        return sum(loop.progress for loop in self.loops)
+
     def running(self) -> list[OnlineLoop]:
         """The loops whose budget is not spent."""
         return [loop for loop in self.loops if not loop.finished]
@@ -227,18 +232,28 @@ class SeedGroup:
         self._info = None
 
     # -- the run ---------------------------------------------------------------------
-    def run(self, *, progress: bool = False, tensorboard: bool = True) -> list[dict[str, Any]]:
+    def run(
+        self,
+        *,
+        progress: bool = False,
+        tensorboard: bool = True,
+        on_episode: Callable[[OnlineLoop], None] | None = None,
+    ) -> list[dict[str, Any]]:
         """Run every seed until its budget is spent; returns each seed's metrics (as
         :meth:`OnlineLoop.run`, in the order of the loops).
 
-        The progress bar counts the env steps of the whole group (total env-steps/s).
+        ``on_episode`` is called with a seed's loop after each of its finished episodes.
+        The progress bar counts the env steps of the whole group (total env-steps/s), or
+        its finished training episodes where the seeds have episode budgets.
         """
         loops = self.loops
-        total = sum(loop.steps if loop.steps is not None else loop.progress for loop in loops)
+        total = sum(
+            loop.steps if loop.steps is not None else int(loop.max_episodes or 0) for loop in loops
+        )
         first = loops[0]
         title = str(first.run_cfg.get("agent") or first.run_cfg.get("learner") or "train")
         bar = outputs.ProgressBar(
-            total, self.t, enabled=progress, title=f"{title} x{len(loops)} {self.strategy}"
+            total, self.progress, enabled=progress, title=f"{title} x{len(loops)} {self.strategy}"
         )
         for loop in loops:
             loop.start_clock(tensorboard)
@@ -256,9 +271,9 @@ class SeedGroup:
                         self._sync()
                 else:
                     stepped, ended = running, self.step_calls(running)
-                bar.advance(self.t)
+                bar.advance(self.progress)
                 for loop, e in zip(stepped, ended, strict=True):
-                    loop.after_step(e, bar)
+                    loop.after_step(e, bar, on_episode)
             self._sync()
             for loop in loops:
                 loop.stop_clock()
