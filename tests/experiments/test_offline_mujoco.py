@@ -10,6 +10,7 @@ from frugalrl.core.errors import InputError
 from frugalrl.experiments import offline_mujoco as exp
 from frugalrl.offline import SWEEPS
 from frugalrl.offline.behaviour import GenerateConfig
+from frugalrl.offline.sweep import SweepRun
 from frugalrl.runner.experiment import SCALES, Cell
 
 
@@ -20,17 +21,17 @@ def test_scales_follow_tables_7_1_to_7_3():
     assert paper.sweeps["revkl"] == (0.03, 0.1, 0.3, 1.0, 3.0, 10.0)
     assert set(quick.sweeps["revkl"]) <= set(paper.sweeps["revkl"])
     assert len(exp.cells(paper)) == 3 * (4 + 7) * 3
-    runs = exp.runs_of(quick, "medium")
+    runs = quick.runs("medium")
     assert ("bc", None, None) in runs and ("iterative-revkl", "alpha", 10.0) in runs
-    assert {r[0] for r in exp.runs_of(paper, "mixture-0.4")} == set(paper.mixture_algos)
+    assert {r[0] for r in paper.runs("mixture-0.4")} == set(paper.mixture_algos)
     # Fig 7.3/7.5 (App. 7.C.2): halfcheetah-medium, 1000 pairs x 3 rollouts, checkpoints
     # every 5000 steps, independent Q^pi by 1M FQE steps on beta_hat data of the same size
     assert paper.mc_pairs == 1000 and paper.mc_rollouts == 3 and paper.diag_every == 5000
     assert paper.heldout_q_steps == 1_000_000 and paper.heldout_steps is None
-    assert exp.diagnoses(paper, "HalfCheetah-v5", "medium")
-    assert not exp.diagnoses(paper, "Hopper-v5", "medium")
-    assert exp.diagnoses(quick, "Hopper-v5", "medium")
-    assert not exp.diagnoses(quick, "Hopper-v5", "random")
+    assert paper.diagnoses("HalfCheetah-v5", "medium")
+    assert not paper.diagnoses("Hopper-v5", "medium")
+    assert quick.diagnoses("Hopper-v5", "medium")
+    assert not quick.diagnoses("Hopper-v5", "random")
 
 
 def test_standard_scale_compares_methods_over_five_seeds():
@@ -43,12 +44,12 @@ def test_standard_scale_compares_methods_over_five_seeds():
     assert std.generation.sac_steps == 100_000 and std.generation.dataset_steps == 100_000
     assert std.preset == "paper" and std.hidden == (256, 256) and std.batch_size == 256
     assert (std.bc_steps, std.q_steps, std.pi_steps) == (10_000, 20_000, 5_000)
-    assert exp.diagnoses(std, "HalfCheetah-v5", "medium")
-    assert not exp.diagnoses(std, "Hopper-v5", "medium")
-    assert std.mc_rollouts == 3 and exp.heldout_q_steps(std) == 30_000
-    cfg = exp._offline_config(std, "iterative-revkl", "alpha", 1.0)
+    assert std.diagnoses("HalfCheetah-v5", "medium")
+    assert not std.diagnoses("Hopper-v5", "medium")
+    assert std.mc_rollouts == 3 and std.independent_q_steps() == 30_000
+    cfg = exp._offline_config(std, SweepRun("iterative-revkl", "alpha", 1.0))
     assert cfg.revkl_q == "single" and cfg.lr == 1e-4 and cfg.policy.hidden == (256, 256)
-    quick = exp._offline_config(exp.make_config("quick"), "onestep-revkl", "alpha", 1.0)
+    quick = exp._offline_config(exp.make_config("quick"), SweepRun("onestep-revkl", "alpha", 1.0))
     assert quick.revkl_q == "shared"
     grid = exp.cells(std)
     assert len(grid) == 3 * 2 * 5 and len({c.id for c in grid}) == len(grid)

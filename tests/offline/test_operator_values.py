@@ -335,14 +335,15 @@ def test_new_operator_improves_on_behaviour_and_round_trips(qfbc, tmp_path: Path
 
 def test_experiment_sweeps_a_registered_operator(qfbc):
     from frugalrl.experiments import offline_mujoco as exp
+    from frugalrl.offline.sweep import SweepRun
 
     cfg = replace(exp.make_config("quick"), algos=("bc", "onestep-qfbc", "onestep-easybcq"))
-    runs = exp.runs_of(cfg, "medium")
+    runs = cfg.runs("medium")
     bcq = [("onestep-easybcq", "M", float(v)) for v in cfg.sweeps["easybcq"]]
     assert runs == [("bc", None, None), *[("onestep-qfbc", "margin", v) for v in qfbc.sweep], *bcq]
-    off = exp._offline_config(cfg, "onestep-qfbc", "margin", 0.1)
+    off = exp._offline_config(cfg, SweepRun("onestep-qfbc", "margin", 0.1))
     assert off.hyper_value == 0.1 and off.op.improves
-    bcq = exp._offline_config(cfg, "onestep-easybcq", "M", 10.0)
+    bcq = exp._offline_config(cfg, SweepRun("onestep-easybcq", "M", 10.0))
     assert bcq.M == 10 and isinstance(bcq.M, int) and not bcq.op.improves
 
 

@@ -147,13 +147,13 @@ def parse_kinds(kinds: str | Sequence[str]) -> tuple[str, ...]:
     out: list[str] = []
     for name in names:
         if name == "all":
-            expanded = [*BASE_KINDS, *(_mix_name(p) for p in MIX_PROPORTIONS)]
+            expanded = [*BASE_KINDS, *(mixture_kind(p) for p in MIX_PROPORTIONS)]
         elif name == "mixtures":
-            expanded = [_mix_name(p) for p in MIX_PROPORTIONS]
+            expanded = [mixture_kind(p) for p in MIX_PROPORTIONS]
         elif name in BASE_KINDS:
             expanded = [name]
         elif name.startswith("mixture-"):
-            expanded = [_mix_name(_mix_p(name))]
+            expanded = [mixture_kind(_mix_p(name))]
         else:
             valid = ", ".join([*BASE_KINDS, "mixture-P", "mixtures", "all"])
             raise InputError(f"kinds: unknown dataset kind {name!r}; valid: {valid}")
@@ -163,7 +163,9 @@ def parse_kinds(kinds: str | Sequence[str]) -> tuple[str, ...]:
     return tuple(out)
 
 
-def _mix_name(p: float) -> str:
+def mixture_kind(p: float) -> str:
+    """The dataset kind of a random/medium mixture with a fraction ``p`` of medium
+    trajectories (Fig 7.6), e.g. ``"mixture-0.4"``."""
     return f"mixture-{p:g}"
 
 

@@ -35,11 +35,24 @@ def task_family(name: str) -> str:
     Raises:
       InputError: no known family in ``name``.
     """
+    fam = _family(name)
+    if fam is None:
+        raise InputError(f"env: no D4RL reference returns for {name!r}; known: {sorted(D4RL_REF)}")
+    return fam
+
+
+def _family(name: str) -> str | None:
     low = name.lower()
     for fam in sorted(D4RL_REF, key=len, reverse=True):
         if re.search(rf"(^|[/\-_:]){fam}", low):
             return fam
-    raise InputError(f"env: no D4RL reference returns for {name!r}; known: {sorted(D4RL_REF)}")
+    return None
+
+
+def has_d4rl_reference(name: str) -> bool:
+    """Whether :func:`task_family` knows ``name`` (so that :func:`normalized_score` can
+    score it against D4RL's references)."""
+    return _family(name) is not None
 
 
 def reference_returns(
