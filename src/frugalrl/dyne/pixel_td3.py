@@ -41,7 +41,7 @@ from frugalrl.core.errors import InputError
 from frugalrl.core.networks import mlp_apply, mlp_init
 from frugalrl.core.replay import FieldReplay
 from frugalrl.core.types import EnvSpec, Transition
-from frugalrl.loop.learner import AgentLearner, Carry, Learned, Learner
+from frugalrl.loop.learner import AgentLearner, Carry, ConfiguredLearner, Learned, Learner
 
 Params = dict[str, Any]
 
@@ -246,7 +246,7 @@ def pixel_act(
 
 
 @dataclass(frozen=True, eq=False)
-class PixelTD3Learner:
+class PixelTD3Learner(ConfiguredLearner):
     """Pixel TD3 as a learner of :class:`~frugalrl.loop.online.OnlineLoop`.
 
     It keeps its own replay (:meth:`make_replay`: frames stay uint8) and otherwise
@@ -275,21 +275,6 @@ class PixelTD3Learner:
         """``pixel-td3``."""
         return "pixel-td3"
 
-    @property
-    def discrete(self) -> bool:
-        """Continuous actions."""
-        return False
-
-    @property
-    def random_steps(self) -> int:
-        """``warmup_steps``."""
-        return int(self.config.warmup_steps)
-
-    @property
-    def buffer_size(self) -> int:
-        """``buffer_size``."""
-        return int(self.config.buffer_size)
-
     def spec(self, action_dim: int) -> EnvSpec:
         """The loop's :class:`EnvSpec` (``obs_dim`` is the number of pixels)."""
         return EnvSpec(obs_dim=int(np.prod(self.obs_shape)), action_dim=int(action_dim))
@@ -305,12 +290,6 @@ class PixelTD3Learner:
     ) -> jax.Array:
         """:func:`pixel_act`."""
         return pixel_act(state, obs, key, deterministic)
-
-    def observe_transition(
-        self, state: Any, obs: Any, action: Any, reward: float, key: Any
-    ) -> tuple[Any, float]:
-        """Nothing to count; the stored reward is the task reward."""
-        return state, reward
 
     def make_replay(self, spec: EnvSpec, capacity: int) -> FieldReplay:
         """Transitions with uint8 frame stacks."""

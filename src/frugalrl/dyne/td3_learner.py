@@ -50,7 +50,7 @@ from frugalrl.dyne.td3 import (
     update_many,
 )
 from frugalrl.dyne.td3_losses import PlanBatch, check_step_encoding, plan_targets
-from frugalrl.loop.learner import Carry, Learned
+from frugalrl.loop.learner import Carry, ConfiguredLearner, Learned
 
 
 class DynETD3LearnerState(struct.PyTreeNode):
@@ -71,7 +71,7 @@ def _positive(name: str, value: Any) -> int:
 
 
 @dataclass(frozen=True, eq=False)
-class DynETD3Learner:
+class DynETD3Learner(ConfiguredLearner):
     """DynE-TD3 in a trained DynE action space, as a loop learner (see the module doc).
 
     Args:
@@ -117,21 +117,6 @@ class DynETD3Learner:
         """``dyne-td3``."""
         return "dyne-td3"
 
-    @property
-    def discrete(self) -> bool:
-        """Continuous (a Box of raw actions)."""
-        return False
-
-    @property
-    def random_steps(self) -> int:
-        """``warmup_steps``: plans started before it are random DynE plans."""
-        return int(self.config.warmup_steps)
-
-    @property
-    def buffer_size(self) -> int:
-        """``buffer_size`` raw steps."""
-        return int(self.config.buffer_size)
-
     def _check_spec(self, spec: EnvSpec) -> None:
         if spec.discrete or spec.action_dim != self.embedding.action_dim:
             raise InputError(
@@ -153,12 +138,6 @@ class DynETD3Learner:
     ) -> jax.Array:
         """The embedded action ``u`` (a plan's choice; :meth:`act_in_plan` runs plans)."""
         return act(state.td3, jnp.asarray(obs, jnp.float32), key, deterministic)
-
-    def observe_transition(
-        self, state: Any, obs: Any, action: Any, reward: float, key: Any
-    ) -> tuple[Any, float]:
-        """Nothing to count; the stored reward is the task reward."""
-        return state, reward
 
     # -- plans -----------------------------------------------------------------------
     def start_episode(self, spec: EnvSpec) -> Carry:

@@ -158,8 +158,42 @@ class PlanLearner(Learner, ReplayOwner, Protocol):
         ...
 
 
+class ConfiguredLearner:
+    """What a :class:`Learner` with an off-policy config (``warmup_steps``,
+    ``buffer_size``) has in common: its warm-up and replay sizes are its config's, its
+    actions are continuous unless it says otherwise, and it stores the task reward.
+
+    A base for frozen dataclasses that have a ``config`` field and a :attr:`name`
+    (:class:`AgentLearner`, DynE-TD3, pixel TD3).
+    """
+
+    config: Any
+    """The hyperparameters (a frozen dataclass of the subclass)."""
+
+    @property
+    def discrete(self) -> bool:
+        """``False``: continuous actions (a ``Box``)."""
+        return False
+
+    @property
+    def random_steps(self) -> int:
+        """The config's ``warmup_steps``."""
+        return int(self.config.warmup_steps)
+
+    @property
+    def buffer_size(self) -> int:
+        """The config's ``buffer_size``."""
+        return int(self.config.buffer_size)
+
+    def observe_transition(
+        self, state: Any, obs: Any, action: Any, reward: float, key: Any
+    ) -> tuple[Any, float]:
+        """Nothing to count; the stored reward is the task reward."""
+        return state, reward
+
+
 @dataclass(frozen=True, eq=False)
-class AgentLearner:
+class AgentLearner(ConfiguredLearner):
     """An off-policy agent (SAC, TD3, DDQN) as a :class:`Learner`.
 
     After its ``warmup_steps``, and once the replay holds a batch (or is full, for a run
@@ -182,16 +216,6 @@ class AgentLearner:
         """Whether the agent is discrete."""
         return bool(self.agent.discrete)
 
-    @property
-    def random_steps(self) -> int:
-        """The agent's ``warmup_steps``."""
-        return int(self.config.warmup_steps)
-
-    @property
-    def buffer_size(self) -> int:
-        """The agent's ``buffer_size``."""
-        return int(self.config.buffer_size)
-
     def init(self, key: Array, spec: EnvSpec) -> Any:
         """The agent's initial state."""
         return self.agent.init(key, spec, self.config)
@@ -199,12 +223,6 @@ class AgentLearner:
     def act(self, state: Any, obs: Array, key: Array, deterministic: bool = False) -> Array:
         """The agent's action."""
         return self.agent.act(state, obs, key, deterministic)
-
-    def observe_transition(
-        self, state: Any, obs: Any, action: Any, reward: float, key: Array
-    ) -> tuple[Any, float]:
-        """Nothing to count; the stored reward is the task reward."""
-        return state, reward
 
     def ready(self, replay: ReplayBuffer, step: int) -> bool:
         """Whether the warm-up is over and the replay holds a batch (or is full)."""
