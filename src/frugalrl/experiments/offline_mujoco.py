@@ -6,13 +6,14 @@ Per cell ``(env, dataset kind, seed)``:
 1. the D4RL-style datasets of the env are generated once with frugalrl's SAC
    (:func:`frugalrl.offline.behaviour.generate`; cached under the user data folder and
    shared by all cells through a file lock);
-2. ``beta_hat`` and ``Q^beta`` are trained once (Alg. 3) and every algorithm and every
-   hyperparameter of its Table 7.3 set is warm-started from them
-   (:func:`frugalrl.offline.fit` with ``warm_start``), as the thesis does;
-3. each policy is evaluated by its mean action on ``eval_episodes`` episodes
-   (:mod:`frugalrl.offline.evaluation`); scores are normalised with the *measured*
-   random and expert returns of the generator (the D4RL references are for D4RL's
-   own data; both are recorded);
+2. ``beta_hat`` and ``Q^beta`` are trained once (Alg. 3,
+   :func:`frugalrl.offline.benchmark.fit_shared`) and every algorithm and every
+   hyperparameter of its Table 7.3 set (:func:`frugalrl.offline.sweep.sweep_runs`) is
+   warm-started from them, as the thesis does;
+3. each policy (:func:`frugalrl.offline.benchmark.fit_and_measure`) is evaluated by its
+   mean action on ``eval_episodes`` episodes; scores are normalised with the *measured*
+   random and expert returns of the generator (the D4RL references are for D4RL's own
+   data; both are recorded);
 4. diagnostics (§7.6): ``KL(pi || beta_hat)`` on dataset states, and the learned Q at
    each evaluation episode's first state-action minus that episode's discounted return
    (a Monte-Carlo ``Q^pi`` with one rollout);
@@ -40,7 +41,9 @@ scale runs the thesis's grid.
 Every claim compares per-seed values (seeds share beta_hat and Q^beta within a cell, so
 the values of two algorithms are paired by seed) and is decided
 (:func:`frugalrl.runner.evidence.decide`) when the 95% bootstrap interval of each
-paired difference it needs lies wholly on one side of 0.
+paired difference it needs lies wholly on one side of 0. The claims live in
+``_offline_mujoco_claims`` (their aggregation over cells in ``_offline_mujoco_evidence``),
+the plots in ``_offline_mujoco_plots``.
 """
 
 from __future__ import annotations
