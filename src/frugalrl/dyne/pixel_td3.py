@@ -41,7 +41,7 @@ from frugalrl.core.errors import InputError
 from frugalrl.core.networks import mlp_apply, mlp_init
 from frugalrl.core.replay import FieldReplay
 from frugalrl.core.types import EnvSpec, Transition
-from frugalrl.loop.learner import AgentLearner, Carry, ConfiguredLearner, Learned, Learner
+from frugalrl.loop.learner import AgentLearner, Carry, FusedUpdateLearner, Learner
 
 Params = dict[str, Any]
 
@@ -246,7 +246,7 @@ def pixel_act(
 
 
 @dataclass(frozen=True, eq=False)
-class PixelTD3Learner(ConfiguredLearner):
+class PixelTD3Learner(FusedUpdateLearner):
     """Pixel TD3 as a learner of :class:`~frugalrl.loop.online.OnlineLoop`.
 
     It keeps its own replay (:meth:`make_replay`: frames stay uint8) and otherwise
@@ -331,24 +331,17 @@ class PixelTD3Learner(ConfiguredLearner):
         )
         return carry
 
-    def learn(
-        self,
-        state: PixelTD3State,
-        replay: FieldReplay,
-        sample_key: Any,
-        update_key: Any,
-        *,
-        step: int,
-        episodes_done: int = 0,
-    ) -> Learned:
-        """``updates_per_step`` fused steps once warm and the replay holds a batch."""
+    def update_many(
+        self, state: PixelTD3State, batch: Transition, key: jax.Array
+    ) -> tuple[PixelTD3State, Info]:
+        """:func:`pixel_update_many`."""
+        return pixel_update_many(state, batch, key)
+
+    def ready(self, replay: FieldReplay, step: int) -> bool:
+        """Whether the warm-up is over and the replay holds a whole batch (a replay smaller
+        than a batch never does)."""
         c = self.config
-        if step < int(c.warmup_steps) or len(replay) < int(c.batch_size):
-            return Learned(state, {}, 0)
-        u = int(c.updates_per_step)
-        batch = replay.sample_many(sample_key, u, int(c.batch_size))
-        new_state, info = pixel_update_many(state, batch, update_key)
-        return Learned(new_state, info, u)
+        return step >= int(c.warmup_steps) and len(replay) >= int(c.batch_size)
 
 
 def pixel_learner(

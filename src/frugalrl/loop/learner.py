@@ -192,8 +192,48 @@ class ConfiguredLearner:
         return state, reward
 
 
+class FusedUpdateLearner(ConfiguredLearner):
+    """A :class:`ConfiguredLearner` that learns as an off-policy agent does: once
+    :meth:`ready`, each env step runs ``updates_per_step`` gradient steps fused in one
+    :meth:`update_many` call on a ``(U, B)`` batch sampled from its replay.
+
+    A subclass gives :meth:`update_many` (:class:`AgentLearner`, pixel TD3).
+    """
+
+    def update_many(self, state: Any, batch: Any, key: Array) -> tuple[Any, Any]:
+        """``U`` gradient steps on a ``(U, B)`` batch: the new state and the last step's
+        scalars."""
+        raise NotImplementedError(f"{type(self).__name__} gives no update_many")
+
+    def ready(self, replay: FieldReplay, step: int) -> bool:
+        """Whether the warm-up is over and the replay holds a batch (or is full)."""
+        c = self.config
+        return step >= int(c.warmup_steps) and len(replay) >= min(
+            int(c.batch_size), replay.capacity
+        )
+
+    def learn(
+        self,
+        state: Any,
+        replay: FieldReplay,
+        sample_key: Array,
+        update_key: Array,
+        *,
+        step: int,
+        episodes_done: int = 0,
+    ) -> Learned:
+        """``updates_per_step`` fused :meth:`update_many` steps once :meth:`ready`."""
+        if not self.ready(replay, step):
+            return Learned(state, {}, 0)
+        c = self.config
+        u = int(c.updates_per_step)
+        batch = replay.sample_many(sample_key, u, int(c.batch_size))
+        new_state, info = self.update_many(state, batch, update_key)
+        return Learned(new_state, info, u)
+
+
 @dataclass(frozen=True, eq=False)
-class AgentLearner(ConfiguredLearner):
+class AgentLearner(FusedUpdateLearner):
     """An off-policy agent (SAC, TD3, DDQN) as a :class:`Learner`.
 
     After its ``warmup_steps``, and once the replay holds a batch (or is full, for a run
@@ -224,28 +264,6 @@ class AgentLearner(ConfiguredLearner):
         """The agent's action."""
         return self.agent.act(state, obs, key, deterministic)
 
-    def ready(self, replay: ReplayBuffer, step: int) -> bool:
-        """Whether the warm-up is over and the replay holds a batch (or is full)."""
-        c = self.config
-        return step >= int(c.warmup_steps) and len(replay) >= min(
-            int(c.batch_size), replay.capacity
-        )
-
-    def learn(
-        self,
-        state: Any,
-        replay: ReplayBuffer,
-        sample_key: Array,
-        update_key: Array,
-        *,
-        step: int,
-        episodes_done: int = 0,
-    ) -> Learned:
-        """``updates_per_step`` fused agent steps once :meth:`ready`."""
-        if not self.ready(replay, step):
-            return Learned(state, {}, 0)
-        c = self.config
-        u = int(c.updates_per_step)
-        batch = replay.sample_many(sample_key, u, int(c.batch_size))
-        new_state, info = self.agent.update_many(state, batch, update_key)
-        return Learned(new_state, info, u)
+    def update_many(self, state: Any, batch: Any, key: Array) -> tuple[Any, Any]:
+        """The agent's ``update_many``."""
+        return self.agent.update_many(state, batch, key)
