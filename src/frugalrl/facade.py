@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
-import importlib
 import json
 import os
 from collections.abc import Mapping
@@ -39,6 +38,17 @@ from frugalrl.core.errors import InputError
 from frugalrl.core.io import atomic_write_json
 from frugalrl.core.types import EnvSpec
 from frugalrl.loop import checkpoint as ckpt
+from frugalrl.loop.environments import check_fit, resolve_env
+from frugalrl.loop.resolve import MAX_SEED, check_integer, check_schedule, resolve_run
+from frugalrl.loop.run_config import config_from_dict
+from frugalrl.loop.run_folder import (
+    CONFIG_FILE,
+    finished_metrics,
+    locked_run_dir,
+    precheck_run_dir,
+    prepare_run_dir,
+    read_run_config,
+)
 
 A = TypeVar("A", bound="OnlineAgent")
 
@@ -52,11 +62,6 @@ _PREDICT_KEY = 5
 
 _FLAGS = (("--set: ", ""), ("--set ", ""), ("--explore-preset:", "explore_preset:"),
           ("--preset:", "preset:"))  # fmt: skip
-
-
-def _train_module() -> Any:
-    """:mod:`frugalrl.loop.train` (``frugalrl.loop.train`` is its function)."""
-    return importlib.import_module("frugalrl.loop.train")
 
 
 def _python_message(err: InputError) -> InputError:
@@ -100,7 +105,7 @@ def _space_doc(space: Any) -> dict[str, Any]:
 
 def _raw_spaces(env: Any) -> tuple[Any, Any]:
     """The observation and action spaces of the environment inside the wrappers
-    :func:`~frugalrl.loop.train.resolve_env` (or ``make_env``) added: what a user's own
+    :func:`~frugalrl.loop.environments.resolve_env` (or ``make_env``) added: what a user's own
     environment gives and takes."""
     import gymnasium
     from gymnasium.wrappers import FlattenObservation, RescaleAction
@@ -142,21 +147,19 @@ class OnlineAgent:
     ) -> None:
         """Resolve the env, the config (overrides checked) and the learner now, so that a
         bad argument fails here rather than at :meth:`learn`."""
-        tr = _train_module()
-
         try:
-            self._what = tr._resolve(
+            self._what = resolve_run(
                 learner, None, None if options is not None else preset, options, overrides
             )
         except InputError as err:
             raise _python_message(err) from None
-        self._env_name, self._env, self._eval_env, self._owned = tr.resolve_env(env, eval_env)
+        self._env_name, self._env, self._eval_env, self._owned = resolve_env(env, eval_env)
         try:
             try:
                 self._learner = self._what.learner(self._env_name, self._env)
             except InputError as err:
                 raise _python_message(err) from None
-            self._spec = tr.check_fit(self._learner, self._env, self._env_name)
+            self._spec = check_fit(self._learner, self._env, self._env_name)
         except BaseException:
             self.close()
             raise
@@ -213,8 +216,6 @@ class OnlineAgent:
         """
         from frugalrl.core.paths import check_output_dir
 
-        tr = _train_module()
-
         if self._loaded_state is not None:
             raise InputError(
                 f"agent: this {self.kind} was loaded from a policy file and only predicts; "
@@ -222,20 +223,20 @@ class OnlineAgent:
             )
         first = self._loop is None
         done = 0 if first else int(self._loop.t)
-        budget = done + tr._check_positive("total_steps", total_steps)
-        every = budget if eval_every is None else tr._check_positive("eval_every", eval_every)
+        budget = done + check_integer("total_steps", total_steps)
+        every = budget if eval_every is None else check_integer("eval_every", eval_every)
         if first:
             if resume and out is None:
                 raise InputError("resume: give the run folder to continue as out")
-            seed = tr._check_positive("seed", 0 if seed is None else seed, 0, tr.MAX_SEED)
+            seed = check_integer("seed", 0 if seed is None else seed, 0, MAX_SEED)
             root = check_output_dir(out, "out") if out is not None else None
         else:
             self._check_continuation(out, seed, resume)
             root = self._root
-        tr._check_schedule(budget, every, eval_episodes, checkpoint_every, None, root, False)
+        check_schedule(budget, every, eval_episodes, checkpoint_every, None, root, False)
         if first and root is not None:
-            tr._precheck(root, resume)  # refuse a foreign folder before the lock writes into it
-        with tr._locked(root):
+            precheck_run_dir(root, resume)  # refuse a foreign folder before the lock writes into it
+        with locked_run_dir(root):
             if first:
                 assert seed is not None
                 self._start(budget, every, int(eval_episodes), root, seed, resume)
@@ -260,13 +261,12 @@ class OnlineAgent:
         resume: bool,
     ) -> None:  # fmt: skip
         """With the run folder's lock held: the loop, restored when resuming."""
-        tr = _train_module()
         from frugalrl.loop.online import OnlineLoop
 
         run = self._what.run(
             self._learner, self._env_name, steps, seed, eval_every, eval_episodes, None
         )
-        load = root is not None and tr.prepare_run_dir(root, run, resume)
+        load = root is not None and prepare_run_dir(root, run, resume)
         loop = OnlineLoop(self._learner, self._spec, self._env, self._eval_env, run, root, 0)
         if load:
             loop.restore()
@@ -307,8 +307,6 @@ class OnlineAgent:
     def _write_config(self) -> None:
         """The run folder's ``config.json`` for the longer budget, and a checkpoint that
         matches it (a kill before the next one resumes from here)."""
-        from frugalrl.loop.train import CONFIG_FILE
-
         assert self._root is not None
         doc = {"kind": "train", "version": __version__, "run": self._loop.run_cfg}
         atomic_write_json(self._root / CONFIG_FILE, doc)
@@ -316,10 +314,9 @@ class OnlineAgent:
 
     def _summary_ok(self) -> bool:
         from frugalrl.loop.online import SUMMARY_FILE
-        from frugalrl.loop.train import _finished_metrics
 
         root = self._root
-        return root is not None and _finished_metrics(root / SUMMARY_FILE) is not None
+        return root is not None and finished_metrics(root / SUMMARY_FILE) is not None
 
     # -- acting ----------------------------------------------------------------------
     @property
@@ -437,7 +434,6 @@ class OnlineAgent:
             policy of another class (a DDQN file given to ``SAC.load``).
         """
         from frugalrl.agents import get_agent
-        from frugalrl.loop.train import config_from_dict
 
         p = Path(path)
         if not p.is_file():
@@ -479,19 +475,17 @@ class OnlineAgent:
         from frugalrl.core.paths import check_output_dir
         from frugalrl.loop import outputs
 
-        tr = _train_module()
-
         if self._loop is None:
             raise InputError(f"agent: nothing to checkpoint; this {self.kind} has not trained")
         root = check_output_dir(folder, "folder")
         loop = self._loop
         if self._root is not None and root.resolve() == self._root.resolve():
-            with tr._locked(root):
+            with locked_run_dir(root):
                 loop.save()
             return root
-        tr._precheck(root, False)
-        with tr._locked(root):
-            tr.prepare_run_dir(root, loop.run_cfg, False)
+        precheck_run_dir(root, False)
+        with locked_run_dir(root):
+            prepare_run_dir(root, loop.run_cfg, False)
             own = loop.root
             loop.root = root  # the loop writes its checkpoint into its root
             try:
@@ -525,12 +519,10 @@ class OnlineAgent:
           InputError: naming ``folder``: not a run folder, a run of another class, or a
             checkpoint that does not match.
         """
-        from frugalrl.loop.train import CONFIG_FILE, _read_run_config
-
         root = Path(folder)
         if not (root / CONFIG_FILE).is_file():
             raise InputError(f"folder: {root} is not a frugalrl run folder (no {CONFIG_FILE})")
-        run = _read_run_config(root / CONFIG_FILE, "folder")
+        run = read_run_config(root / CONFIG_FILE, "folder")
         kwargs = cls._kwargs_of(run, root)
         make: Any = cls  # the subclasses take the env and their own keywords
         try:
