@@ -50,7 +50,7 @@ from frugalrl.core.types import Transition
 from frugalrl.envs import env_spec, make_env
 from frugalrl.loop.learner import AgentLearner
 from frugalrl.loop.online import OnlineLoop
-from frugalrl.loop.train import run_config
+from frugalrl.loop.run_config import run_config
 
 ENV = "HalfCheetah-v5"
 

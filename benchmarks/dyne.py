@@ -137,7 +137,7 @@ def td3_rates(s1: int, s2: int, warmup: int, repeats: int) -> dict[str, float] |
     from frugalrl.envs import env_spec, make_env
     from frugalrl.loop.learner import AgentLearner
     from frugalrl.loop.online import OnlineLoop
-    from frugalrl.loop.train import run_config
+    from frugalrl.loop.run_config import run_config
 
     windows = collect_random_windows(TimeLimit(PointMassEnv(), 100), num_steps=2000, k=4)
     model, _ = train_dyne(windows, jax.random.key(0), DynEConfig(hidden=(64, 64), steps=100))

@@ -149,7 +149,8 @@ def _train(args: argparse.Namespace) -> int:
 
 
 def _train_group(args: argparse.Namespace, out: Path, common: dict[str, Any]) -> int:
-    from frugalrl.loop.train import seed_dir, train_seeds
+    from frugalrl.loop.run_folder import seed_dir
+    from frugalrl.loop.train import train_seeds
 
     strategy = args.strategy or "auto"
     results = train_seeds(args.agent, None, args.env, seeds=args.seeds, strategy=strategy, **common)

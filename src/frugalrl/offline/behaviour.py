@@ -222,9 +222,11 @@ class _SAC:
 
     def __init__(self, env_id: str, seed: int, config: GenerateConfig, root: Path) -> None:
         from frugalrl.agents import get_agent
+        from frugalrl.loop.environments import check_fit
         from frugalrl.loop.learner import AgentLearner
         from frugalrl.loop.online import OnlineLoop
-        from frugalrl.loop.train import check_fit, prepare_run_dir, run_config
+        from frugalrl.loop.run_config import run_config
+        from frugalrl.loop.run_folder import prepare_run_dir
 
         agent = get_agent("sac")
         if config.sac_config is not None:
