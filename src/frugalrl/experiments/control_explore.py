@@ -48,6 +48,7 @@ seeds, 30 episodes of 1000 steps, a 2x256 task SAC, DEEP's ``fast`` preset, a ta
 from __future__ import annotations
 
 import importlib.util
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -56,6 +57,8 @@ import jax
 import numpy as np
 
 from frugalrl.core.errors import InputError
+from frugalrl.experiments._online import OnlineCell, run_group, run_prepared
+from frugalrl.loop import OnlineResult, OnlineRun, evaluate_episode
 from frugalrl.runner.evidence import Part, compare, decide, part
 from frugalrl.runner.experiment import SCALES, Cell, Claim, Experiment, Metrics
 
@@ -340,15 +343,13 @@ def make_task_env(task: str, episode_steps: int) -> Any:
     return TimeLimit(env, max_episode_steps=episode_steps) if episode_steps < 1000 else env
 
 
-def run_cell(config: ControlExploreConfig, cell: Cell, workdir: Path) -> Metrics:
-    """Train one method on one task; evaluate along the way and at the end."""
-    from frugalrl.loop import evaluate_episode, run_online
-
+def prepare(config: ControlExploreConfig, cell: Cell, workdir: Path) -> OnlineCell:
+    """One method on one task: the run, and its final evaluation and curves."""
     task, name = str(cell.params["task"]), str(cell.params["method"])
     env = make_task_env(task, config.episode_steps)
     eval_env = make_task_env(task, config.episode_steps)
     method = make_method(config, name, task, int(np.prod(env.action_space.shape)))
-    res = run_online(
+    run = OnlineRun(
         method,
         env,
         episodes=config.episodes,
@@ -358,26 +359,42 @@ def run_cell(config: ControlExploreConfig, cell: Cell, workdir: Path) -> Metrics
         buffer_size=config.buffer_size,
         state_id=lambda obs: 0,  # distinct states are not a metric on continuous tasks
     )
-    key = jax.random.PRNGKey(10_007 + cell.seed)
-    finals = []
-    for i in range(config.final_eval_episodes):
-        key, k = jax.random.split(key)
-        finals.append(
-            evaluate_episode(method, res.state, eval_env, k, seed=1_000_003 * (cell.seed + 1) + i)
-        )
-    env.close()
-    eval_env.close()
-    curve = res.eval_return[~np.isnan(res.eval_return)]
-    return {
-        "task": task,
-        "method": name,
-        "eval_episodes": [int(e) for e in np.flatnonzero(~np.isnan(res.eval_return)) + 1],
-        "eval_return": curve,
-        "train_return": res.train_return,
-        "final_return": float(np.mean(finals)),
-        "final_returns": finals,
-        "mean_train_return": float(np.mean(res.train_return)),
-    }
+
+    def finish(res: OnlineResult) -> Metrics:
+        key = jax.random.PRNGKey(10_007 + cell.seed)
+        finals = []
+        for i in range(config.final_eval_episodes):
+            key, k = jax.random.split(key)
+            seed = 1_000_003 * (cell.seed + 1) + i
+            finals.append(evaluate_episode(method, res.state, eval_env, k, seed=seed))
+        env.close()
+        eval_env.close()
+        curve = res.eval_return[~np.isnan(res.eval_return)]
+        return {
+            "task": task,
+            "method": name,
+            "eval_episodes": [int(e) for e in np.flatnonzero(~np.isnan(res.eval_return)) + 1],
+            "eval_return": curve,
+            "train_return": res.train_return,
+            "final_return": float(np.mean(finals)),
+            "final_returns": finals,
+            "mean_train_return": float(np.mean(res.train_return)),
+        }
+
+    return OnlineCell(run, finish)
+
+
+def run_cell(config: ControlExploreConfig, cell: Cell, workdir: Path) -> Metrics:
+    """Train one method on one task; evaluate along the way and at the end."""
+    return run_prepared(prepare(config, cell, workdir))
+
+
+def run_seed_group(
+    config: ControlExploreConfig, cells: Sequence[Cell], workdirs: Sequence[Path]
+) -> list[Metrics]:
+    """Cells of one (task, method), their seeds trained in lock-step in this process;
+    each cell's metrics are those :func:`run_cell` gives it."""
+    return run_group([prepare(config, c, w) for c, w in zip(cells, workdirs, strict=True)])
 
 
 # ------------------------------------------------------------------ aggregation
@@ -611,4 +628,5 @@ EXPERIMENT = Experiment(
     claims=claims,
     plots=plots,
     scales=SCALES,
+    run_seed_group=run_seed_group,
 )

@@ -50,6 +50,7 @@ for both presets, an exploration batch of 16 and 64 warm-up steps.
 from __future__ import annotations
 
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -61,6 +62,8 @@ from gymnasium.wrappers import RescaleObservation, TimeLimit, TransformReward
 from frugalrl.agents import SACConfig, get_agent
 from frugalrl.core.errors import InputError
 from frugalrl.envs.hallway import HallwayEnv
+from frugalrl.experiments._online import OnlineCell, run_group, run_prepared
+from frugalrl.loop import OnlineResult, OnlineRun
 from frugalrl.runner.evidence import compare, decide, part
 from frugalrl.runner.experiment import SCALES, Cell, Claim, Experiment, Metrics
 
@@ -323,43 +326,58 @@ def cells(config: DeepPresetsConfig) -> list[Cell]:
     return [Cell(f"{m}-seed{s}", {"method": m}, s) for m in order for s in range(config.seeds)]
 
 
-def run_cell(config: DeepPresetsConfig, cell: Cell, workdir: Path) -> Metrics:
-    """Train one method reward-free; the coverage and distance of its behaviour."""
-    from frugalrl.loop import run_online
-
+def prepare(config: DeepPresetsConfig, cell: Cell, workdir: Path) -> OnlineCell:
+    """One method reward-free: the run, and the coverage and distance of its behaviour."""
     name = str(cell.params["method"])
     env = make_env(config)
     method = make_method(config, name)
     stamps: list[float] = []
-    start = time.perf_counter()
-    run_online(
+    run = OnlineRun(
         method,
         env,
         episodes=config.episodes,
         seed=cell.seed,
         buffer_size=config.buffer_size,
         state_id=lambda obs: 0,  # coverage is computed below on the grid
-        progress=lambda n: stamps.append(time.perf_counter()),
     )
-    episodes = [np.asarray(e) for e in env.episodes]
-    env.close()
-    curve = coverage_curve(episodes, config.bins)
-    half = config.length / 2.0
-    x_start = float(episodes[0][0, 0]) * half  # rescaled [-1, 1] -> hallway units
-    dist = np.maximum.accumulate(
-        [float(np.max(np.abs(e[:, 0] * half - x_start))) for e in episodes]
-    )
-    durations = np.diff([start, *stamps])
-    return {
-        "method": name,
-        "coverage_curve": curve,
-        "coverage": float(curve[-1]),
-        "cells_visited": float(round(curve[-1] * int(np.prod(config.bins)))),
-        "max_distance_curve": np.asarray(dist, float),
-        "max_distance": float(dist[-1]),
-        "steps_per_s": float(config.episode_steps / max(float(durations[-1]), 1e-9)),
-        "wall_s": float(stamps[-1] - start),
-    }
+    start = time.perf_counter()
+
+    def finish(res: OnlineResult) -> Metrics:
+        episodes = [np.asarray(e) for e in env.episodes]
+        env.close()
+        curve = coverage_curve(episodes, config.bins)
+        half = config.length / 2.0
+        x_start = float(episodes[0][0, 0]) * half  # rescaled [-1, 1] -> hallway units
+        dist = np.maximum.accumulate(
+            [float(np.max(np.abs(e[:, 0] * half - x_start))) for e in episodes]
+        )
+        durations = np.diff([start, *stamps])
+        return {
+            "method": name,
+            "coverage_curve": curve,
+            "coverage": float(curve[-1]),
+            "cells_visited": float(round(curve[-1] * int(np.prod(config.bins)))),
+            "max_distance_curve": np.asarray(dist, float),
+            "max_distance": float(dist[-1]),
+            "steps_per_s": float(config.episode_steps / max(float(durations[-1]), 1e-9)),
+            "wall_s": float(stamps[-1] - start),
+        }
+
+    return OnlineCell(run, finish, progress=lambda n: stamps.append(time.perf_counter()))
+
+
+def run_cell(config: DeepPresetsConfig, cell: Cell, workdir: Path) -> Metrics:
+    """Train one method reward-free; the coverage and distance of its behaviour."""
+    return run_prepared(prepare(config, cell, workdir))
+
+
+def run_seed_group(
+    config: DeepPresetsConfig, cells: Sequence[Cell], workdirs: Sequence[Path]
+) -> list[Metrics]:
+    """Cells of one method, their seeds trained in lock-step in this process; each
+    cell's metrics are those :func:`run_cell` gives it (its timings aside: the seeds'
+    episodes interleave, so ``steps_per_s`` and ``wall_s`` are the group's pace)."""
+    return run_group([prepare(config, c, w) for c, w in zip(cells, workdirs, strict=True)])
 
 
 # ------------------------------------------------------------------ claims
@@ -509,4 +527,5 @@ EXPERIMENT = Experiment(
     claims=claims,
     plots=plots,
     scales=SCALES,
+    run_seed_group=run_seed_group,
 )

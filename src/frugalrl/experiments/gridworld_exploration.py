@@ -10,6 +10,7 @@ after N episodes order fast-adapting > BBE > uniform.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -20,7 +21,8 @@ import numpy as np
 
 from frugalrl.core.errors import InputError
 from frugalrl.experiments._gridworld_explore import GridMethods, env, make_method, position
-from frugalrl.loop import Learned, run_online
+from frugalrl.experiments._online import OnlineCell, run_group, run_prepared
+from frugalrl.loop import Learned, OnlineResult, OnlineRun
 from frugalrl.runner.evidence import compare, decide
 from frugalrl.runner.experiment import SCALES, Cell, Claim, Experiment, Metrics
 
@@ -95,8 +97,8 @@ def cells(config: ExplorationConfig) -> list[Cell]:
     return [Cell(f"{m}-seed{s}", {"method": m}, s) for m in METHODS for s in range(config.seeds)]
 
 
-def run_cell(config: ExplorationConfig, cell: Cell, workdir: Path) -> Metrics:
-    """Explore the reward-free grid-world; record the distinct states after each episode."""
+def prepare(config: ExplorationConfig, cell: Cell, workdir: Path) -> OnlineCell:
+    """Explore the reward-free grid-world; the distinct states after each episode."""
     name = str(cell.params["method"])
     method = (
         Uniform()
@@ -104,14 +106,29 @@ def run_cell(config: ExplorationConfig, cell: Cell, workdir: Path) -> Metrics:
         else make_method("deep" if name == "fast" else "bbe", config.methods)
     )
     reward_free = gymnasium.wrappers.TransformReward(env(config.methods.size), lambda r: 0.0)
-    res = run_online(
-        method, reward_free, episodes=config.episodes, seed=cell.seed, state_id=position
-    )
-    return {
-        "method": name,
-        "distinct_states": res.distinct_states,
-        "final_distinct_states": float(res.distinct_states[-1]),
-    }
+    run = OnlineRun(method, reward_free, config.episodes, cell.seed, state_id=position)
+
+    def finish(res: OnlineResult) -> Metrics:
+        return {
+            "method": name,
+            "distinct_states": res.distinct_states,
+            "final_distinct_states": float(res.distinct_states[-1]),
+        }
+
+    return OnlineCell(run, finish)
+
+
+def run_cell(config: ExplorationConfig, cell: Cell, workdir: Path) -> Metrics:
+    """Explore the reward-free grid-world; record the distinct states after each episode."""
+    return run_prepared(prepare(config, cell, workdir))
+
+
+def run_seed_group(
+    config: ExplorationConfig, cells: Sequence[Cell], workdirs: Sequence[Path]
+) -> list[Metrics]:
+    """Cells of one method, their seeds explored in lock-step in this process; each
+    cell's metrics are those :func:`run_cell` gives it."""
+    return run_group([prepare(config, c, w) for c, w in zip(cells, workdirs, strict=True)])
 
 
 def per_seed(metrics: dict[str, Metrics], method: str) -> dict[int, float]:
@@ -187,4 +204,5 @@ EXPERIMENT = Experiment(
     claims=claims,
     plots=plots,
     scales=SCALES,
+    run_seed_group=run_seed_group,
 )

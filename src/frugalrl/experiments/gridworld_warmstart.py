@@ -15,6 +15,7 @@ novelty value, last trajectory) as ``panel-METHOD.png`` in its cell folder.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -30,7 +31,8 @@ from frugalrl.experiments._gridworld_explore import (
     position,
     save_panel,
 )
-from frugalrl.loop import run_online
+from frugalrl.experiments._online import OnlineCell, run_group, run_prepared
+from frugalrl.loop import OnlineResult, OnlineRun
 from frugalrl.runner.evidence import compare, decide, part
 from frugalrl.runner.experiment import SCALES, Cell, Claim, Experiment, Metrics
 
@@ -94,11 +96,11 @@ def cells(config: WarmstartConfig) -> list[Cell]:
     return [Cell(f"{m}-seed{s}", {"method": m}, s) for m in METHODS for s in range(config.seeds)]
 
 
-def run_cell(config: WarmstartConfig, cell: Cell, workdir: Path) -> Metrics:
+def prepare(config: WarmstartConfig, cell: Cell, workdir: Path) -> OnlineCell:
     """Warm start, train, evaluate; seed 0 writes its Fig 3.7 panel."""
     name = str(cell.params["method"])
     method = make_method(name, config.methods)
-    res = run_online(
+    run = OnlineRun(
         method,
         env(config.methods.size),
         episodes=config.episodes,
@@ -108,23 +110,40 @@ def run_cell(config: WarmstartConfig, cell: Cell, workdir: Path) -> Metrics:
         eval_every=config.eval_every,
         state_id=position,
     )
-    if cell.seed == 0:
-        arrays = panel_arrays(
-            method, res.state, config.methods.size, res.visits, res.last_trajectory
-        )
-        save_panel(
-            arrays, f"{name} after {config.episodes} episodes", workdir / f"panel-{name}.png"
-        )
-    ev = res.eval_return[~np.isnan(res.eval_return)]
-    return {
-        "method": name,
-        "eval_return": ev,
-        "eval_auc": float(np.mean(ev)),
-        "final_eval_return": float(ev[-1]),
-        "train_return": res.train_return,
-        "distinct_states": res.distinct_states,
-        "final_distinct_states": float(res.distinct_states[-1]),
-    }
+
+    def finish(res: OnlineResult) -> Metrics:
+        if cell.seed == 0:
+            arrays = panel_arrays(
+                method, res.state, config.methods.size, res.visits, res.last_trajectory
+            )
+            save_panel(
+                arrays, f"{name} after {config.episodes} episodes", workdir / f"panel-{name}.png"
+            )
+        ev = res.eval_return[~np.isnan(res.eval_return)]
+        return {
+            "method": name,
+            "eval_return": ev,
+            "eval_auc": float(np.mean(ev)),
+            "final_eval_return": float(ev[-1]),
+            "train_return": res.train_return,
+            "distinct_states": res.distinct_states,
+            "final_distinct_states": float(res.distinct_states[-1]),
+        }
+
+    return OnlineCell(run, finish)
+
+
+def run_cell(config: WarmstartConfig, cell: Cell, workdir: Path) -> Metrics:
+    """Warm start, train, evaluate; seed 0 writes its Fig 3.7 panel."""
+    return run_prepared(prepare(config, cell, workdir))
+
+
+def run_seed_group(
+    config: WarmstartConfig, cells: Sequence[Cell], workdirs: Sequence[Path]
+) -> list[Metrics]:
+    """Cells of one method, their seeds trained in lock-step in this process; each
+    cell's metrics are those :func:`run_cell` gives it."""
+    return run_group([prepare(config, c, w) for c, w in zip(cells, workdirs, strict=True)])
 
 
 def _mean(metrics: dict[str, Metrics], method: str, key: str) -> float:
@@ -242,4 +261,5 @@ EXPERIMENT = Experiment(
     claims=claims,
     plots=plots,
     scales=SCALES,
+    run_seed_group=run_seed_group,
 )

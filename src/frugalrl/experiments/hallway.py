@@ -28,6 +28,7 @@ paper config shares every setting between the tasks, as the authors did.
 from __future__ import annotations
 
 import functools
+from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -40,6 +41,7 @@ from gymnasium.wrappers import RescaleObservation, TimeLimit
 from frugalrl.agents import SACConfig, get_agent
 from frugalrl.core.errors import InputError
 from frugalrl.envs.hallway import TASKS, HallwayEnv, task_goals
+from frugalrl.experiments._online import OnlineCell, run_group, run_prepared
 from frugalrl.explore import (
     DEEP_PRESETS,
     DEEPConfig,
@@ -47,7 +49,7 @@ from frugalrl.explore import (
     deep,
     plain,
 )
-from frugalrl.loop import evaluate_episode, run_online
+from frugalrl.loop import OnlineResult, OnlineRun, evaluate_episode
 from frugalrl.runner.evidence import compare, decide, part
 from frugalrl.runner.experiment import SCALES, Cell, Claim, Experiment, Metrics
 
@@ -338,13 +340,13 @@ def _first_hit(max_reward: np.ndarray, threshold: float) -> int:
     return int(hits[0]) + 1 if hits.size else len(max_reward) + 1
 
 
-def run_cell(config: HallwayConfig, cell: Cell, workdir: Path) -> Metrics:
-    """Train one method on one task; per-episode records and the final evaluation."""
+def prepare(config: HallwayConfig, cell: Cell, workdir: Path) -> OnlineCell:
+    """One method on one task: the run, and its per-episode records and final evaluation."""
     task, name = str(cell.params["task"]), str(cell.params["method"])
     config = task_config(config, task)
     env, eval_env = make_env(config, task), make_env(config, task)
     method = make_method(config, name)
-    res = run_online(
+    run = OnlineRun(
         method,
         env,
         episodes=config.episodes,
@@ -353,31 +355,50 @@ def run_cell(config: HallwayConfig, cell: Cell, workdir: Path) -> Metrics:
         eval_env=eval_env,
         buffer_size=config.buffer_size,
     )
-    episodes = [int(e) + 1 for e in np.flatnonzero(~np.isnan(res.eval_return))]
-    returns = [float(r) for r in res.eval_return[~np.isnan(res.eval_return)]]
-    if not episodes or episodes[-1] != config.episodes:  # always evaluate the final policy
-        key = jax.random.PRNGKey(cell.seed + 1)
-        returns.append(evaluate_episode(method, res.state, eval_env, key, seed=cell.seed + 7919))
-        episodes.append(config.episodes)
-    eval_max = np.asarray(eval_env.max_reward, float)
-    train_max = np.asarray(env.max_reward, float)
-    final = float(eval_max[-1])
-    return {
-        "task": task,
-        "method": name,
-        "train_return": res.train_return,
-        "train_max_reward": train_max,
-        "train_max_x": np.asarray(env.max_x, float),
-        "eval_episode": np.asarray(episodes, float),
-        "eval_return": np.asarray(returns, float),
-        "eval_max_reward": eval_max,
-        "final_eval_return": float(returns[-1]),
-        "final_max_reward": final,
-        "final_reaches_goal": float(final >= config.hit_reward),
-        "final_at_distractor": float(0.05 <= final < config.hit_reward),
-        "first_goal_episode": float(_first_hit(train_max, config.hit_reward)),
-        "max_x_reached": float(np.max(env.max_x)),
-    }
+
+    def finish(res: OnlineResult) -> Metrics:
+        episodes = [int(e) + 1 for e in np.flatnonzero(~np.isnan(res.eval_return))]
+        returns = [float(r) for r in res.eval_return[~np.isnan(res.eval_return)]]
+        if not episodes or episodes[-1] != config.episodes:  # always evaluate the final policy
+            key = jax.random.PRNGKey(cell.seed + 1)
+            returns.append(
+                evaluate_episode(method, res.state, eval_env, key, seed=cell.seed + 7919)
+            )
+            episodes.append(config.episodes)
+        eval_max = np.asarray(eval_env.max_reward, float)
+        train_max = np.asarray(env.max_reward, float)
+        final = float(eval_max[-1])
+        return {
+            "task": task,
+            "method": name,
+            "train_return": res.train_return,
+            "train_max_reward": train_max,
+            "train_max_x": np.asarray(env.max_x, float),
+            "eval_episode": np.asarray(episodes, float),
+            "eval_return": np.asarray(returns, float),
+            "eval_max_reward": eval_max,
+            "final_eval_return": float(returns[-1]),
+            "final_max_reward": final,
+            "final_reaches_goal": float(final >= config.hit_reward),
+            "final_at_distractor": float(0.05 <= final < config.hit_reward),
+            "first_goal_episode": float(_first_hit(train_max, config.hit_reward)),
+            "max_x_reached": float(np.max(env.max_x)),
+        }
+
+    return OnlineCell(run, finish)
+
+
+def run_cell(config: HallwayConfig, cell: Cell, workdir: Path) -> Metrics:
+    """Train one method on one task; per-episode records and the final evaluation."""
+    return run_prepared(prepare(config, cell, workdir))
+
+
+def run_seed_group(
+    config: HallwayConfig, cells: Sequence[Cell], workdirs: Sequence[Path]
+) -> list[Metrics]:
+    """Cells of one (task, method), their seeds trained in lock-step in this process;
+    each cell's metrics are those :func:`run_cell` gives it."""
+    return run_group([prepare(config, c, w) for c, w in zip(cells, workdirs, strict=True)])
 
 
 def _runs(metrics: dict[str, Metrics], task: str, method: str) -> list[Metrics]:
@@ -553,4 +574,5 @@ EXPERIMENT = Experiment(
     claims=claims,
     plots=plots,
     scales=SCALES,
+    run_seed_group=run_seed_group,
 )
