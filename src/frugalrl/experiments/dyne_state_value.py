@@ -69,18 +69,19 @@ on a CPU, far over the quick budget).
 from __future__ import annotations
 
 import dataclasses
-import shutil
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import gymnasium
-import jax
 import numpy as np
 from scipy.stats import spearmanr
 
 import frugalrl.dyne.pixels  # noqa: F401  (chooses EGL before MuJoCo loads, so cells can render)
 from frugalrl.core.errors import InputError
+from frugalrl.dyne.representation_smoothness import compare_representations, frame_pixels
+from frugalrl.dyne.state_value_embed import dyne_state_embedding, pixel_dyne_state_embedding
+from frugalrl.dyne.state_value_policy import train_td3_policy
 from frugalrl.dyne.value_smoothness import (
     active_dims,
     collect_reacher_states,
@@ -88,18 +89,30 @@ from frugalrl.dyne.value_smoothness import (
     knn_value_variance,
     linear_r2,
     reacher_policy_values,
-    standardise,
     td3_state_values,
-    tsne_2d,
 )
-from frugalrl.runner.evidence import compare, decide
-from frugalrl.runner.experiment import SCALES, Cell, Claim, Experiment, Metrics
+from frugalrl.experiments._dyne_state_value_claims import THESIS, claims
+from frugalrl.experiments._dyne_state_value_plots import REPRESENTATIONS, TITLES, plots
+from frugalrl.runner.experiment import SCALES, Cell, Experiment, Metrics
+
+__all__ = [
+    "ENV_ID",
+    "EXPERIMENT",
+    "REPRESENTATIONS",
+    "THESIS",
+    "TITLES",
+    "VALUES",
+    "DynEStateValueConfig",
+    "cells",
+    "claims",
+    "collect_states",
+    "make_config",
+    "plots",
+    "run_cell",
+]
 
 ENV_ID = "frugalrl/ReacherVertical-v0"
 """The task of Fig 5.4."""
-
-REPRESENTATIONS = ("state", "dyne", "pixels", "pixel_dyne")
-"""Every representation the experiment can compare, in plot order."""
 
 VALUES = ("mc", "critic")
 """The two value estimates (:attr:`DynEStateValueConfig.value`)."""
@@ -247,30 +260,6 @@ def _make_env(pixels: bool, size: int) -> Any:
     return PixelStack(gymnasium.make(ENV_ID, render_mode="rgb_array"), size=size, frames=4)
 
 
-def _train_td3(config: DynEStateValueConfig, seed: int, workdir: Path) -> tuple[Any, Metrics]:
-    from frugalrl.dyne import DYNE_TD3_PRESETS
-    from frugalrl.loop import load_trained_agent, train
-
-    if config.td3_preset not in DYNE_TD3_PRESETS:
-        raise InputError(
-            f"config.td3_preset: must be one of {sorted(DYNE_TD3_PRESETS)}, "
-            f"got {config.td3_preset!r}"
-        )
-    td3 = dataclasses.replace(
-        DYNE_TD3_PRESETS[config.td3_preset], warmup_steps=int(config.td3_warmup)
-    )
-    out = workdir / "td3"
-    if out.exists():  # an interrupted cell starts over
-        shutil.rmtree(out)
-    every = max(config.td3_steps // 4, 1)
-    metrics = train(
-        "td3", td3, ENV_ID, steps=config.td3_steps, seed=seed, out=out,
-        eval_every=every, eval_episodes=5, progress=False, tensorboard=False,
-    )  # fmt: skip
-    _, _, state = load_trained_agent(out)
-    return state, metrics
-
-
 def collect_states(
     config: DynEStateValueConfig, state: Any, seed: int, pixels: bool
 ) -> dict[str, np.ndarray]:
@@ -287,29 +276,28 @@ def collect_states(
 
 
 def _dyne_embedding(config: DynEStateValueConfig, seed: int, obs: np.ndarray) -> tuple[Any, float]:
-    from frugalrl.dyne import DynEConfig, collect_random_windows, encode_states, train_dyne
+    from frugalrl.dyne import DynEConfig
     from frugalrl.envs import make_env
 
-    env = make_env(ENV_ID)
-    try:
-        data = collect_random_windows(env, num_steps=config.dyne_data_steps, k=config.k, seed=seed)
-    finally:
-        env.close()
     cfg = DynEConfig(
         hidden=tuple(int(h) for h in config.dyne_hidden),
         state_embed_dim=int(config.dyne_state_dim),
         steps=int(config.dyne_steps),
         learning_rate=float(config.dyne_learning_rate),
     )
-    model, losses = train_dyne(data, jax.random.key(seed), cfg)
-    return encode_states(model, obs), float(losses[-100:].mean())
+    env = make_env(ENV_ID)
+    try:
+        return dyne_state_embedding(
+            env, obs, cfg, data_steps=config.dyne_data_steps, k=config.k, seed=seed
+        )
+    finally:
+        env.close()
 
 
 def _pixel_dyne_embedding(
     config: DynEStateValueConfig, seed: int, frames: np.ndarray
 ) -> tuple[np.ndarray, float]:
-    from frugalrl.dyne import PIXEL_PRESETS, collect_pixel_windows, train_pixel_model
-    from frugalrl.dyne.pixel_model import encode
+    from frugalrl.dyne import PIXEL_PRESETS
 
     if config.pixel_preset not in PIXEL_PRESETS:
         raise InputError(
@@ -321,20 +309,20 @@ def _pixel_dyne_embedding(
         cfg = dataclasses.replace(cfg, steps=int(config.pixel_steps))
     env = _make_env(True, config.frame_size)
     try:
-        data = collect_pixel_windows(
-            env, num_steps=config.pixel_data_steps, k=config.k, seed=seed + 1
+        return pixel_dyne_state_embedding(
+            env, frames, cfg, data_steps=config.pixel_data_steps, k=config.k, seed=seed + 1
         )
     finally:
         env.close()
-    model, losses = train_pixel_model(data, jax.random.key(seed + 1), cfg)
-    z = np.concatenate([encode(model, frames[i : i + 256]) for i in range(0, len(frames), 256)])
-    return z, float(losses[-max(len(losses) // 10, 1) :].mean())
 
 
 def run_cell(config: DynEStateValueConfig, cell: Cell, workdir: Path) -> Metrics:
     """Train TD3, collect states, embed them every way, measure each one's value smoothness."""
     seed = cell.seed
-    state, td3_metrics = _train_td3(config, seed, workdir)
+    state, td3_metrics = train_td3_policy(
+        ENV_ID, config.td3_preset, steps=config.td3_steps, warmup=config.td3_warmup,
+        seed=seed, out=workdir / "td3",
+    )  # fmt: skip
     pixels, pixels_error = config.pixels, ""
     if pixels:
         try:
@@ -371,7 +359,7 @@ def run_cell(config: DynEStateValueConfig, cell: Cell, workdir: Path) -> Metrics
     }
     if pixels:
         frames = data["frames"]
-        reps["pixels"] = frames[..., -3:].reshape(len(frames), -1).astype(np.float32) / 255.0
+        reps["pixels"] = frame_pixels(frames)
         if config.pixel_dyne:
             z_pix, pix_loss = _pixel_dyne_embedding(config, seed, frames)
             keep_pix = active_dims(z_pix, config.active_threshold)
@@ -379,170 +367,12 @@ def run_cell(config: DynEStateValueConfig, cell: Cell, workdir: Path) -> Metrics
             metrics["pixel_dyne_loss_final"] = pix_loss
             metrics["pixel_dyne_active_dims"] = float(len(keep_pix))
             metrics["pixel_dyne_target_r2"] = linear_r2(z_pix[:, keep_pix], data["target"])
-    rng = np.random.default_rng(seed + 99)
-    sub = np.sort(rng.permutation(len(obs))[: config.tsne_points])
-    metrics["tsne_value"] = values[sub]
-    for name, x in reps.items():
-        metrics[f"knn_var_ratio_{name}"] = knn_value_variance(x, values, config.knn)
-        metrics[f"knn_var_ratio_unscaled_{name}"] = knn_value_variance(
-            x, values, config.knn, scale=False
-        )
-        other = critic if config.value == "mc" else mc
-        metrics[f"knn_var_ratio_other_value_{name}"] = knn_value_variance(x, other, config.knn)
-        metrics[f"dims_{name}"] = float(x.shape[1])
-        xy = tsne_2d(standardise(x[sub]), seed, config.tsne_iterations)
-        metrics[f"tsne_{name}_x"], metrics[f"tsne_{name}_y"] = xy[:, 0], xy[:, 1]
+    other = critic if config.value == "mc" else mc
+    metrics |= compare_representations(
+        reps, values, other, config.knn, tsne_points=config.tsne_points,
+        tsne_iterations=config.tsne_iterations, seed=seed,
+    )  # fmt: skip
     return metrics
-
-
-# ---------------------------------------------------------------- claims and plot
-
-
-def _mean(metrics: dict[str, Metrics], name: str) -> float:
-    got = [float(m[name]) for m in metrics.values() if name in m]
-    return float(np.mean(got)) if got else float("nan")
-
-
-THESIS = (
-    "Fig 5.4, t-SNE of 10K random-policy ReacherVertical states coloured by a near-optimal "
-    "TD3 policy's value: the DynE embedding of pixels keeps states of similar value together; "
-    "low-d states have many regions of mixed value, pixels a very complex relation (a "
-    "picture, no number)"
-)
-"""What the thesis shows (for the pixel embedding; it shows no DynE embedding of low-d states)."""
-
-
-def _decision(metrics: dict[str, Metrics], rep: str) -> tuple[bool, str, dict[str, float]]:
-    """Paired per-cell differences of the ratios, rivals minus ``rep``, against 0."""
-    names = [f"knn_var_ratio_{n}" for n in ("state", "pixels", rep)]
-    rows = [m for m in metrics.values() if all(n in m for n in names)]
-    ratio = {n: [float(m[f"knn_var_ratio_{n}"]) for m in rows] for n in ("state", "pixels", rep)}
-    return decide(
-        [compare(f"{r}_minus_{rep}_ratio", ratio[r], ratio[rep]) for r in ("state", "pixels")]
-    )
-
-
-def _smoothest_claim(
-    config: DynEStateValueConfig, metrics: dict[str, Metrics], rep: str, claim_id: str, what: str
-) -> Claim:
-    ratios = {name: _mean(metrics, f"knn_var_ratio_{name}") for name in ("state", "pixels", rep)}
-    pixels = _mean(metrics, "pixels_available")
-    mine = ratios[rep]
-    rivals = [ratios["state"], ratios["pixels"]]
-    done = [m for m in metrics.values() if f"knn_var_ratio_{rep}" in m]
-    reproduced = (
-        bool(done)
-        and pixels == 1.0
-        and np.isfinite(mine)
-        and all(np.isfinite(r) and mine < r for r in rivals)
-    )
-    evidence = {
-        f"knn_var_ratio_{name}": value for name, value in ratios.items()
-    } | {
-        f"knn_var_ratio_unscaled_{name}": _mean(metrics, f"knn_var_ratio_unscaled_{name}")
-        for name in ("state", "pixels", rep)
-    } | {
-        f"knn_var_ratio_other_value_{name}": _mean(metrics, f"knn_var_ratio_other_value_{name}")
-        for name in ("state", "pixels", rep)
-    } | {
-        "chance_ratio": (config.knn - 1) / config.knn,
-        "seeds_lowest": float(
-            sum(
-                all(
-                    m[f"knn_var_ratio_{rep}"] < m.get(f"knn_var_ratio_{o}", -np.inf)
-                    for o in ("state", "pixels")
-                )
-                for m in done
-            )
-        ),
-        "pixels_available": pixels,
-        "value_critic_mc_spearman": _mean(metrics, "value_critic_mc_spearman"),
-        "td3_final_eval_return": _mean(metrics, "td3_final_eval_return"),
-        "policy_final_distance": _mean(metrics, "policy_final_distance"),
-        f"{rep}_target_r2": _mean(metrics, f"{rep}_target_r2"),
-        "cells": float(len(done)),
-    } | ({
-        "knn_var_ratio_dyne_with_target": _mean(metrics, "knn_var_ratio_dyne_with_target"),
-        "dyne_tip_to_target_r2": _mean(metrics, "dyne_tip_to_target_r2"),
-    } if rep == "dyne" else {})  # fmt: skip
-    decisive, why, intervals = _decision(metrics, rep)
-    return Claim(
-        id=claim_id,
-        statement=(
-            f"{what} has neighbourhoods of more similar value than the low-d states or "
-            f"pixels: the variance of TD3 values among each state's {config.knn} nearest "
-            "neighbours (per-dimension standardised), relative to the variance of all "
-            "values, is lower for it than for both (§5.5.2, Fig 5.4)."
-        ),
-        reproduced=bool(reproduced),
-        evidence=evidence | intervals,
-        decisive=decisive,
-        why=why,
-        thesis=THESIS,
-    )
-
-
-def claims(config: DynEStateValueConfig, metrics: dict[str, Metrics]) -> list[Claim]:
-    """Fig 5.4: DynE embeddings are smoother in value than states or pixels."""
-    out = [
-        _smoothest_claim(
-            config, metrics, "dyne", "state-dyne-smoothest-value",
-            "The DynE state embedding trained on low-d states (a stand-in: Fig 5.4a shows "
-            "the DynE embedding of state images)",
-        )
-    ]  # fmt: skip
-    if config.pixel_dyne:
-        out.append(
-            _smoothest_claim(
-                config, metrics, "pixel_dyne", "pixel-dyne-smoothest-value",
-                "The DynE embedding of state images (S-DynE)",
-            )
-        )  # fmt: skip
-    return out
-
-
-TITLES = {
-    "state": "low-d state",
-    "dyne": "DynE (low-d states)",
-    "pixels": "pixels",
-    "pixel_dyne": "DynE (pixels)",
-}
-
-
-def plots(config: DynEStateValueConfig, metrics: dict[str, Metrics], outdir: Path) -> list[Path]:
-    """Fig 5.4: t-SNE of every representation, each point coloured by its value."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    if not metrics:
-        return []
-    m = metrics[sorted(metrics)[0]]
-    names = [n for n in REPRESENTATIONS if f"tsne_{n}_x" in m]
-    value = np.asarray(m["tsne_value"])
-    fig, axes = plt.subplots(1, len(names), figsize=(3.6 * len(names), 3.4), squeeze=False)
-    sc = None
-    for ax, name in zip(axes[0], names, strict=True):
-        sc = ax.scatter(
-            np.asarray(m[f"tsne_{name}_x"]), np.asarray(m[f"tsne_{name}_y"]),
-            c=value, s=3, cmap="viridis",
-        )  # fmt: skip
-        ratio = float(m[f"knn_var_ratio_{name}"])
-        ax.set_title(f"{TITLES[name]}\nkNN value var ratio {ratio:.3f}", fontsize=9)
-        ax.set_xticks([])
-        ax.set_yticks([])
-    if sc is not None:
-        label = (
-            f"value: return of π over {config.value_horizon} steps"
-            if config.value == "mc"
-            else "value: min_j Q_j(s, π(s))"
-        )
-        fig.colorbar(sc, ax=list(axes[0]), label=label, shrink=0.8)
-    path = outdir / "dyne_state_value_tsne.png"
-    fig.savefig(path, dpi=80, bbox_inches="tight")
-    plt.close(fig)
-    return [path]
 
 
 EXPERIMENT = Experiment(
