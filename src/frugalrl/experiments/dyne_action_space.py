@@ -44,15 +44,33 @@ import jax
 import numpy as np
 from gymnasium import spaces
 from gymnasium.wrappers import TimeLimit, TransformObservation
-from scipy.spatial import cKDTree
-from scipy.stats import spearmanr
 
 from frugalrl.core.errors import InputError
 from frugalrl.dyne import DynEConfig, collect_random_windows, init_dyne_params, train_dyne
-from frugalrl.dyne.model import encode_actions_raw, normalise_actions
+from frugalrl.dyne.action_space_measures import (
+    distance_rank_correlation,
+    embed_action_sequences,
+    knn_overlap,
+)
+from frugalrl.dyne.action_space_measures import pointmass_outcomes as outcomes
 from frugalrl.envs.pointmass import PointMassEnv
+from frugalrl.experiments._dyne_action_space_plots import plots
 from frugalrl.runner.evidence import decide, part
 from frugalrl.runner.experiment import SCALES, Cell, Claim, Experiment, Metrics
+
+__all__ = [
+    "EXPERIMENT",
+    "THESIS",
+    "DynEActionSpaceConfig",
+    "cells",
+    "claims",
+    "distance_rank_correlation",
+    "knn_overlap",
+    "make_config",
+    "outcomes",
+    "plots",
+    "run_cell",
+]
 
 THESIS = (
     "Fig 5.10, 10K random 4-action sequences on PointMass: outcome space and DynE action "
@@ -130,53 +148,6 @@ def cells(config: DynEActionSpaceConfig) -> list[Cell]:
     return [Cell(id=f"seed{s}", params={}, seed=s) for s in range(config.seeds)]
 
 
-def outcomes(sequences: np.ndarray) -> np.ndarray:
-    """Run each ``(k, 2)`` sequence from the origin of PointMass: ``(N, 2)`` displacements."""
-    env = PointMassEnv(init_range=0.0)
-    out = np.zeros((len(sequences), 2))
-    for n, seq in enumerate(sequences):
-        obs, _ = env.reset(seed=0)
-        start = obs[:2].copy()
-        for a in seq:
-            obs, *_ = env.step(a)
-        out[n] = obs[:2] - start
-    return out
-
-
-def _whiten(x: np.ndarray) -> np.ndarray:
-    std = x.std(0)
-    return (x - x.mean(0)) / np.where(std > 1e-12, std, 1.0)
-
-
-def _embed(encoder: Any, seqs: np.ndarray, low: Any, high: Any, activation: str) -> np.ndarray:
-    unit = normalise_actions(seqs, low, high)
-    mu, _ = encode_actions_raw(encoder, unit, activation)
-    return _whiten(np.asarray(mu, np.float64))
-
-
-def knn_overlap(a: np.ndarray, b: np.ndarray, queries: np.ndarray, knn: int) -> float:
-    """Mean fraction of each query's ``knn`` nearest neighbours in ``a`` also nearest in ``b``.
-
-    Args:
-      a, b: ``(N, Da)`` and ``(N, Db)``: the same N points in two spaces.
-      queries: indices of the query points.
-      knn: neighbours per query (the point itself excluded).
-
-    Returns:
-      The overlap in ``[0, 1]``.
-    """
-    na = cKDTree(a).query(a[queries], knn + 1)[1][:, 1:]
-    nb = cKDTree(b).query(b[queries], knn + 1)[1][:, 1:]
-    return float(np.mean([len(set(x) & set(y)) / knn for x, y in zip(na, nb, strict=True)]))
-
-
-def distance_rank_correlation(a: np.ndarray, b: np.ndarray, i: np.ndarray, j: np.ndarray) -> float:
-    """Spearman's ρ between ``||a_i - a_j||`` and ``||b_i - b_j||`` over the given pairs."""
-    da = np.linalg.norm(a[i] - a[j], axis=-1)
-    db = np.linalg.norm(b[i] - b[j], axis=-1)
-    return float(spearmanr(da, db).statistic)
-
-
 def run_cell(config: DynEActionSpaceConfig, cell: Cell, workdir: Path) -> Metrics:
     """Train DynE on PointMass; compare outcome space and embedding space of random sequences."""
     env: Any = TimeLimit(PointMassEnv(), 100)
@@ -195,11 +166,11 @@ def run_cell(config: DynEActionSpaceConfig, cell: Cell, workdir: Path) -> Metric
     seqs = seqs.astype(np.float32)
     out = outcomes(seqs)
     act = model.config.activation
-    z = _embed(model.params["action_encoder"], seqs, low, high, act)
+    z = embed_action_sequences(model.params["action_encoder"], seqs, low, high, act)
     random_encoder = init_dyne_params(
         key_random, model.state_dim, model.action_dim, model.k, model_cfg
     )["action_encoder"]
-    z_random = _embed(random_encoder, seqs, low, high, act)
+    z_random = embed_action_sequences(random_encoder, seqs, low, high, act)
     raw = seqs.reshape(len(seqs), -1).astype(np.float64)
     i = rng.integers(0, len(seqs), config.pairs)
     j = (i + rng.integers(1, len(seqs), config.pairs)) % len(seqs)  # j != i
@@ -295,43 +266,6 @@ def claims(config: DynEActionSpaceConfig, metrics: dict[str, Metrics]) -> list[C
             thesis=THESIS,
         ),
     ]
-
-
-def _colours(x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    def unit(v: np.ndarray) -> np.ndarray:
-        return (v - v.min()) / max(float(np.ptp(v)), 1e-12)
-
-    u, v = unit(x), unit(y)
-    return np.clip(np.stack([u, 0.3 + 0.4 * (1 - u) * v, v], axis=-1), 0.0, 1.0)
-
-
-def plots(config: DynEActionSpaceConfig, metrics: dict[str, Metrics], outdir: Path) -> list[Path]:
-    """Fig 5.10: outcome space and DynE action space side by side, coloured by outcome."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    if not metrics:
-        return []
-    m = metrics[sorted(metrics)[0]]
-    ox, oy = np.asarray(m["outcome_x"]), np.asarray(m["outcome_y"])
-    colours = _colours(ox, oy)
-    fig, axes = plt.subplots(1, 2, figsize=(8, 4))
-    axes[0].scatter(ox, oy, c=colours, s=4)
-    axes[0].set_title("(a) outcome space")
-    axes[0].set_xlabel("Δx")
-    axes[0].set_ylabel("Δy")
-    axes[1].scatter(np.asarray(m["z_x"]), np.asarray(m["z_y"]), c=colours, s=4)
-    axes[1].set_title("(b) DynE action space")
-    axes[1].set_xlabel("z_1 (whitened)")
-    axes[1].set_ylabel("z_2 (whitened)")
-    for ax in axes:
-        ax.set_aspect("equal", adjustable="datalim")
-    path = outdir / "dyne_action_space.png"
-    fig.savefig(path, dpi=80, bbox_inches="tight")
-    plt.close(fig)
-    return [path]
 
 
 EXPERIMENT = Experiment(
