@@ -167,7 +167,7 @@ def test_updates_on_the_filled_prefix_of_the_table_equal_full_table_updates():
     batch = replay.sample_many(jax.random.PRNGKey(1), 2, 16)
     fast, _ = m._update_explore_only(st, batch, jax.random.PRNGKey(2))
     full, _ = m._update_explore_jit(st, batch, jax.random.PRNGKey(2), None)
-    for a, b in zip(jax.tree.leaves(fast.explore.q), jax.tree.leaves(full.explore.q), strict=True):
+    for a, b in zip(jax.tree.leaves(fast.explore.q), jax.tree.leaves(full.q), strict=True):
         np.testing.assert_allclose(a, b, rtol=1e-5, atol=1e-6)
     assert fast.counts.weights.shape == (4096,)  # the state keeps the whole table
     obs = jnp.zeros(2)
@@ -194,6 +194,76 @@ def test_grid_values_equal_pairwise_values(discrete):
     pairs = np.array([[m.explore_values(st.explore.q, spec, o, c) for c in cand] for o in obs])
     assert got.shape == (3, cand.shape[0])
     np.testing.assert_allclose(got, pairs, rtol=1e-5, atol=1e-6)
+
+
+def test_grid_block_rows_divide_the_states_and_keep_blocks_large():
+    import importlib
+
+    rows_of = importlib.import_module("frugalrl.explore.deep").grid_block_rows
+    assert rows_of(128, 64, 512) == 16  # paper: 1024 pairs a block
+    assert rows_of(128, 16, 128) == 128  # fast: one pass
+    assert rows_of(128, 4, 512) == 128  # grid-world: one pass
+    assert rows_of(100, 64, 512) == 10
+    assert rows_of(7, 64, 512) == 7  # no divisor with >= 256 pairs
+    assert rows_of(1, 64, 512) == 1
+
+
+@pytest.mark.parametrize("states", [64, 48, 40])
+def test_grid_values_in_state_blocks_equal_one_pass_exactly(states, monkeypatch):
+    """Blocks of states (a lax.map) give the one-pass values bit for bit, and both match
+    the pairwise values."""
+    import importlib
+
+    from frugalrl.core.networks import mlp_apply
+    from frugalrl.explore import KernelCounter
+
+    deep_module = importlib.import_module("frugalrl.explore.deep")
+    spec = EnvSpec(obs_dim=3, action_dim=2)
+    counter = KernelCounter((0.0,) * 3, (1.0,) * 3, (-1.0, -1.0), (1.0, 1.0), capacity=8)
+    m = deep("sac", counter, config=DEEPConfig(hidden=(64, 64)))
+    st = m.init(jax.random.PRNGKey(0), spec)
+    obs = jax.random.uniform(jax.random.PRNGKey(2), (states, 3))
+    cand = jax.random.uniform(jax.random.PRNGKey(1), (16, 2), minval=-1.0, maxval=1.0)
+    values = jax.jit(m._grid_values, static_argnums=1)
+    monkeypatch.setattr(deep_module, "_GRID_BLOCK_ENTRIES", 16 * 16 * 64)  # <= 16 states
+    assert deep_module.grid_block_rows(states, 16, 64) == (16 if states % 16 == 0 else states)
+    blocked = values(st.explore.q, spec, obs, cand)
+    monkeypatch.setattr(deep_module, "_GRID_BLOCK_ENTRIES", 2**40)  # one pass
+    values = jax.jit(m._grid_values, static_argnums=1)
+    one_pass = values(st.explore.q, spec, obs, cand)
+    np.testing.assert_array_equal(blocked, one_pass)
+    x = jnp.concatenate(
+        [jnp.repeat(m._obs_features(obs), 16, 0), jnp.tile(cand, (states, 1))], axis=-1
+    )
+    pairs = mlp_apply(st.explore.q, x, "relu")[:, 0].reshape(states, 16)
+    np.testing.assert_allclose(blocked, pairs, rtol=1e-5, atol=1e-6)
+
+
+def test_observe_counts_with_the_table_prefix_like_the_whole_table():
+    """DEEP's insert compares new keys with the filled prefix of the table; the table it
+    builds (merges, appends, then evictions) equals the whole-table insert bit for bit."""
+    from frugalrl.explore import KernelCounter
+
+    counter = KernelCounter((-1.0,) * 6, (1.0,) * 6, (-1.0,), (1.0,), capacity=2048,
+                            merge_threshold=0.9)  # fmt: skip
+    m = deep("sac", counter, config=DEEPConfig(hidden=(8,)))
+    st = m.init(jax.random.PRNGKey(0), EnvSpec(obs_dim=6, action_dim=1))
+    whole = st.counts
+    insert = jax.jit(counter.insert)
+    rng = np.random.default_rng(0)
+    for i in range(1300):
+        o, a = rng.uniform(-1, 1, 6).astype(np.float32), rng.uniform(-1, 1, 1).astype(np.float32)
+        o, a = (o, a) if i % 10 else (np.zeros(6, np.float32), np.zeros(1, np.float32))  # merges
+        st = m.observe(st, jnp.asarray(o), jnp.asarray(a), jax.random.PRNGKey(i))
+        whole = insert(whole, jnp.asarray(o), jnp.asarray(a), jax.random.PRNGKey(i))
+    assert 1024 < int(st.counts.size) < 1300  # past one prefix size, with merges
+    for got, want in zip(st.counts, whole, strict=True):
+        np.testing.assert_array_equal(got, want)
+    with pytest.raises(InputError, match="search_rows"):
+        counter.insert(st.counts, jnp.zeros(6), jnp.zeros(1), jax.random.PRNGKey(0),
+                       search_rows=1024)  # fmt: skip
+    with pytest.raises(InputError, match="search_rows"):
+        counter.insert(whole, jnp.zeros(6), jnp.zeros(1), jax.random.PRNGKey(0), search_rows=8)
 
 
 def test_task_learner_trains_on_logged_task_rewards_like_the_plain_agent():

@@ -407,7 +407,15 @@ class KernelCounter:
         """The slot a full table evicts for an insertion with PRNG ``key`` (uniform)."""
         return jax.random.randint(key, (), 0, self.capacity)
 
-    def insert(self, state: KernelCountState, obs: Array, action: Array, key: Array) -> Any:
+    def insert(
+        self,
+        state: KernelCountState,
+        obs: Array,
+        action: Array,
+        key: Array,
+        *,
+        search_rows: int | None = None,
+    ) -> Any:
         """Add one visit of ``(s, a)`` (App. 3.B.1: merge duplicates, evict when full).
 
         Args:
@@ -415,6 +423,10 @@ class KernelCounter:
           obs: ``(d_s,)`` state.
           action: ``(d_a,)`` action (ignored for state-only counts).
           key: PRNG key choosing the evicted slot when the table is full.
+          search_rows: compare the new key with the first ``search_rows`` slots only
+            (``None``: all of them). Exact whenever it covers the filled slots
+            (``>= size``, e.g. :meth:`query_rows`): empty slots never match, and the
+            candidates that do not match add nothing.
 
         Returns:
           The new table; its total weight grew by exactly 1.
@@ -423,9 +435,17 @@ class KernelCounter:
         check_finite_argument(action, "action")
         sk = self.state_key(obs)
         ak = self.action_key(jnp.reshape(jnp.asarray(action, jnp.float32), (self.action_dim,)))
-        valid = jnp.arange(self.capacity) < state.size
-        d2 = jnp.sum((state.state_keys - sk) ** 2, axis=-1) + jnp.sum(
-            (state.action_keys - ak) ** 2, axis=-1
+        rows = self.capacity if search_rows is None else int(search_rows)
+        if not min(self.merge_candidates, self.capacity) <= rows <= self.capacity:
+            raise InputError(
+                f"search_rows: must be in [{min(self.merge_candidates, self.capacity)}, "
+                f"{self.capacity}], got {search_rows!r}"
+            )
+        if _is_concrete(state.size) and int(state.size) > rows:
+            raise InputError(f"search_rows: {rows} misses filled slots (size {int(state.size)})")
+        valid = jnp.arange(rows) < state.size
+        d2 = jnp.sum((state.state_keys[:rows] - sk) ** 2, axis=-1) + jnp.sum(
+            (state.action_keys[:rows] - ak) ** 2, axis=-1
         )
         sims = jnp.where(valid, jnp.exp(-0.5 * d2), -1.0)
         m = min(self.merge_candidates, self.capacity)

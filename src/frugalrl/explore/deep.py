@@ -149,6 +149,24 @@ DEEP_PRESETS: dict[str, DEEPConfig] = {
 update candidates, 32 behaviour candidates; everything else as ``paper``). ``gridworld``:
 10 updates per step and an exact expectation over the 4 actions (App. 3.E)."""
 
+# hidden activations of one block of the grid values (float32 entries, ~2 MiB), and the
+# fewest (state, candidate) rows a block may have: below ~64 rows XLA's CPU matmuls take
+# another path whose sums differ in the last bits from the one-pass values
+_GRID_BLOCK_ENTRIES = 2**19
+_GRID_BLOCK_MIN_PAIRS = 256
+
+
+def grid_block_rows(states: int, candidates: int, width: int) -> int:
+    """States per block of :meth:`DEEP._grid_values`: the largest divisor of ``states``
+    with ``rows x candidates x width <= _GRID_BLOCK_ENTRIES`` and at least
+    ``_GRID_BLOCK_MIN_PAIRS`` pairs a block, or ``states`` (one pass) if there is none."""
+    for rows in range(min(states, _GRID_BLOCK_ENTRIES // max(candidates * width, 1)), 0, -1):
+        if rows * candidates < _GRID_BLOCK_MIN_PAIRS:
+            break
+        if states % rows == 0:
+            return rows
+    return states
+
 
 def exploration_target(
     bonus: Array,
@@ -286,15 +304,30 @@ class DEEP:
 
         Equal to :meth:`explore_values` on every ``(s_m, a_k)`` pair; the first layer is
         split over the concatenation (``[s, a] W = s W_s + a W_a``) so its state part runs
-        once per state rather than once per pair (``hidden`` is never empty).
+        once per state rather than once per pair (``hidden`` is never empty). Many pairs
+        run in blocks of :func:`grid_block_rows` states (a ``lax.map``) so that one block's
+        hidden activations stay in cache (1.5x faster for the ``paper`` preset); every row
+        goes through the same operations as in one pass and gets the same values, bit for
+        bit (tested).
         """
         first, rest = params[0], params[1:]
         s = self._obs_features(obs)
         a = self._features(spec, cand)
         d = s.shape[-1]
-        h = (s @ first["w"][:d])[:, None, :] + (a @ first["w"][d:] + first["b"])[None]
-        h = ACTIVATIONS[self.config.activation](h)
-        return mlp_apply(rest, h, self.config.activation)[..., 0]
+        act = ACTIVATIONS[self.config.activation]
+        s_part = s @ first["w"][:d]
+        a_part = a @ first["w"][d:] + first["b"]
+
+        def block(sp: Array) -> Array:
+            h = act(sp[:, None, :] + a_part[None])
+            return mlp_apply(rest, h, self.config.activation)[..., 0]
+
+        m, k = s_part.shape[0], a_part.shape[0]
+        rows = grid_block_rows(m, k, max(self.config.hidden))
+        if rows >= m:
+            return block(s_part)
+        blocks = jax.lax.map(block, s_part.reshape(m // rows, rows, -1))
+        return blocks.reshape(m, k)
 
     def uniform_actions(self, key: Array, spec: EnvSpec, n: int | None) -> Array:
         """``n`` uniform actions (all actions in order if ``n is None`` and discrete)."""
@@ -334,10 +367,24 @@ class DEEP:
         )
         return DEEPState(task=task, explore=explore, counts=self.counter.init(), spec=spec)
 
-    @partial(jax.jit, static_argnums=0)
     def observe(self, state: DEEPState, obs: Array, action: Array, key: Array) -> DEEPState:
-        """Count one visited ``(s, a)`` (Alg. 2 line 8)."""
-        return state.replace(counts=self.counter.insert(state.counts, obs, action, key))
+        """Count one visited ``(s, a)`` (Alg. 2 line 8).
+
+        The jitted insert sees the count table alone (the rest of the state is neither an
+        input nor a copied output), and a kernel table that is not full compares the new
+        key with its filled prefix only (:meth:`query_rows`; the same merges and slots).
+        """
+        rows = self.query_rows(state)
+        if rows is not None and rows < min(self.counter.merge_candidates, self.counter.capacity):
+            rows = None  # the prefix must hold the merge candidates
+        counts = self._insert_jit(state.counts, obs, action, key, rows)
+        return state.replace(counts=counts)
+
+    @partial(jax.jit, static_argnums=(0, 5))
+    def _insert_jit(self, counts: Any, obs: Array, action: Array, key: Array, rows: Any) -> Any:
+        if rows is None:
+            return self.counter.insert(counts, obs, action, key)
+        return self.counter.insert(counts, obs, action, key, search_rows=rows)
 
     def explore_loss(
         self,
@@ -425,29 +472,37 @@ class DEEP:
     def update(self, state: DEEPState, batch: DEEPBatch, key: Array) -> tuple[Any, Any]:
         """One env step's updates: task agent on ``batch.task``, exploration Q on
         ``batch.explore``."""
-        return self._update_jit(state, batch, key, self.query_rows(state))
+        task, explore, info = self._update_jit(state, batch, key, self.query_rows(state))
+        return state.replace(task=task, explore=explore), info
 
+    # The jitted updates return the parts they change, not the state: the count table
+    # (and, for one learner's updates, the other learner) would be copied as an output.
     @partial(jax.jit, static_argnums=(0, 4))
     def _update_jit(self, state: DEEPState, batch: DEEPBatch, key: Array, rows: Any) -> Any:
         k1, k2 = jax.random.split(key)
         view = self._with_view(state, rows)
         view, info_t = self.update_task(view, batch.task, k1)
         view, info_e = self.update_explore(view, batch.explore, k2)
-        return view.replace(counts=state.counts), {**info_t, **info_e}
+        return view.task, view.explore, {**info_t, **info_e}
 
     def _update_explore_only(self, state: DEEPState, batch: Transition, key: Array) -> Any:
-        return self._update_explore_jit(state, batch, key, self.query_rows(state))
+        explore, info = self._update_explore_jit(state, batch, key, self.query_rows(state))
+        return state.replace(explore=explore), info
 
     @partial(jax.jit, static_argnums=(0, 4))
     def _update_explore_jit(
         self, state: DEEPState, batch: Transition, key: Array, rows: Any
     ) -> tuple[Any, Any]:
         view, info = self.update_explore(self._with_view(state, rows), batch, key)
-        return view.replace(counts=state.counts), info
+        return view.explore, info
+
+    def _update_task_only(self, state: DEEPState, batch: Transition, key: Array) -> Any:
+        task, info = self._update_task_jit(state.task, batch, key)
+        return state.replace(task=task), info
 
     @partial(jax.jit, static_argnums=0)
-    def _update_task_jit(self, state: DEEPState, batch: Transition, key: Array) -> Any:
-        return self.update_task(state, batch, key)
+    def _update_task_jit(self, task: Any, batch: Transition, key: Array) -> Any:
+        return self.task_agent.update_many(task, batch, key)
 
     def behaviour_logits(self, state: DEEPState, obs: Array, cand: Array) -> Array:
         """SNIS log-weights of candidates ``cand (K, ...)`` at one ``obs (d,)``.
@@ -540,7 +595,7 @@ class DEEP:
             return Learned(new_state, info, 0)
         if task_on:
             b = replay.sample_many(k_t, tc.updates_per_step, tc.batch_size)
-            new_state, info = self._update_task_jit(state, b, update_key)
+            new_state, info = self._update_task_only(state, b, update_key)
             return Learned(new_state, info, task_updates)
         return Learned(state, {}, 0)
 
