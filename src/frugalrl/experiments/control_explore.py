@@ -57,27 +57,17 @@ import jax
 import numpy as np
 
 from frugalrl.core.errors import InputError
+from frugalrl.experiments._control_explore_claims import EXPLORE_TASKS, ORIGINAL_TASKS, claims
+from frugalrl.experiments._explore_plots import control_plots as plots
 from frugalrl.experiments._online import OnlineCell, run_group, run_prepared
+from frugalrl.explore.dmc_counts import dmc_kernel_counter
 from frugalrl.loop import OnlineResult, OnlineRun, evaluate_episode
-from frugalrl.runner.evidence import Part, compare, decide, part
-from frugalrl.runner.experiment import SCALES, Cell, Claim, Experiment, Metrics
+from frugalrl.runner.experiment import SCALES, Cell, Experiment, Metrics
 
-ORIGINAL_TASKS = (
-    "ball_in_cup-catch",
-    "reacher-hard",
-    "finger-turn_hard",
-    "walker-walk",
-)
-"""The four original Control Suite tasks of §3.5.2."""
-EXPLORE_TASKS = tuple(f"{t}_explore" for t in ORIGINAL_TASKS)
-"""Their explore variants (App. 3.D)."""
 BASE_METHODS = ("sac", "sac_bbe", "sac_deep")
 """The three methods of Fig 3.5/3.6."""
 SAC2Q_MODULE = "frugalrl.explore.sac2q"
 """Where the App. 3.F ablation lives; ``sac_2q`` is added only if it imports."""
-
-MERGE_THRESHOLDS = {"ball_in_cup": 0.9, "reacher": 0.9, "finger": 0.5, "walker": 0.5}
-"""Duplicate tolerance of the kernel counts per domain (authors' code)."""
 
 
 def sac2q_available() -> bool:
@@ -284,18 +274,8 @@ def deep_config(config: ControlExploreConfig) -> Any:
 
 def counter_for(config: ControlExploreConfig, task: str, action_dim: int) -> Any:
     """Kernel counts on ``[s, a]`` with the task's observation bounds and tolerance."""
-    from frugalrl.envs.dmc_explore import obs_bounds
-    from frugalrl.explore import KernelCounter
-
-    low, high = obs_bounds(f"dmc:{task}")
-    return KernelCounter(
-        tuple(float(x) for x in low),
-        tuple(float(x) for x in high),
-        (-1.0,) * action_dim,
-        (1.0,) * action_dim,
-        capacity=config.count_capacity,
-        bandwidth_samples=config.count_bandwidth_samples,
-        merge_threshold=MERGE_THRESHOLDS[task.split("-")[0]],
+    return dmc_kernel_counter(
+        task, action_dim, config.count_capacity, config.count_bandwidth_samples
     )
 
 
@@ -395,228 +375,6 @@ def run_seed_group(
     """Cells of one (task, method), their seeds trained in lock-step in this process;
     each cell's metrics are those :func:`run_cell` gives it."""
     return run_group([prepare(config, c, w) for c, w in zip(cells, workdirs, strict=True)])
-
-
-# ------------------------------------------------------------------ aggregation
-
-
-def _runs(metrics: dict[str, Metrics], task: str, method: str) -> list[Metrics]:
-    return [m for m in metrics.values() if m.get("task") == task and m.get("method") == method]
-
-
-def final_stats(
-    metrics: dict[str, Metrics], task: str, method: str, n_boot: int = 1000
-) -> tuple[float, float, float, int]:
-    """``(mean, ci_low, ci_high, seeds)`` of the return after N episodes over seeds."""
-    from frugalrl.represent.measures import mean_curve_ci
-
-    vals = np.asarray([r["final_return"] for r in _runs(metrics, task, method)], float)
-    if vals.size == 0:
-        return float("nan"), float("nan"), float("nan"), 0
-    lo, hi = mean_curve_ci(vals[None, :], n_boot=n_boot, seed=0)[0]
-    return float(vals.mean()), float(lo), float(hi), int(vals.size)
-
-
-def curve_stats(
-    metrics: dict[str, Metrics], task: str, method: str, n_boot: int = 1000
-) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
-    """``(episodes, mean, ci (K, 2))`` of the evaluation curve over seeds, or ``None``."""
-    from frugalrl.represent.measures import mean_curve_ci
-
-    runs = _runs(metrics, task, method)
-    if not runs:
-        return None
-    k = min(len(r["eval_return"]) for r in runs)
-    if k == 0:
-        return None
-    arr = np.asarray([np.asarray(r["eval_return"], float)[:k] for r in runs]).T  # (K, S)
-    eps = np.asarray(runs[0]["eval_episodes"][:k], float)
-    return eps, arr.mean(1), mean_curve_ci(arr, n_boot=n_boot, seed=0)
-
-
-def per_seed(metrics: dict[str, Metrics], task: str, method: str) -> dict[Any, float]:
-    """``{seed: return after N episodes}`` of one (task, method): keyed by the seed in the
-    cell id, or by position in sorted cell-id order where the ids carry none."""
-    items = sorted(
-        (cid, m)
-        for cid, m in metrics.items()
-        if m.get("task") == task and m.get("method") == method
-    )
-    tails = [cid.rsplit("-seed", 1) for cid, _ in items]
-    seeds = [int(t[1]) if len(t) == 2 and t[1].isdigit() else None for t in tails]
-    keys: list[Any] = seeds if None not in seeds else list(range(len(items)))
-    return {k: float(m["final_return"]) for k, (_, m) in zip(keys, items, strict=True)}
-
-
-def _compare(
-    config: ControlExploreConfig,
-    metrics: dict[str, Metrics],
-    tasks: tuple[str, ...],
-    better: str,
-    worse: str,
-    rule: str,
-) -> tuple[bool, dict[str, float], list[str], list[Part]]:
-    ok, evidence, tested, parts = True, {}, [], []
-    for t in tasks:
-        b = final_stats(metrics, t, better, config.n_boot)
-        w = final_stats(metrics, t, worse, config.n_boot)
-        if b[3] == 0 or w[3] == 0:
-            continue
-        for name, s in ((better, b), (worse, w)):
-            evidence[f"{t}/{name}/mean"] = s[0]
-            evidence[f"{t}/{name}/ci_low"] = s[1]
-            evidence[f"{t}/{name}/ci_high"] = s[2]
-        if b[0] == 0.0 and w[0] == 0.0 and b[2] == 0.0 and w[2] == 0.0:
-            evidence[f"{t}/no_signal"] = 1.0  # both exactly 0: this task cannot decide
-            continue
-        tested.append(t)
-        pb, pw = per_seed(metrics, t, better), per_seed(metrics, t, worse)
-        if rule == "geq_ci_low":
-            ok = ok and b[0] >= w[1]
-            # the claim's own threshold, the low end of the worse method's interval
-            parts.append(part(f"{t}/{better}_vs_{worse}_ci_low", list(pb.values()), w[1], True))
-        else:  # strictly greater mean
-            ok = ok and b[0] > w[0]
-            common = sorted(set(pb) & set(pw))
-            parts.append(
-                compare(
-                    f"{t}/{better}_minus_{worse}",
-                    [pb[k] for k in common],
-                    [pw[k] for k in common],
-                )
-            )
-    evidence["tasks_tested"] = float(len(tested))
-    return bool(ok and tested), evidence, tested, parts
-
-
-def _decide(parts: list[Part]) -> tuple[bool, str, dict[str, float]]:
-    """``decide`` over the tested tasks' parts; no tested task decides nothing."""
-    if not parts:
-        return False, "no task gave a signal (every return exactly 0, or no cells)", {}
-    return decide(parts)
-
-
-def _where(tested: list[str], of: int, evidence: dict[str, float]) -> str:
-    silent = sorted(k.split("/")[0] for k in evidence if k.endswith("/no_signal"))
-    note = f" No signal (every return exactly 0) on: {', '.join(silent)}." if silent else ""
-    if not tested:
-        return f" Not decided: none of the {of} tasks gave a signal in this run.{note}"
-    return f" Tested on {len(tested)} of {of}: {', '.join(tested)}.{note}"
-
-
-def claims(config: ControlExploreConfig, metrics: dict[str, Metrics]) -> list[Claim]:
-    """Fig 3.5/3.6 (originals, explore variants) and, with SAC 2Q, Fig 3.8; each decided by
-    the 95% bootstrap intervals of its tested tasks (all of them must be decided)."""
-    out = []
-    ok, ev, tested, parts = _compare(
-        config, metrics, ORIGINAL_TASKS, "sac_deep", "sac", "geq_ci_low"
-    )
-    ev["seeds"] = float(config.seeds)
-    decisive, why, intervals = _decide(parts)
-    out.append(
-        Claim(
-            "deep-matches-sac-originals",
-            "Fig 3.5/3.6: on the original Control Suite tasks SAC + DEEP performs as well as "
-            "or better than SAC (DEEP's mean return after "
-            f"{config.episodes} episodes >= the low end of SAC's 95% CI)."
-            + _where(tested, len(ORIGINAL_TASKS), ev),
-            ok,
-            {**ev, **intervals},
-            decisive=decisive,
-            why=why,
-            thesis="Fig 3.5/3.6 (means, 95% CIs over 8 seeds; no numbers in the text): on "
-            "the originals DEEP gives similar or slightly better performance than SAC",
-        )
-    )
-    ok, ev, tested, parts = _compare(config, metrics, EXPLORE_TASKS, "sac_deep", "sac", "gt_mean")
-    ev["seeds"] = float(config.seeds)
-    decisive, why, intervals = _decide(parts)
-    out.append(
-        Claim(
-            "deep-beats-sac-explore",
-            "Fig 3.5/3.6: on the explore variants SAC + DEEP does better than SAC (higher "
-            f"mean return after {config.episodes} episodes)."
-            + _where(tested, len(EXPLORE_TASKS), ev),
-            ok,
-            {**ev, **intervals},
-            decisive=decisive,
-            why=why,
-            thesis="Fig 3.5/3.6 (8 seeds; no numbers in the text): on the explore variants "
-            "DEEP learns much faster than SAC and is best after 100 episodes",
-        )
-    )
-    if "sac_2q" in config.methods:
-        all_tasks = ORIGINAL_TASKS + EXPLORE_TASKS
-        ok, ev, tested, parts = _compare(config, metrics, all_tasks, "sac_bbe", "sac_2q", "gt_mean")
-        ev["seeds"] = float(config.seeds)
-        decisive, why, intervals = _decide(parts)
-        out.append(
-            Claim(
-                "sac2q-worse-than-bbe",
-                "Fig 3.8: SAC 2Q performs worse than SAC + BBE (lower mean return after "
-                f"{config.episodes} episodes on every task)." + _where(tested, len(all_tasks), ev),
-                ok,
-                {**ev, **intervals},
-                decisive=decisive,
-                why=why,
-                thesis="Fig 3.8 / App. 3.F (no numbers in the text): SAC 2Q performs "
-                "uniformly worse than SAC + BBE",
-            )
-        )
-    return out
-
-
-def plots(config: ControlExploreConfig, metrics: dict[str, Metrics], outdir: Path) -> list[Path]:
-    """Fig 3.5 (curves with 95% CI bands per task) and Fig 3.6 (return after N episodes)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    tasks = [t for t in config.tasks if any(m.get("task") == t for m in metrics.values())]
-    if not tasks:
-        return []
-    paths = []
-    cols = min(4, len(tasks))
-    rows = (len(tasks) + cols - 1) // cols
-    fig, axes = plt.subplots(rows, cols, figsize=(3.6 * cols, 2.8 * rows), squeeze=False)
-    for ax, t in zip(axes.ravel(), tasks, strict=False):
-        for m in config.methods:
-            st = curve_stats(metrics, t, m, config.n_boot)
-            if st is None:
-                continue
-            eps, mean, ci = st
-            ax.plot(eps, mean, label=m)
-            ax.fill_between(eps, ci[:, 0], ci[:, 1], alpha=0.25)
-        ax.set_title(t, fontsize=9)
-        ax.set_xlabel("episode")
-    for ax in axes.ravel()[len(tasks) :]:
-        ax.axis("off")
-    axes[0, 0].set_ylabel("evaluation return")
-    axes[0, 0].legend(fontsize=7)
-    fig.tight_layout()
-    p = outdir / "control_explore_curves.png"
-    fig.savefig(p, dpi=80)
-    plt.close(fig)
-    paths.append(p)
-
-    fig, ax = plt.subplots(figsize=(max(4.0, 1.4 * len(tasks)), 3.2))
-    width = 0.8 / max(1, len(config.methods))
-    for j, m in enumerate(config.methods):
-        stats = [final_stats(metrics, t, m, config.n_boot) for t in tasks]
-        mean = np.asarray([s[0] for s in stats])
-        err = np.abs(np.asarray([[s[0] - s[1], s[2] - s[0]] for s in stats]).T)
-        ax.bar(np.arange(len(tasks)) + j * width, mean, width, yerr=err, label=m, capsize=2)
-    ax.set_xticks(np.arange(len(tasks)) + 0.4 - width / 2)
-    ax.set_xticklabels(tasks, rotation=30, ha="right", fontsize=7)
-    ax.set_ylabel(f"return after {config.episodes} episodes")
-    ax.legend(fontsize=7)
-    fig.tight_layout()
-    p = outdir / "control_explore_final.png"
-    fig.savefig(p, dpi=80)
-    plt.close(fig)
-    paths.append(p)
-    return paths
 
 
 EXPERIMENT = Experiment(

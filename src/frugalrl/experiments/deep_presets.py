@@ -17,9 +17,10 @@ authors' hallway bandwidth 0.02 of the range, merge threshold 0.9); a scale's
 ``deep_overrides`` (the quick scale's smaller batch) are applied to *both* presets, so the
 two differ in exactly the fields the ``fast`` preset changes.
 
-**Coverage** (the measure): the observation is the sphere's position rescaled from the
-hallway's bounds ``[-L/2, L/2] x [-W/2, W/2]`` to ``[-1, 1]^2``. A fixed grid of
-``bins = (n_x, n_y)`` equal cells covers those bounds; an observation ``o`` falls in cell
+**Coverage** (the measure, :func:`frugalrl.explore.coverage.coverage_curve`): the
+observation is the sphere's position rescaled from the hallway's bounds
+``[-L/2, L/2] x [-W/2, W/2]`` to ``[-1, 1]^2``. A fixed grid of ``bins = (n_x, n_y)``
+equal cells covers those bounds; an observation ``o`` falls in cell
 ``(i, j)`` with ``i = min(floor((o_x + 1) / 2 * n_x), n_x - 1)`` (same for ``j``; the
 upper bound belongs to the last cell). The coverage after ``n`` episodes is the number of
 distinct cells that hold at least one observation of the first ``n`` training episodes
@@ -55,20 +56,20 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-import gymnasium
 import numpy as np
-from gymnasium.wrappers import RescaleObservation, TimeLimit, TransformReward
 
 from frugalrl.agents import SACConfig, get_agent
 from frugalrl.core.errors import InputError
-from frugalrl.envs.hallway import HallwayEnv
+from frugalrl.envs.hallway_explore import unit_hallway
+from frugalrl.envs.recorders import ObservationRecorder
+from frugalrl.experiments._deep_presets_claims import METHODS, claims
+from frugalrl.experiments._explore_plots import coverage_plot as plots
+from frugalrl.experiments._hallway_methods import hallway_method
 from frugalrl.experiments._online import OnlineCell, run_group, run_prepared
+from frugalrl.explore.coverage import coverage_curve, max_distance_curve
 from frugalrl.loop import OnlineResult, OnlineRun
-from frugalrl.runner.evidence import compare, decide, part
-from frugalrl.runner.experiment import SCALES, Cell, Claim, Experiment, Metrics
+from frugalrl.runner.experiment import SCALES, Cell, Experiment, Metrics
 
-METHODS = ("sac", "deep_paper", "deep_fast")
-"""Plain SAC, SAC + DEEP ``paper`` preset, SAC + DEEP ``fast`` preset."""
 PRESET_OF = {"deep_paper": "paper", "deep_fast": "fast"}
 """The DEEP preset of each DEEP method."""
 
@@ -191,90 +192,19 @@ def make_config(scale: str) -> DeepPresetsConfig:
     )
 
 
-# ------------------------------------------------------------------ coverage
-
-
-def cell_indices(obs: Any, bins: tuple[int, ...], low: Any = -1.0, high: Any = 1.0) -> np.ndarray:
-    """Grid cell of each observation: ``(M, d)`` -> ``(M, d)`` int indices.
-
-    Cell ``i`` of dimension ``k`` holds ``low_k + i w_k <= o_k < low_k + (i + 1) w_k`` with
-    ``w_k = (high_k - low_k) / bins_k``; the upper bound belongs to the last cell and
-    values outside the bounds are clipped into the first / last cell.
-
-    Args:
-      obs: ``(M, d)`` observations (or one ``(d,)``).
-      bins: cells per dimension (``d`` positive integers).
-      low: lower bounds (scalar or ``(d,)``).
-      high: upper bounds (scalar or ``(d,)``), above ``low``.
-
-    Returns:
-      ``(M, d)`` int64 cell indices.
-
-    Raises:
-      InputError: shapes or bounds do not fit.
-    """
-    o = np.atleast_2d(np.asarray(obs, np.float64))
-    nb = np.asarray(bins, np.int64)
-    if nb.ndim != 1 or nb.size != o.shape[1] or np.any(nb < 1):
-        raise InputError(f"bins: expected {o.shape[1]} positive integers, got {bins!r}")
-    lo = np.broadcast_to(np.asarray(low, np.float64), nb.shape)
-    hi = np.broadcast_to(np.asarray(high, np.float64), nb.shape)
-    if np.any(hi <= lo):
-        raise InputError(f"high: must exceed low in every dim, got {low!r} / {high!r}")
-    idx = np.floor((o - lo) / (hi - lo) * nb).astype(np.int64)
-    return np.clip(idx, 0, nb - 1)
-
-
-def coverage_curve(
-    episodes: list[Any], bins: tuple[int, ...], low: Any = -1.0, high: Any = 1.0
-) -> np.ndarray:
-    """Fraction of grid cells visited by the first ``n`` episodes, for every ``n``.
-
-    Args:
-      episodes: per episode an ``(T_e, d)`` array of its observations.
-      bins, low, high: the grid (see :func:`cell_indices`).
-
-    Returns:
-      ``(len(episodes),)`` cumulative fractions in ``[0, 1]``.
-    """
-    total = int(np.prod(bins))
-    seen: set[tuple[int, ...]] = set()
-    out = []
-    for ep in episodes:
-        seen.update(map(tuple, cell_indices(ep, bins, low, high).tolist()))
-        out.append(len(seen) / total)
-    return np.asarray(out, np.float64)
-
-
 # ------------------------------------------------------------------ env and methods
 
 
-class PositionRecorder(gymnasium.Wrapper):  # type: ignore[type-arg]
-    """Keeps every observation of every episode (reset and step), one list per episode."""
-
-    def __init__(self, env: Any) -> None:
-        super().__init__(env)
-        self.episodes: list[list[np.ndarray]] = []
-
-    def reset(self, **kwargs: Any) -> Any:
-        """Start a new episode record."""
-        obs, info = self.env.reset(**kwargs)
-        self.episodes.append([np.array(obs, np.float64)])
-        return obs, info
-
-    def step(self, action: Any) -> Any:
-        """Step and record the new observation."""
-        out = self.env.step(action)
-        self.episodes[-1].append(np.array(out[0], np.float64))
-        return out
-
-
-def make_env(config: DeepPresetsConfig) -> PositionRecorder:
+def make_env(config: DeepPresetsConfig) -> ObservationRecorder:
     """The reward-free hallway, observations rescaled to ``[-1, 1]^2``, time-limited."""
-    base = HallwayEnv(length=config.length, frame_skip=config.frame_skip)
-    one = np.ones(2, np.float32)
-    env = TransformReward(RescaleObservation(base, -one, one), lambda r: 0.0)
-    return PositionRecorder(TimeLimit(env, config.episode_steps))
+    return ObservationRecorder(
+        unit_hallway(
+            config.episode_steps,
+            length=config.length,
+            frame_skip=config.frame_skip,
+            reward_free=True,
+        )
+    )
 
 
 def deep_config(config: DeepPresetsConfig, method: str) -> Any:
@@ -286,35 +216,17 @@ def deep_config(config: DeepPresetsConfig, method: str) -> Any:
     return replace(DEEP_PRESETS[PRESET_OF[method]], **config.deep_overrides)
 
 
-_METHODS: dict[tuple[str, str], Any] = {}
-
-
 def make_method(config: DeepPresetsConfig, method: str) -> Any:
-    """``sac`` (plain) or SAC + DEEP with a preset; kernel counts over ``[s, a]``.
-
-    Cached per (config, method): the methods hold no learned state, and reusing one
-    keeps its jitted programs compiled across the cells a worker runs.
-    """
-    from frugalrl.explore import KernelCounter, deep, plain
-
-    key = (repr(config), method)
-    if key not in _METHODS:
-        if method == "sac":
-            _METHODS[key] = plain("sac", config=config.sac)
-        else:
-            counter = KernelCounter(
-                (-1.0, -1.0),
-                (1.0, 1.0),
-                (-1.0, -1.0),
-                (1.0, 1.0),
-                capacity=config.counter_capacity,
-                state_bandwidth=config.state_bandwidth,
-                merge_threshold=config.merge_threshold,
-            )
-            _METHODS[key] = deep(
-                "sac", counter, task_config=config.sac, config=deep_config(config, method)
-            )
-    return _METHODS[key]
+    """``sac`` (plain) or SAC + DEEP with a preset; kernel counts over ``[s, a]``."""
+    if method == "sac":
+        return hallway_method(config.sac, None)
+    return hallway_method(
+        config.sac,
+        deep_config(config, method),
+        config.counter_capacity,
+        config.state_bandwidth,
+        config.merge_threshold,
+    )
 
 
 # ------------------------------------------------------------------ cells
@@ -346,18 +258,15 @@ def prepare(config: DeepPresetsConfig, cell: Cell, workdir: Path) -> OnlineCell:
         episodes = [np.asarray(e) for e in env.episodes]
         env.close()
         curve = coverage_curve(episodes, config.bins)
-        half = config.length / 2.0
-        x_start = float(episodes[0][0, 0]) * half  # rescaled [-1, 1] -> hallway units
-        dist = np.maximum.accumulate(
-            [float(np.max(np.abs(e[:, 0] * half - x_start))) for e in episodes]
-        )
+        # rescaled [-1, 1] -> hallway units
+        dist = max_distance_curve(episodes, dim=0, scale=config.length / 2.0)
         durations = np.diff([start, *stamps])
         return {
             "method": name,
             "coverage_curve": curve,
             "coverage": float(curve[-1]),
             "cells_visited": float(round(curve[-1] * int(np.prod(config.bins)))),
-            "max_distance_curve": np.asarray(dist, float),
+            "max_distance_curve": dist,
             "max_distance": float(dist[-1]),
             "steps_per_s": float(config.episode_steps / max(float(durations[-1]), 1e-9)),
             "wall_s": float(stamps[-1] - start),
@@ -378,143 +287,6 @@ def run_seed_group(
     cell's metrics are those :func:`run_cell` gives it (its timings aside: the seeds'
     episodes interleave, so ``steps_per_s`` and ``wall_s`` are the group's pace)."""
     return run_group([prepare(config, c, w) for c, w in zip(cells, workdirs, strict=True)])
-
-
-# ------------------------------------------------------------------ claims
-
-
-def _runs(metrics: dict[str, Metrics], method: str) -> list[Metrics]:
-    return [m for _, m in sorted(metrics.items()) if m.get("method") == method]
-
-
-def stats(
-    metrics: dict[str, Metrics], method: str, key: str = "coverage", n_boot: int = 1000
-) -> tuple[float, float, float, int]:
-    """``(mean, ci_low, ci_high, seeds)`` of ``key`` over a method's seeds (95% bootstrap)."""
-    from frugalrl.represent.measures import mean_curve_ci
-
-    vals = np.asarray([r[key] for r in _runs(metrics, method)], float)
-    if vals.size == 0:
-        return float("nan"), float("nan"), float("nan"), 0
-    lo, hi = mean_curve_ci(vals[None, :], n_boot=n_boot, seed=0)[0]
-    return float(vals.mean()), float(lo), float(hi), int(vals.size)
-
-
-def paired(metrics: dict[str, Metrics], key: str, *methods: str) -> list[np.ndarray]:
-    """Per-seed ``key`` of each method on the seeds they all have, paired by the seed in
-    the cell id (by sorted cell id where the ids carry none)."""
-    by = []
-    for method in methods:
-        items = sorted((cid, m) for cid, m in metrics.items() if m.get("method") == method)
-        tails = [cid.rsplit("-seed", 1) for cid, _ in items]
-        seeds = [int(t[1]) if len(t) == 2 and t[1].isdigit() else None for t in tails]
-        keys: list[Any] = seeds if None not in seeds else list(range(len(items)))
-        by.append({k: float(m[key]) for k, (_, m) in zip(keys, items, strict=True)})
-    common = sorted(set.intersection(*(set(b) for b in by))) if by else []
-    return [np.asarray([b[k] for k in common], np.float64) for b in by]
-
-
-def _median(metrics: dict[str, Metrics], method: str, key: str) -> float:
-    vals = [r[key] for r in _runs(metrics, method)]
-    return float(np.median(vals)) if vals else float("nan")
-
-
-def claims(config: DeepPresetsConfig, metrics: dict[str, Metrics]) -> list[Claim]:
-    """(a) ``fast`` >= the low end of ``paper``'s 95% CI; (b) both presets above SAC."""
-    ev: dict[str, float] = {}
-    st = {}
-    for m in METHODS:
-        st[m] = stats(metrics, m, "coverage", config.n_boot)
-        mean, lo, hi, n = st[m]
-        ev[f"{m}/coverage_mean"], ev[f"{m}/coverage_ci_low"] = mean, lo
-        ev[f"{m}/coverage_ci_high"], ev[f"{m}/seeds"] = hi, float(n)
-        ev[f"{m}/max_distance_mean"] = stats(metrics, m, "max_distance", config.n_boot)[0]
-    speed = {m: _median(metrics, m, "steps_per_s") for m in METHODS}
-    a_ev = {k: v for k, v in ev.items() if k.startswith(("deep_paper/", "deep_fast/"))}
-    for m in METHODS:
-        a_ev[f"{m}/env_steps_per_s_median"] = speed[m]
-    a_ev["fast_over_paper_steps_per_s"] = speed["deep_fast"] / speed["deep_paper"]
-    a_ev["sac_over_fast_steps_per_s"] = speed["sac"] / speed["deep_fast"]
-    paper, fast, sac = st["deep_paper"], st["deep_fast"], st["sac"]
-    ok_a = paper[3] > 0 and fast[3] > 0 and fast[0] >= paper[1]
-    ok_b = sac[3] > 0 and paper[3] > 0 and fast[3] > 0 and min(paper[0], fast[0]) > sac[0]
-    where = (
-        f" Reward-free hallway (L = {config.length:g}), coverage of a {config.bins[0]} x "
-        f"{config.bins[1]} grid after {config.episodes} episodes of {config.episode_steps} steps."
-    )
-    # (a): the threshold is the claim's own, the low end of paper's interval; decided when
-    # fast's interval lies wholly on one side of it
-    fast_cov = np.asarray([r["coverage"] for r in _runs(metrics, "deep_fast")], np.float64)
-    if paper[3] and fast[3]:
-        dec_a = decide([part("deep_fast_coverage_vs_paper_ci_low", fast_cov, paper[1], True)])
-    else:
-        dec_a = (False, "no cells of the fast or the paper preset", {})
-    # (b): per-seed differences of each preset's coverage from SAC's
-    p_cov, f_cov, s_cov = paired(metrics, "coverage", "deep_paper", "deep_fast", "sac")
-    if p_cov.size and s_cov.size:
-        dec_b = decide(
-            [
-                compare("deep_paper_minus_sac_coverage", p_cov, s_cov),
-                compare("deep_fast_minus_sac_coverage", f_cov, s_cov),
-            ]
-        )
-    else:
-        dec_b = (False, "no seed has cells of all three methods", {})
-    return [
-        Claim(
-            "fast-keeps-coverage",
-            "DEEP presets (App. 3.E): the `fast` preset keeps the `paper` preset's "
-            "coverage: its mean coverage is >= the low end of `paper`'s 95% bootstrap CI." + where,
-            bool(ok_a),
-            {**a_ev, **dec_a[2]},
-            decisive=dec_a[0],
-            why=dec_a[1],
-            thesis="not in the thesis: App. 3.E gives only the paper Q (2x512, 64 update and "
-            "64 behaviour candidates); the fast preset is this library's",
-        ),
-        Claim(
-            "deep-covers-more-than-sac",
-            "Fig 3.3 / §3.5.1 (DEEP covers states quickly): SAC + DEEP with either preset "
-            "covers more of the hallway than plain SAC (higher mean coverage)." + where,
-            bool(ok_b),
-            {**ev, **dec_b[2]},
-            decisive=dec_b[0],
-            why=dec_b[1],
-            thesis="§3.5.1 / Fig 3.3 (no numbers in the text): DEEP covers states quickly; "
-            "fast-adapting exploration covers the grid-world faster than BBE and uniform",
-        ),
-    ]
-
-
-def plots(config: DeepPresetsConfig, metrics: dict[str, Metrics], outdir: Path) -> list[Path]:
-    """Coverage and max distance after each episode (mean over seeds, min-max band)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    labels = {"sac": "SAC", "deep_paper": "SAC+DEEP paper", "deep_fast": "SAC+DEEP fast"}
-    fig, axes = plt.subplots(1, 2, figsize=(9, 3.2))
-    for ax, key, ylabel in (
-        (axes[0], "coverage_curve", "fraction of cells visited"),
-        (axes[1], "max_distance_curve", "max distance from start"),
-    ):
-        for m in config.methods:
-            runs = _runs(metrics, m)
-            if not runs:
-                continue
-            arr = np.asarray([np.asarray(r[key], float) for r in runs])
-            x = np.arange(1, arr.shape[1] + 1)
-            ax.plot(x, arr.mean(0), marker="o", label=labels[m])
-            ax.fill_between(x, arr.min(0), arr.max(0), alpha=0.2)
-        ax.set_xlabel("episode")
-        ax.set_ylabel(ylabel)
-    axes[0].legend(fontsize=8)
-    fig.tight_layout()
-    path = outdir / "deep_presets_coverage.png"
-    fig.savefig(path, dpi=80)
-    plt.close(fig)
-    return [path]
 
 
 EXPERIMENT = Experiment(

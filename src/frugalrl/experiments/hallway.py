@@ -27,33 +27,29 @@ paper config shares every setting between the tasks, as the authors did.
 
 from __future__ import annotations
 
-import functools
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-import gymnasium
 import jax
 import numpy as np
-from gymnasium.wrappers import RescaleObservation, TimeLimit
 
 from frugalrl.agents import SACConfig, get_agent
 from frugalrl.core.errors import InputError
-from frugalrl.envs.hallway import TASKS, HallwayEnv, task_goals
+from frugalrl.envs.hallway import TASKS, task_goals
+from frugalrl.envs.hallway_explore import unit_hallway
+from frugalrl.envs.recorders import HallwayRecorder, first_episode_reaching
+from frugalrl.experiments._explore_plots import hallway_plot
+from frugalrl.experiments._hallway_claims import METHODS, task_claims
+from frugalrl.experiments._hallway_methods import hallway_method
 from frugalrl.experiments._online import OnlineCell, run_group, run_prepared
 from frugalrl.explore import (
     DEEP_PRESETS,
     DEEPConfig,
-    KernelCounter,
-    deep,
-    plain,
 )
 from frugalrl.loop import OnlineResult, OnlineRun, evaluate_episode
-from frugalrl.runner.evidence import compare, decide, part
 from frugalrl.runner.experiment import SCALES, Cell, Claim, Experiment, Metrics
-
-METHODS = ("sac", "deep")
 
 
 @dataclass(frozen=True)
@@ -247,82 +243,30 @@ def make_config(scale: str) -> HallwayConfig:
     )
 
 
-class EpisodeRecorder(gymnasium.Wrapper):  # type: ignore[type-arg]
-    """Records each episode's largest step reward and farthest ``x`` (hallway position)."""
-
-    def __init__(self, env: Any) -> None:
-        super().__init__(env)
-        self.max_reward: list[float] = []
-        self.max_x: list[float] = []
-        self._hallway: Any = env.unwrapped
-
-    def reset(self, **kwargs: Any) -> Any:
-        """Start a new record."""
-        out = self.env.reset(**kwargs)
-        self.max_reward.append(0.0)
-        self.max_x.append(float(self._hallway.data.qpos[0]))
-        return out
-
-    def step(self, action: Any) -> Any:
-        """Step and update the current record."""
-        out = self.env.step(action)
-        self.max_reward[-1] = max(self.max_reward[-1], float(out[1]))
-        self.max_x[-1] = max(self.max_x[-1], float(self._hallway.data.qpos[0]))
-        return out
-
-
-def make_env(config: HallwayConfig, task: str) -> EpisodeRecorder:
+def make_env(config: HallwayConfig, task: str) -> HallwayRecorder:
     """The hallway of ``task`` with observations rescaled to ``[-1, 1]^2``, time-limited."""
-    base = HallwayEnv(
-        task=task,
-        length=config.length,
-        frame_skip=config.frame_skip,
-        goal_radius=config.goal_radius,
+    return HallwayRecorder(
+        unit_hallway(
+            config.episode_steps,
+            task=task,
+            length=config.length,
+            frame_skip=config.frame_skip,
+            goal_radius=config.goal_radius,
+        )
     )
-    one = np.ones(2, np.float32)
-    return EpisodeRecorder(TimeLimit(RescaleObservation(base, -one, one), config.episode_steps))
 
 
 def make_method(config: HallwayConfig, name: str) -> Any:
-    """``"sac"`` (plain) or ``"deep"`` (SAC + DEEP with kernel counts over ``[s, a]``).
-
-    Cached on the settings it reads: the methods are immutable, and reusing one keeps its
-    jitted functions compiled across the cells a worker runs.
-    """
+    """``"sac"`` (plain) or ``"deep"`` (SAC + DEEP with kernel counts over ``[s, a]``)."""
     if name == "sac":
-        return _method(name, config.sac, None, 0, 0.0, 0.0)
-    return _method(
-        name,
+        return hallway_method(config.sac, None, 0, 0.0, 0.0)
+    return hallway_method(
         config.sac,
         config.deep,
         config.counter_capacity,
         config.state_bandwidth,
         config.merge_threshold,
     )
-
-
-@functools.lru_cache(maxsize=8)
-def _method(
-    name: str,
-    sac: SACConfig,
-    deep_config: DEEPConfig | None,
-    capacity: int,
-    bandwidth: float,
-    merge: float,
-) -> Any:
-    if name == "sac":
-        return plain("sac", config=sac)
-    counter = KernelCounter(
-        (-1.0, -1.0),
-        (1.0, 1.0),
-        (-1.0, -1.0),
-        (1.0, 1.0),
-        capacity=capacity,
-        state_bandwidth=bandwidth,
-        merge_threshold=merge,
-    )
-    assert deep_config is not None
-    return deep("sac", counter, task_config=sac, config=deep_config)
 
 
 def cells(config: HallwayConfig) -> list[Cell]:
@@ -333,11 +277,6 @@ def cells(config: HallwayConfig) -> list[Cell]:
         for m in METHODS
         for s in range(task_config(config, t).seeds)
     ]
-
-
-def _first_hit(max_reward: np.ndarray, threshold: float) -> int:
-    hits = np.flatnonzero(max_reward >= threshold)
-    return int(hits[0]) + 1 if hits.size else len(max_reward) + 1
 
 
 def prepare(config: HallwayConfig, cell: Cell, workdir: Path) -> OnlineCell:
@@ -381,7 +320,7 @@ def prepare(config: HallwayConfig, cell: Cell, workdir: Path) -> OnlineCell:
             "final_max_reward": final,
             "final_reaches_goal": float(final >= config.hit_reward),
             "final_at_distractor": float(0.05 <= final < config.hit_reward),
-            "first_goal_episode": float(_first_hit(train_max, config.hit_reward)),
+            "first_goal_episode": float(first_episode_reaching(train_max, config.hit_reward)),
             "max_x_reached": float(np.max(env.max_x)),
         }
 
@@ -401,168 +340,16 @@ def run_seed_group(
     return run_group([prepare(config, c, w) for c, w in zip(cells, workdirs, strict=True)])
 
 
-def _runs(metrics: dict[str, Metrics], task: str, method: str) -> list[Metrics]:
-    return [m for _, m in sorted(metrics.items()) if m["task"] == task and m["method"] == method]
-
-
-def _mean(runs: list[Metrics], key: str) -> float:
-    return float(np.mean([r[key] for r in runs])) if runs else float("nan")
-
-
-def _seed(cell_id: str) -> int | None:
-    tail = cell_id.rsplit("-seed", 1)
-    return int(tail[1]) if len(tail) == 2 and tail[1].isdigit() else None
-
-
-def paired(metrics: dict[str, Metrics], task: str, key: str) -> tuple[np.ndarray, np.ndarray]:
-    """``(SAC, DEEP)`` per-seed values of ``key`` on ``task``, paired by seed (by the seed
-    in the cell id; by sorted cell id where the ids carry none), on the shared seeds."""
-    by: dict[str, dict[Any, float]] = {}
-    for method in METHODS:
-        items = sorted(
-            (cid, m) for cid, m in metrics.items() if m["task"] == task and m["method"] == method
-        )
-        seeds = [_seed(cid) for cid, _ in items]
-        keys: list[Any] = seeds if None not in seeds else list(range(len(items)))
-        by[method] = {k: float(m[key]) for k, (_, m) in zip(keys, items, strict=True)}
-    common = sorted(set(by["sac"]) & set(by["deep"]))
-    return (
-        np.asarray([by["sac"][k] for k in common], np.float64),
-        np.asarray([by["deep"][k] for k in common], np.float64),
-    )
-
-
-def _found(runs: list[Metrics], episodes: int) -> float:
-    """Fraction of runs whose training hit the 1.0 goal at least once."""
-    if not runs:
-        return float("nan")
-    return float(np.mean([r["first_goal_episode"] <= episodes for r in runs]))
-
-
 def claims(config: HallwayConfig, metrics: dict[str, Metrics]) -> list[Claim]:
     """Fig 3.4 (a) and (b) from fractions / means over seeds."""
-    out = []
-    if "far-goal-with-distractor" in config.tasks:
-        tc = task_config(config, "far-goal-with-distractor")
-        sac = _runs(metrics, "far-goal-with-distractor", "sac")
-        dp = _runs(metrics, "far-goal-with-distractor", "deep")
-        ev = {
-            "sac_frac_at_distractor": _mean(sac, "final_at_distractor"),
-            "sac_frac_at_goal": _mean(sac, "final_reaches_goal"),
-            "deep_frac_at_goal": _mean(dp, "final_reaches_goal"),
-            "deep_frac_at_distractor": _mean(dp, "final_at_distractor"),
-            "sac_frac_goal_hit_in_training": _found(sac, tc.episodes),
-            "deep_frac_goal_hit_in_training": _found(dp, tc.episodes),
-            "sac_max_x": _mean(sac, "max_x_reached"),
-            "deep_max_x": _mean(dp, "max_x_reached"),
-            "goal_x": tc.length / 2 - 0.2,
-        }
-        ok = (
-            ev["sac_frac_at_distractor"] >= 0.5
-            and ev["deep_frac_at_goal"] >= 0.5
-            and ev["deep_frac_at_goal"] > ev["sac_frac_at_goal"]
-        )
-        sac_dis, _ = paired(metrics, "far-goal-with-distractor", "final_at_distractor")
-        sac_goal, deep_goal = paired(metrics, "far-goal-with-distractor", "final_reaches_goal")
-        decisive, why, intervals = decide(
-            [
-                part("sac_at_distractor", sac_dis, 0.5, above=True),
-                part("deep_at_goal", deep_goal, 0.5, above=True),
-                compare("deep_minus_sac_at_goal", deep_goal, sac_goal),
-            ]
-        )
-        out.append(
-            Claim(
-                "distractor-sac-stuck-deep-reaches-goal",
-                "Fig 3.4a: with a 0.1 distractor near the start SAC settles for it while "
-                "SAC+DEEP reaches the far 1.0 goal (final evaluations: >= half of SAC's seeds "
-                "at the distractor, >= half of DEEP's at the goal, DEEP's fraction above SAC's).",
-                bool(ok),
-                {**ev, **intervals},
-                decisive=decisive,
-                why=why,
-                thesis="Fig 3.4a (curves, 4 seeds, no numbers in the text): SAC gets stuck at "
-                "the 0.1 distractor; SAC+DEEP finds it, moves on and quickly reaches the far "
-                "1.0 goal",
-            )
-        )
-    if "small-near-goal" in config.tasks:
-        tc = task_config(config, "small-near-goal")
-        sac = _runs(metrics, "small-near-goal", "sac")
-        dp = _runs(metrics, "small-near-goal", "deep")
-        ev = {
-            "sac_mean_first_hit_episode": _mean(sac, "first_goal_episode"),
-            "deep_mean_first_hit_episode": _mean(dp, "first_goal_episode"),
-            "sac_frac_found": _found(sac, tc.episodes),
-            "deep_frac_found": _found(dp, tc.episodes),
-            "never_found_counts_as": float(tc.episodes + 1),
-            "seeds": float(len(sac)),
-            "length": tc.length,
-            "goal_distance_from_start": 0.1 * tc.length,
-        }
-        ok = (
-            ev["sac_mean_first_hit_episode"] < ev["deep_mean_first_hit_episode"]
-            and ev["deep_frac_found"] >= 0.5
-        )
-        sac_first, deep_first = paired(metrics, "small-near-goal", "first_goal_episode")
-        decisive, why, intervals = decide(
-            [
-                compare("deep_minus_sac_first_hit", deep_first, sac_first),
-                part("deep_found", deep_first <= tc.episodes, 0.5, above=True),
-            ]
-        )
-        out.append(
-            Claim(
-                "small-goal-sac-first-deep-eventually",
-                "Fig 3.4b: with a very small goal near the start SAC finds it before SAC+DEEP "
-                "(earlier mean first training episode with a goal hit) and SAC+DEEP finds it "
-                "eventually (in >= half of its seeds).",
-                bool(ok),
-                {**ev, **intervals},
-                decisive=decisive,
-                why=why,
-                thesis="Fig 3.4b (curves, no numbers in the text): SAC discovers the small "
-                "near goal faster than SAC+DEEP, though DEEP does eventually find it as well",
-            )
-        )
-    return out
+    return task_claims({t: task_config(config, t) for t in config.tasks}, metrics)
 
 
 def plots(config: HallwayConfig, metrics: dict[str, Metrics], outdir: Path) -> list[Path]:
     """Learning curves per task: evaluation return, and the farthest x of each training
     episode (mean over seeds)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    tasks = list(config.tasks)
-    fig, axes = plt.subplots(2, len(tasks), figsize=(4.5 * len(tasks), 6), squeeze=False)
-    for j, task in enumerate(tasks):
-        top, bottom = axes[0, j], axes[1, j]
-        for m in METHODS:
-            runs = _runs(metrics, task, m)
-            if not runs:
-                continue
-            label = "SAC" if m == "sac" else "SAC+DEEP"
-            x = np.asarray(runs[0]["eval_episode"], float)
-            ev = np.mean([np.asarray(r["eval_return"], float) for r in runs], 0)
-            top.plot(x, ev, marker="o", label=label)
-            mx = np.mean([np.asarray(r["train_max_x"], float) for r in runs], 0)
-            bottom.plot(np.arange(1, len(mx) + 1), mx, label=label)
-        top.set_title(task)
-        top.set_xlabel("episode")
-        top.set_ylabel("evaluation return")
-        goal_x = task_goals(task, task_config(config, task).length)[0].x
-        bottom.axhline(goal_x, color="gray", ls="--", lw=0.8)
-        bottom.set_xlabel("episode")
-        bottom.set_ylabel("farthest x (training episode)")
-        top.legend()
-    fig.tight_layout()
-    path = outdir / "hallway.png"
-    fig.savefig(path, dpi=80)
-    plt.close(fig)
-    return [path]
+    goal_x = {t: task_goals(t, task_config(config, t).length)[0].x for t in config.tasks}
+    return hallway_plot(config.tasks, METHODS, metrics, goal_x, outdir)
 
 
 EXPERIMENT = Experiment(
