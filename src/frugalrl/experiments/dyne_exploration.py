@@ -45,8 +45,10 @@ from frugalrl.dyne import (
     train_decoder,
     train_dyne,
 )
+from frugalrl.dyne.exploration_distances import exploration_distances
 from frugalrl.envs.pointmass import PointMassEnv
 from frugalrl.envs.reacher import ReacherVerticalEnv
+from frugalrl.experiments._dyne_exploration_plots import TITLES, plots
 from frugalrl.runner.evidence import decide, part
 from frugalrl.runner.experiment import SCALES, Cell, Claim, Experiment, Metrics
 
@@ -57,7 +59,6 @@ _CLAIM_IDS = {
     "pointmass": "dyne-reaches-far-states",
     "reacher_vertical": "dyne-reaches-far-states-reacher",
 }
-_TITLES = {"pointmass": "PointMass", "reacher_vertical": "ReacherVertical"}
 _FIGURES = {"pointmass": "Fig 5.3, 5.12", "reacher_vertical": "Fig 5.3"}
 _THESIS = {
     "pointmass": (
@@ -164,32 +165,6 @@ def _make_env(name: str, horizon: int, *, rollout: bool) -> gymnasium.Env:  # ty
     return _JointState(TimeLimit(ReacherVerticalEnv(), horizon))
 
 
-def _distances(
-    env: Any, policy: str, config: DynEExplorationConfig, seed: int
-) -> tuple[np.ndarray, np.ndarray]:
-    """State distances ``||q_t - q_0||`` and (where there is one) tip distances, per step."""
-    rng = np.random.default_rng(seed + 1000)
-    dist, tip_dist = [], []
-    for ep in range(config.episodes):
-        _, info = env.reset(seed=seed * 1000 + ep)
-        q0 = np.asarray(info["qpos"][:2])
-        tip0 = np.asarray(info.get("tip", q0))
-        done = False
-        while not done:
-            if policy == "raw":
-                plan, inner = [rng.uniform(-1, 1, 2)], env
-            else:
-                plan, inner = env.plan(rng.uniform(-1, 1, 2).astype(np.float32)), env.env
-            for a in plan:
-                _, _, term, trunc, info = inner.step(a)
-                dist.append(np.linalg.norm(info["qpos"][:2] - q0))
-                tip_dist.append(np.linalg.norm(np.asarray(info.get("tip", q0)) - tip0))
-                if term or trunc:
-                    break
-            done = bool(term or trunc)
-    return np.asarray(dist), np.asarray(tip_dist)
-
-
 def run_cell(config: DynEExplorationConfig, cell: Cell, workdir: Path) -> Metrics:
     """Train DynE on random data of the cell's env; distances of raw vs DynE exploration."""
     name = str(cell.params.get("env", "pointmass"))
@@ -208,11 +183,14 @@ def run_cell(config: DynEExplorationConfig, cell: Cell, workdir: Path) -> Metric
         hidden=config.hidden, steps=config.decoder_steps, learning_rate=config.learning_rate
     )
     emb, dec_losses = train_decoder(model, data, key_dec, dec_cfg)
-    raw, raw_tip = _distances(
-        _make_env(name, config.horizon, rollout=True), "raw", config, cell.seed
-    )
+    raw, raw_tip = exploration_distances(
+        _make_env(name, config.horizon, rollout=True), "raw",
+        episodes=config.episodes, seed=cell.seed,
+    )  # fmt: skip
     wrapped = DynEActionWrapper(_make_env(name, config.horizon, rollout=True), emb)
-    dyne, dyne_tip = _distances(wrapped, "dyne", config, cell.seed)
+    dyne, dyne_tip = exploration_distances(
+        wrapped, "dyne", episodes=config.episodes, seed=cell.seed
+    )
     far = float(np.quantile(raw, config.far_quantile))
     far_tip = float(np.quantile(raw_tip, config.far_quantile))
     bins = np.linspace(0.0, max(raw.max(), dyne.max()) + 1e-9, 21)
@@ -281,7 +259,7 @@ def claims(config: DynEExplorationConfig, metrics: dict[str, Metrics]) -> list[C
                 statement=(
                     f"Uniform random DynE actions reach far states (beyond the raw-action "
                     f"{config.far_quantile:.0%} {what} quantile) at least {config.min_ratio:g}x "
-                    f"as often as uniform random raw actions on {_TITLES[env]} "
+                    f"as often as uniform random raw actions on {TITLES[env]} "
                     f"(§5.5.1, {_FIGURES[env]})."
                 ),
                 reproduced=bool(ms) and ratio >= config.min_ratio,
@@ -292,37 +270,6 @@ def claims(config: DynEExplorationConfig, metrics: dict[str, Metrics]) -> list[C
             )
         )
     return out
-
-
-def plots(config: DynEExplorationConfig, metrics: dict[str, Metrics], outdir: Path) -> list[Path]:
-    """Distance histograms of raw vs DynE random exploration (first seed of each env)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    firsts: dict[str, Metrics] = {}
-    for cid in sorted(metrics):
-        firsts.setdefault(str(metrics[cid].get("env", "pointmass")), metrics[cid])
-    if not firsts:
-        return []
-    fig, axes = plt.subplots(1, len(firsts), figsize=(4.5 * len(firsts), 3.2), squeeze=False)
-    for ax, (env, m) in zip(axes[0], sorted(firsts.items()), strict=True):
-        bins = np.asarray(m["bins"])
-        centres = 0.5 * (bins[1:] + bins[:-1])
-        for name in ("raw", "dyne"):
-            h = np.asarray(m[f"{name}_hist"])
-            ax.plot(centres, h / max(h.sum(), 1.0), label=name)
-        ax.axvline(float(m["far_radius"]), ls="--", c="gray")
-        ax.set_title(_TITLES.get(env, env))
-        ax.set_xlabel("distance from start" + (" (rad)" if env != "pointmass" else ""))
-        ax.set_ylabel("fraction of visits")
-        ax.set_yscale("log")
-        ax.legend()
-    path = outdir / "dyne_exploration.png"
-    fig.savefig(path, dpi=80, bbox_inches="tight")
-    plt.close(fig)
-    return [path]
 
 
 EXPERIMENT = Experiment(
