@@ -47,7 +47,6 @@ seeds, 30 episodes of 1000 steps, a 2x256 task SAC, DEEP's ``fast`` preset, a ta
 
 from __future__ import annotations
 
-import importlib.util
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -58,24 +57,18 @@ import numpy as np
 
 from frugalrl.core.errors import InputError
 from frugalrl.experiments._control_explore_claims import EXPLORE_TASKS, ORIGINAL_TASKS, claims
+from frugalrl.experiments._control_explore_methods import SAC2Q_MODULE as SAC2Q_MODULE
+from frugalrl.experiments._control_explore_methods import deep_config as deep_config
+from frugalrl.experiments._control_explore_methods import make_method
+from frugalrl.experiments._control_explore_methods import sac2q_available as sac2q_available
+from frugalrl.experiments._control_explore_methods import sac_config as sac_config
 from frugalrl.experiments._explore_plots import control_plots as plots
 from frugalrl.experiments._online import OnlineCell, run_group, run_prepared
-from frugalrl.explore.dmc_counts import dmc_kernel_counter
 from frugalrl.loop import OnlineResult, OnlineRun, evaluate_episode
 from frugalrl.runner.experiment import SCALES, Cell, Experiment, Metrics
 
 BASE_METHODS = ("sac", "sac_bbe", "sac_deep")
 """The three methods of Fig 3.5/3.6."""
-SAC2Q_MODULE = "frugalrl.explore.sac2q"
-"""Where the App. 3.F ablation lives; ``sac_2q`` is added only if it imports."""
-
-
-def sac2q_available() -> bool:
-    """Whether the SAC 2Q ablation module can be imported."""
-    try:
-        return importlib.util.find_spec(SAC2Q_MODULE) is not None
-    except (ImportError, ValueError):
-        return False
 
 
 def _default_methods() -> tuple[str, ...]:
@@ -252,65 +245,6 @@ def cells(config: ControlExploreConfig) -> list[Cell]:
     cheap = [c for c in every if c.params["method"] not in _EXPENSIVE]
     rest = [c for c in every if c.params["method"] in _EXPENSIVE and c not in lead]
     return lead + cheap + rest
-
-
-def sac_config(config: ControlExploreConfig) -> Any:
-    """The task SAC's config: the preset with the overrides."""
-    from dataclasses import replace
-
-    from frugalrl.agents.sac.config import SAC_PRESETS
-
-    return replace(SAC_PRESETS[config.sac_preset], **config.sac_overrides)
-
-
-def deep_config(config: ControlExploreConfig) -> Any:
-    """DEEP's exploration-side config: the preset with the overrides."""
-    from dataclasses import replace
-
-    from frugalrl.explore import DEEP_PRESETS
-
-    return replace(DEEP_PRESETS[config.deep_preset], **config.deep_overrides)
-
-
-def counter_for(config: ControlExploreConfig, task: str, action_dim: int) -> Any:
-    """Kernel counts on ``[s, a]`` with the task's observation bounds and tolerance."""
-    return dmc_kernel_counter(
-        task, action_dim, config.count_capacity, config.count_bandwidth_samples
-    )
-
-
-_METHODS: dict[tuple[str, str, str, int], Any] = {}
-
-
-def make_method(config: ControlExploreConfig, name: str, task: str, action_dim: int) -> Any:
-    """``sac``, ``sac_bbe``, ``sac_deep`` or ``sac_2q`` for one task.
-
-    The method objects hold no learned state (that lives in the state pytree), so one
-    object is reused by every cell of this process with the same config, method and
-    domain (a task and its explore variant share bounds and tolerance): their jitted
-    programs compile once.
-    """
-    key = (repr(config), name, task.split("-")[0], action_dim)
-    if key not in _METHODS:
-        _METHODS[key] = _new_method(config, name, task, action_dim)
-    return _METHODS[key]
-
-
-def _new_method(config: ControlExploreConfig, name: str, task: str, action_dim: int) -> Any:
-    from frugalrl.explore import bbe, deep, plain
-
-    sc = sac_config(config)
-    if name == "sac":
-        return plain("sac", config=sc)
-    counter = counter_for(config, task, action_dim)
-    if name == "sac_bbe":
-        return bbe("sac", counter, config=sc, scale=config.bbe_scale)
-    if name == "sac_deep":
-        return deep("sac", counter, task_config=sc, config=deep_config(config))
-    if name == "sac_2q":
-        mod = importlib.import_module(SAC2Q_MODULE)
-        return mod.sac2q(counter, config=sc, scale=config.bbe_scale, buffer_size=config.buffer_size)
-    raise InputError(f"method: unknown method {name!r}")
 
 
 def make_task_env(task: str, episode_steps: int) -> Any:
