@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from frugalrl.core.errors import InputError
+from frugalrl.dyne.pixel_representations import pixel_model_config
 from frugalrl.experiments import dyne_pixels as exp
 from frugalrl.runner.registry import module_path
 
@@ -42,11 +43,11 @@ def test_scales_and_grid():
     assert exp.td3_config(paper.td3).actor_hidden == (400, 300)
     assert len(exp.cells(paper)) == 3 * 6 * 8
     assert quick.tasks == ("ReacherVertical",) and set(quick.methods) <= set(exp.METHODS)
-    cfg = exp.model_config(paper.model, "sa-deterministic")
+    cfg = pixel_model_config(paper.model, "sa-deterministic")
     assert cfg.method == "sa-dyne" and cfg.deterministic and cfg.state_embed_dim == 100
-    assert exp.model_config(paper.model, "vae").method == "vae"
+    assert pixel_model_config(paper.model, "vae").method == "vae"
     with pytest.raises(InputError, match="^method"):
-        exp.model_config(paper.model, "pixel-td3")
+        pixel_model_config(paper.model, "pixel-td3")
     with pytest.raises(InputError, match="^config.methods"):
         exp.cells(replace(quick, methods=("darla",)))
     with pytest.raises(InputError, match="^config.tasks"):

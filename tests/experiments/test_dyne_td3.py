@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from dataclasses import replace
 
 import numpy as np
@@ -103,21 +102,6 @@ def test_claims_from_hand_set_aucs():
     # one task only: no "grows" claim
     one = exp.claims(replace(TINY, tasks=("ReacherTurn",)), _cells({"ReacherTurn": (-1, -2)}))
     assert [c.id for c in one] == ["dyne-td3-faster-reacher"] and one[0].reproduced
-
-
-def test_decoder_norm_weight_follows_the_authors_scaling():
-    assert exp.decoder_norm_weight(exp.EmbeddingConfig(), 2) == pytest.approx(1e-4 * 128 * 2)
-    assert exp.decoder_norm_weight(exp.EmbeddingConfig(), 7) == pytest.approx(1e-4 * 128 * 7)
-    assert exp.decoder_norm_weight(exp.EmbeddingConfig(norm_weight=1e-4), 2) == 1e-4
-
-
-def test_relative_gain_and_curve_metrics():
-    assert exp.relative_gain(-50.0, -100.0) == 0.5
-    assert math.isnan(exp.relative_gain(1.0, 0.0)) and math.isnan(exp.relative_gain(math.nan, 1.0))
-    m = exp.curve_metrics(np.array([100, 200, 300]), np.array([-3.0, -2.0, -1.0]))
-    assert m["auc"] == -2.0 and m["final_return"] == -1.0 and m["eval_step"] == [100, 200, 300]
-    with pytest.raises(InputError, match="returns"):
-        exp.curve_metrics([], [])
 
 
 @pytest.mark.slow

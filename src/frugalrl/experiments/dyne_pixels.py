@@ -15,6 +15,9 @@ On the Reacher family (App. 5.A) rendered as stacks of the 4 latest frames (App.
   (DynE-TD3, :func:`~frugalrl.dyne.train_dyne_td3`, decoder of eq. 5.4 fitted by
   :func:`~frugalrl.dyne.pixel_actions.pixel_action_embedding`).
 
+A cell is :func:`frugalrl.dyne.pixel_representations.td3_from_pixels` on the cached data
+set of its task and seed (:func:`frugalrl.dyne.pixel_data.cached_pixel_windows`).
+
 Each representation is trained once per ``(task, seed)`` on the same uniform-random
 data set with no reward (thesis: 100K steps; cached on disk and shared by the cells of
 that task and seed), then frozen; the policy is trained with the TD3 defaults. One cell
@@ -53,7 +56,7 @@ text does not give Fig 5.6's training length, the paper scale trains 1M steps pe
 (as ``dyne-td3``); pixel TD3's architecture search is not redone: it uses the pixel
 models' DCGAN encoder, and a replay of 100K stacks (the authors' pixel-TD3 default; 1M
 uint8 stacks of 64x64x12 would take ~100 GB). The SA decoder's action-norm weight is
-the authors' (``1e-4 · 128 · z_a``, see :mod:`frugalrl.experiments.dyne_td3`); the
+the authors' (``1e-4 · 128 · z_a``, see :mod:`frugalrl.dyne.source_embedding`); the
 pixel models train with plain Adam (the authors': AMSGrad at 3e-4). Quick scale:
 ReacherVertical only, 16x16 frames, tiny networks, 1 seed and only the S-DynE /
 S-Deterministic pair of methods.
@@ -61,69 +64,27 @@ S-Deterministic pair of methods.
 
 from __future__ import annotations
 
-import dataclasses
-import hashlib
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 import frugalrl.dyne.pixels  # noqa: F401  (chooses EGL before MuJoCo loads, so cells can render)
 from frugalrl.core.errors import InputError
-from frugalrl.core.io import arrays_computed_once
+from frugalrl.dyne import pixel_data
+from frugalrl.dyne.families import FAMILIES, TASK_IDS
+from frugalrl.dyne.pixel_representations import REPRESENTATIONS as METHODS
+from frugalrl.dyne.pixel_representations import PixelModelSettings, td3_from_pixels
 from frugalrl.dyne.pixel_td3 import PixelEncoderConfig
-from frugalrl.experiments.dyne_td3 import TD3Settings, curve_metrics, td3_config
-from frugalrl.runner.evidence import compare as paired_difference
-from frugalrl.runner.evidence import decide
-from frugalrl.runner.experiment import SCALES, Cell, Claim, Experiment, Metrics
+from frugalrl.dyne.pixels import PixelWindowDataset
+from frugalrl.dyne.source_embedding import config_digest
+from frugalrl.dyne.td3_settings import TD3Settings, td3_config
+from frugalrl.experiments._dyne_pixels_claims import claims
+from frugalrl.experiments._dyne_pixels_plots import plots
+from frugalrl.runner.experiment import SCALES, Cell, Experiment, Metrics
 from frugalrl.runner.rundir import shared_dir
 
-ENV_IDS: dict[str, str] = {
-    "ReacherVertical": "frugalrl/ReacherVertical-v0",
-    "ReacherTurn": "frugalrl/ReacherTurn-v0",
-    "ReacherPush": "frugalrl/ReacherPush-v0",
-}
+ENV_IDS: dict[str, str] = {t: TASK_IDS[t] for t in FAMILIES["reacher"]}
 """Task name -> Gymnasium id (the Reacher family, App. 5.A)."""
-
-METHODS = ("pixel-td3", "vae", "s-deterministic", "s-dyne", "sa-deterministic", "sa-dyne")
-"""Every representation of Fig 5.6 that is run, in plot order."""
-
-MODEL_OF: dict[str, tuple[str, bool]] = {
-    "vae": ("vae", False),
-    "s-deterministic": ("s-dyne", True),
-    "s-dyne": ("s-dyne", False),
-    "sa-deterministic": ("sa-dyne", True),
-    "sa-dyne": ("sa-dyne", False),
-}
-"""Method -> ``(PixelDynEConfig.method, deterministic)`` of its pixel model."""
-
-RANKING = (("sa-dyne", ">=", "s-dyne"), ("s-dyne", ">", "vae"), ("s-dyne", ">", "pixel-td3"))
-"""The comparisons of ``dyne-pixels-ranking``: ``(better, rule, worse)``."""
-
-ABLATIONS = (("s-dyne", ">", "s-deterministic"), ("sa-dyne", ">", "sa-deterministic"))
-"""The comparisons of ``dyne-beats-deterministic``."""
-
-
-@dataclass(frozen=True)
-class PixelModelSettings:
-    """Sizes and training of every pixel model (App. 5.B "Training on pixels")."""
-
-    state_embed_dim: int = 8
-    """z_s (App. 5.B: 100); per frame for the VAE."""
-    base_channels: int = 4
-    """Channels of the first conv layer (DCGAN: 32, doubled per halving)."""
-    hidden: int = 32
-    """Dense widths (App. 5.B: 400)."""
-    learning_rate: float = 1e-3
-    """Adam step size (authors' code: 3e-4)."""
-    batch_size: int = 32
-    """Windows per update (authors: 128)."""
-    steps: int = 150
-    """Adam updates (authors: 50 epochs of 10K windows at batch 128, ~3900)."""
-    decoder_steps: int = 300
-    """Adam updates of the SA decoder (eq. 5.4; authors: 10 x 1000)."""
 
 
 PAPER_MODEL = PixelModelSettings(
@@ -284,21 +245,18 @@ def cells(config: DynEPixelsConfig) -> list[Cell]:
     ]
 
 
-# ---------------------------------------------------------------- data and models
-
-
 def pixel_env(config: DynEPixelsConfig, task: str) -> Any:
     """``task`` rendered as stacks of ``config.frames`` frames of ``config.frame_size``."""
-    import gymnasium
-
-    import frugalrl.envs  # noqa: F401  (registers the frugalrl/ ids)
-    from frugalrl.dyne import PixelStack
-
-    env = gymnasium.make(ENV_IDS[task], render_mode="rgb_array")
-    return PixelStack(env, size=config.frame_size, frames=config.frames)
+    return pixel_data.pixel_env(ENV_IDS[task], config.frame_size, config.frames)
 
 
-def _data_hash(config: DynEPixelsConfig, task: str, seed: int) -> str:
+def random_data(
+    config: DynEPixelsConfig, task: str, seed: int, cache_root: Path
+) -> PixelWindowDataset:
+    """The uniform-random windows of ``(task, seed)``: loaded from the cache or collected.
+
+    Cells take turns through a file lock, so each data set is collected once per run.
+    """
     what = {
         "task": task,
         "seed": seed,
@@ -308,53 +266,13 @@ def _data_hash(config: DynEPixelsConfig, task: str, seed: int) -> str:
         "predict_frames": config.predict_frames,
         "steps": config.data_steps,
     }
-    return hashlib.sha256(json.dumps(what, sort_keys=True).encode()).hexdigest()[:12]
-
-
-def random_data(config: DynEPixelsConfig, task: str, seed: int, cache_root: Path) -> Any:
-    """The uniform-random windows of ``(task, seed)``: loaded from the cache or collected.
-
-    Cells take turns through a file lock, so each data set is collected once per run.
-    """
-    from frugalrl.dyne import PixelWindowDataset, collect_pixel_windows
-
-    folder = Path(cache_root) / f"{task}-seed{seed}-{_data_hash(config, task, seed)}"
-    folder.mkdir(parents=True, exist_ok=True)
-
-    def collect() -> dict[str, np.ndarray]:
-        env = pixel_env(config, task)
-        try:
-            data = collect_pixel_windows(
-                env,
-                num_steps=config.data_steps,
-                k=config.k,
-                predict_frames=config.predict_frames,
-                seed=seed,
-            )
-        finally:
-            env.close()
-        names = ("frames", "obs_index", "target_index", "actions", "action_low", "action_high")
-        return {name: getattr(data, name) for name in names}
-
-    return PixelWindowDataset(**arrays_computed_once(folder / "windows.npz", collect))
-
-
-def model_config(settings: PixelModelSettings, method: str) -> Any:
-    """The :class:`~frugalrl.dyne.PixelDynEConfig` of ``method``'s representation."""
-    from frugalrl.dyne import PixelDynEConfig
-
-    if method not in MODEL_OF:
-        raise InputError(f"method: {method!r} has no pixel model; those that do: {tuple(MODEL_OF)}")
-    kind, deterministic = MODEL_OF[method]
-    return PixelDynEConfig(
-        method=kind,
-        deterministic=deterministic,
-        state_embed_dim=int(settings.state_embed_dim),
-        base_channels=int(settings.base_channels),
-        hidden=int(settings.hidden),
-        learning_rate=float(settings.learning_rate),
-        batch_size=int(settings.batch_size),
-        steps=int(settings.steps),
+    return pixel_data.cached_pixel_windows(
+        Path(cache_root) / f"{task}-seed{seed}-{config_digest(what)}",
+        lambda: pixel_env(config, task),
+        num_steps=config.data_steps,
+        k=config.k,
+        predict_frames=config.predict_frames,
+        seed=seed,
     )
 
 
@@ -365,69 +283,6 @@ def data_root(config: DynEPixelsConfig, workdir: Path) -> Path:
     return shared_dir(workdir) / "dyne-pixel-data"
 
 
-def _run_method(
-    config: DynEPixelsConfig, task: str, method: str, seed: int, workdir: Path
-) -> Metrics:
-    import jax
-
-    from frugalrl.dyne import PixelEmbeddingWrapper, train_dyne_td3, train_pixel_model
-    from frugalrl.dyne.pixel_td3 import flat_learner, pixel_learner, train_td3_env
-
-    td3 = td3_config(config.td3)
-    env, eval_env = pixel_env(config, task), pixel_env(config, task)
-    out: Metrics = {}
-    try:
-        action_dim = int(np.prod(env.action_space.shape))
-        if method == "pixel-td3":
-            td3 = dataclasses.replace(td3, buffer_size=min(td3.buffer_size, config.pixel_replay))
-            shape = tuple(int(s) for s in env.observation_space.shape)
-            learner = pixel_learner(shape, action_dim, td3, config.pixel_encoder)  # type: ignore[arg-type]
-            _, hist = train_td3_env(
-                env, learner, td3, steps=config.steps, seed=seed, eval_env=eval_env,
-                eval_every=config.eval_every, eval_episodes=config.eval_episodes,
-            )  # fmt: skip
-            return curve_metrics(hist.eval_steps, hist.eval_returns)
-        data = random_data(config, task, seed, data_root(config, workdir))
-        k_model, k_dec = jax.random.split(jax.random.key(seed))
-        model, losses = train_pixel_model(data, k_model, model_config(config.model, method))
-        tail = losses[-max(len(losses) // 10, 1) :]
-        out = {"model_loss_first": float(losses[0]), "model_loss_final": float(tail.mean())}
-        env = PixelEmbeddingWrapper(env, model)
-        eval_env = PixelEmbeddingWrapper(eval_env, model)
-        if method.startswith("sa-"):
-            from frugalrl.dyne import DecoderConfig
-            from frugalrl.dyne.pixel_actions import pixel_action_embedding
-            from frugalrl.experiments.dyne_td3 import (
-                AUTHORS_BATCH,
-                AUTHORS_NORM_WEIGHT,
-            )
-
-            za = action_dim
-            dec = DecoderConfig(
-                hidden=(int(config.model.hidden), int(config.model.hidden)),
-                steps=int(config.model.decoder_steps),
-                learning_rate=float(config.model.learning_rate),
-                norm_weight=AUTHORS_NORM_WEIGHT * AUTHORS_BATCH * za,
-                batch_size=AUTHORS_BATCH,
-            )
-            emb, dec_losses = pixel_action_embedding(model, data, k_dec, dec)
-            out["decoder_loss_final"] = float(dec_losses[-max(len(dec_losses) // 10, 1) :].mean())
-            _, dhist = train_dyne_td3(
-                env, emb, seed, td3, config.steps, eval_env=eval_env,
-                eval_every=config.eval_every, eval_episodes=config.eval_episodes,
-            )  # fmt: skip
-            return {**out, **curve_metrics(dhist.eval_steps, dhist.eval_returns)}
-        flat = flat_learner(model.embed_dim, action_dim, td3)
-        _, hist = train_td3_env(
-            env, flat, td3, steps=config.steps, seed=seed, eval_env=eval_env,
-            eval_every=config.eval_every, eval_episodes=config.eval_episodes,
-        )  # fmt: skip
-        return {**out, **curve_metrics(hist.eval_steps, hist.eval_returns)}
-    finally:
-        env.close()
-        eval_env.close()
-
-
 def run_cell(config: DynEPixelsConfig, cell: Cell, workdir: Path) -> Metrics:
     """Train one method's representation (if any) and TD3 on one task with one seed."""
     task, method = str(cell.params["task"]), str(cell.params["method"])
@@ -435,241 +290,24 @@ def run_cell(config: DynEPixelsConfig, cell: Cell, workdir: Path) -> Metrics:
         raise InputError(f"cell.params: unknown task {task!r} or method {method!r}")
     base: Metrics = {"task": task, "method": method}
     try:
-        metrics = _run_method(config, task, method, cell.seed, workdir)
+        metrics = td3_from_pixels(
+            method,
+            lambda: pixel_env(config, task),
+            lambda: random_data(config, task, cell.seed, data_root(config, workdir)),
+            cell.seed,
+            td3=td3_config(config.td3),
+            model=config.model,
+            pixel_encoder=config.pixel_encoder,
+            pixel_replay=config.pixel_replay,
+            steps=config.steps,
+            eval_every=config.eval_every,
+            eval_episodes=config.eval_episodes,
+        )
     except RuntimeError as err:  # no GL backend: the cell cannot run on this machine
         if "renderer" not in str(err):
             raise
         return {**base, "rendering_available": 0.0, "render_error": str(err)}
     return {**base, "rendering_available": 1.0, **metrics}
-
-
-# ---------------------------------------------------------------- claims
-
-
-def final_stats(
-    metrics: dict[str, Metrics], task: str, method: str, n_boot: int = 1000
-) -> tuple[float, float, float, int]:
-    """``(mean, ci_low, ci_high, seeds)`` of the final evaluation return over seeds
-    (95% percentile bootstrap; ``nan`` and 0 seeds when the method has no run)."""
-    from frugalrl.represent.measures import mean_curve_ci
-
-    vals = np.asarray(
-        [
-            float(m["final_return"])
-            for m in metrics.values()
-            if m.get("task") == task and m.get("method") == method and "final_return" in m
-        ],
-        np.float64,
-    )
-    if vals.size == 0:
-        return float("nan"), float("nan"), float("nan"), 0
-    lo, hi = mean_curve_ci(vals[None, :], n_boot=n_boot, seed=0)[0]
-    return float(vals.mean()), float(lo), float(hi), int(vals.size)
-
-
-def compare(
-    config: DynEPixelsConfig,
-    metrics: dict[str, Metrics],
-    comparisons: tuple[tuple[str, str, str], ...],
-) -> tuple[bool, list[str], list[str], dict[str, float]]:
-    """Check ``better RULE worse`` on the seed means of every task of the run.
-
-    A comparison is tested when both its methods have all ``config.seeds`` seeds on every
-    task; untested ones are reported, never counted as holding.
-
-    Args:
-      config: the run's config (tasks, seeds, n_boot).
-      metrics: every cell's metrics.
-      comparisons: ``(better, ">" | ">=", worse)`` method triples.
-
-    Returns:
-      ``(holds, tested, untested, evidence)``: ``holds`` when at least one comparison was
-      tested and every tested one holds on every task; ``tested`` / ``untested`` name the
-      comparisons (``"BETTER RULE WORSE"``); evidence has ``TASK/METHOD/mean|ci_low|ci_high``,
-      ``TASK/BETTER-vs-WORSE`` (1/0), ``missing:METHOD`` for methods without complete
-      runs, ``comparisons_tested`` and ``comparisons_total``.
-    """
-    names = sorted({m for b, _, w in comparisons for m in (b, w)}, key=METHODS.index)
-    evidence: dict[str, float] = {"seeds": float(config.seeds)}
-    complete = dict.fromkeys(names, True)
-    stats = {}
-    for task in config.tasks:
-        for m in names:
-            mean, lo, hi, n = stats[task, m] = final_stats(metrics, task, m, config.n_boot)
-            if n == 0 or n < config.seeds:
-                complete[m] = False
-                continue
-            evidence.update({f"{task}/{m}/mean": mean, f"{task}/{m}/ci_low": lo})
-            evidence[f"{task}/{m}/ci_high"] = hi
-    evidence.update({f"missing:{m}": 1.0 for m, ok in complete.items() if not ok})
-    holds, tested, untested = True, [], []
-    for better, rule, worse in comparisons:
-        label = f"{better} {rule} {worse}"
-        if not (complete[better] and complete[worse]):
-            untested.append(label)
-            continue
-        tested.append(label)
-        for task in config.tasks:
-            b, w = stats[task, better][0], stats[task, worse][0]
-            ok = bool(b >= w) if rule == ">=" else bool(b > w)  # False on nan
-            evidence[f"{task}/{better}-vs-{worse}"] = float(ok)
-            holds = holds and ok
-    evidence["comparisons_tested"] = float(len(tested))
-    evidence["comparisons_total"] = float(len(comparisons))
-    return bool(tested and holds), tested, untested, evidence
-
-
-def _seed_finals(metrics: dict[str, Metrics], task: str, method: str) -> dict[int, float]:
-    """``{seed: final return}`` of one method on one task (seed read from the cell id)."""
-    return {
-        int(cid.rsplit("-seed", 1)[1]): float(m["final_return"])
-        for cid, m in metrics.items()
-        if m.get("task") == task and m.get("method") == method and "final_return" in m
-        and "-seed" in cid
-    }  # fmt: skip
-
-
-def decision(
-    config: DynEPixelsConfig,
-    metrics: dict[str, Metrics],
-    comparisons: tuple[tuple[str, str, str], ...],
-    tested: list[str],
-    untested: list[str],
-) -> tuple[bool, str, dict[str, float]]:
-    """``(decisive, why, intervals)`` of the tested comparisons, paired by seed, per task.
-
-    Untested comparisons are open: with any, the claim can be decided only against.
-    """
-    if not tested:
-        return False, "no comparison of this claim ran completely", {}
-    parts = []
-    for better, rule, worse in comparisons:
-        if f"{better} {rule} {worse}" not in tested:
-            continue
-        for task in config.tasks:
-            b, w = _seed_finals(metrics, task, better), _seed_finals(metrics, task, worse)
-            seeds = sorted(set(b) & set(w))
-            parts.append(
-                paired_difference(
-                    f"{task}/{better}-minus-{worse}", [b[s] for s in seeds], [w[s] for s in seeds]
-                )
-            )
-    decisive, why, intervals = decide(parts)
-    against = decisive and not all(p.holds for p in parts)
-    if untested and not against:
-        return False, f"not run: {'; '.join(untested)} (and: {why})", intervals
-    return decisive, why, intervals
-
-
-THESIS = {
-    "dyne-pixels-ranking": (
-        "Fig 5.6, 8 seeds per task: TD3 from pixels diverges on all three tasks, VAE and "
-        "DARLA learn gradually at best, S-DynE and S-Deterministic far better, SA-DynE "
-        "best, nearly TD3 from states (curves only; no number in the text)"
-    ),
-    "dyne-beats-deterministic": (
-        "Fig 5.6: S-DynE and SA-DynE outperform their deterministic ablations (curves only; "
-        "no number in the text)"
-    ),
-}
-"""What the thesis shows for each claim."""
-
-
-def _note(tested: list[str], untested: list[str]) -> str:
-    if not untested:
-        return ""
-    if not tested:
-        return " NOT TESTED in this run: none of its methods' comparisons ran completely."
-    return (
-        f" Tested on {len(tested)} of {len(tested) + len(untested)} comparisons "
-        f"({'; '.join(tested)}); not run: {'; '.join(untested)}."
-    )
-
-
-def claims(config: DynEPixelsConfig, metrics: dict[str, Metrics]) -> list[Claim]:
-    """Fig 5.6: SA-DynE >= S-DynE > VAE and pixel TD3; DynE beats its deterministic ablations."""
-    tasks = ", ".join(config.tasks)
-    rendered = [float(m.get("rendering_available", 0.0)) for m in metrics.values()]
-    render_ok = float(bool(rendered) and min(rendered) == 1.0)
-    what = f"mean final evaluation return over {config.seeds} seed(s) after {config.steps} steps"
-    out = []
-    for claim_id, comparisons, text in (
-        (
-            "dyne-pixels-ranking",
-            RANKING,
-            "SA-DynE >= S-DynE > VAE and S-DynE > TD3 on raw pixels",
-        ),
-        (
-            "dyne-beats-deterministic",
-            ABLATIONS,
-            "S-DynE > S-Deterministic and SA-DynE > SA-Deterministic (the same models "
-            "without noise or KL)",
-        ),
-    ):
-        ok, tested, untested, ev = compare(config, metrics, comparisons)
-        ev["rendering_available"] = render_ok
-        decisive, why, intervals = decision(config, metrics, comparisons, tested, untested)
-        out.append(
-            Claim(
-                id=claim_id,
-                statement=(
-                    f"TD3 from pixels on {tasks}: {text} ({what}; §5.6.2, Fig 5.6)."
-                    + _note(tested, untested)
-                ),
-                reproduced=ok,
-                evidence=ev | intervals,
-                decisive=decisive,
-                why=why,
-                thesis=THESIS[claim_id],
-            )
-        )
-    return out
-
-
-# ---------------------------------------------------------------- plot
-
-
-def plots(config: DynEPixelsConfig, metrics: dict[str, Metrics], outdir: Path) -> list[Path]:
-    """Fig 5.6: per task, each method's mean evaluation curve with a 95% bootstrap band."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from frugalrl.represent.measures import mean_curve_ci
-
-    tasks = [
-        t
-        for t in config.tasks
-        if any("eval_return" in m and m.get("task") == t for m in metrics.values())
-    ]
-    if not tasks:
-        return []
-    fig, axes = plt.subplots(1, len(tasks), figsize=(4.4 * len(tasks), 3.3), squeeze=False)
-    for ax, task in zip(axes[0], tasks, strict=True):
-        for i, method in enumerate(METHODS):
-            runs = [
-                m
-                for m in metrics.values()
-                if m.get("task") == task and m.get("method") == method and "eval_return" in m
-            ]
-            if not runs:
-                continue
-            n = min(len(m["eval_return"]) for m in runs)
-            arr = np.asarray([np.asarray(m["eval_return"][:n], float) for m in runs]).T
-            x = np.asarray(runs[0]["eval_step"][:n])
-            ci = mean_curve_ci(arr, n_boot=config.n_boot, seed=0)
-            ax.plot(x, arr.mean(1), color=f"C{i}", lw=2, label=method)
-            ax.fill_between(x, ci[:, 0], ci[:, 1], color=f"C{i}", alpha=0.2)
-        ax.set_title(task)
-        ax.set_xlabel("environment steps")
-        ax.set_ylabel("evaluation return")
-        ax.legend(fontsize=8)
-    fig.tight_layout()
-    path = Path(outdir) / "dyne_pixels_curves.png"
-    fig.savefig(path, dpi=80)
-    plt.close(fig)
-    return [path]
 
 
 EXPERIMENT = Experiment(
