@@ -28,12 +28,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import gymnasium
 import jax
 import numpy as np
-from gymnasium import spaces
 from gymnasium.wrappers import TimeLimit
 
 from frugalrl.core.errors import InputError
@@ -46,6 +44,7 @@ from frugalrl.dyne import (
     train_dyne,
 )
 from frugalrl.dyne.exploration_distances import exploration_distances
+from frugalrl.dyne.joint_state import JointState
 from frugalrl.envs.pointmass import PointMassEnv
 from frugalrl.envs.reacher import ReacherVerticalEnv
 from frugalrl.experiments._dyne_exploration_plots import TITLES, plots
@@ -145,24 +144,12 @@ def cells(config: DynEExplorationConfig) -> list[Cell]:
     ]
 
 
-class _JointState(gymnasium.ObservationWrapper):  # type: ignore[type-arg]
-    """Observation = every joint angle and velocity of the Reacher (App. 5.B)."""
-
-    def __init__(self, env: gymnasium.Env) -> None:  # type: ignore[type-arg]
-        super().__init__(env)
-        n = env.unwrapped.model.nq + env.unwrapped.model.nv  # type: ignore[attr-defined]
-        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(n,), dtype=np.float32)
-
-    def observation(self, observation: Any) -> np.ndarray:
-        return self.env.unwrapped.joint_state()  # type: ignore[attr-defined,no-any-return]
-
-
 def _make_env(name: str, horizon: int, *, rollout: bool) -> gymnasium.Env:  # type: ignore[type-arg]
     """The environment DynE trains on (``rollout=False``) or that is explored."""
     if name == "pointmass":
         # training data from random starts; exploration from the origin (Fig 5.12)
         return TimeLimit(PointMassEnv(init_range=0.0 if rollout else 0.5), horizon)
-    return _JointState(TimeLimit(ReacherVerticalEnv(), horizon))
+    return JointState(TimeLimit(ReacherVerticalEnv(), horizon))
 
 
 def run_cell(config: DynEExplorationConfig, cell: Cell, workdir: Path) -> Metrics:
