@@ -6,6 +6,8 @@
 - :func:`bbe` (Alg. 1), :func:`deep` (Alg. 2), :func:`plain`, :func:`sac2q`: learners of
   the one online loop; :func:`frugalrl.loop.run_online` runs any of them for a number of
   episodes on a Gymnasium env, :func:`frugalrl.loop.train` for a number of steps.
+- :func:`cell_indices`, :func:`coverage_curve`, :func:`max_distance_curve`: how much of a
+  bounded observation space a behaviour has covered (Fig 3.3, §3.5.1).
 """
 
 from frugalrl.explore.bbe import BBE, BBE_SCALES, BBEState, bbe, plain
@@ -18,6 +20,7 @@ from frugalrl.explore.counts import (
     brute_force_counts,
     rule_of_thumb_bandwidth,
 )
+from frugalrl.explore.coverage import cell_indices, coverage_curve, max_distance_curve
 from frugalrl.explore.deep import (
     DEEP,
     DEEP_PRESETS,
@@ -49,9 +52,12 @@ __all__ = [
     "TabularCounter",
     "bbe",
     "brute_force_counts",
+    "cell_indices",
     "count_bonus",
+    "coverage_curve",
     "deep",
     "exploration_target",
+    "max_distance_curve",
     "optimism_weight",
     "optimistic_value",
     "plain",
