@@ -1,4 +1,4 @@
-"""The §4.3.1 parity experiment: data, a tiny cell, claims on hand-made numbers, plots."""
+"""The §4.3.1 parity experiment: configs, a tiny cell, claims on hand-made numbers, plots."""
 
 from __future__ import annotations
 
@@ -11,49 +11,14 @@ import pytest
 from frugalrl.core.errors import InputError
 from frugalrl.experiments import parity
 from frugalrl.experiments._common import curve_measures
-
-
-def test_labels_are_the_parity_and_noise_flips_at_rate_alpha():
-    d = parity.parity_data(bits=7, n=20000, noise=0.1, seed=0, weight=4)
-    assert d["x"].shape == (20000, 7) and set(np.unique(d["x"])) == {0, 1}
-    assert d["s"].sum() == 4
-    np.testing.assert_array_equal(d["y"], (d["x"] @ d["s"]) % 2)
-    flip = np.mean(d["z"] != d["y"])
-    assert abs(flip - 0.1) < 0.01  # 4 standard deviations at n=20000
-    assert abs(d["y"].mean() - 0.5) < 0.02
-
-
-def test_parity_data_is_deterministic_by_seed():
-    a = parity.parity_data(6, 100, 0.2, seed=5)
-    b = parity.parity_data(6, 100, 0.2, seed=5)
-    c = parity.parity_data(6, 100, 0.2, seed=6)
-    for k in a:
-        np.testing.assert_array_equal(a[k], b[k])
-    assert not np.array_equal(a["x"], c["x"])
-
-
-def test_uniform_s_is_never_zero():
-    for seed in range(20):
-        assert parity.parity_data(3, 4, 0.1, seed)["s"].sum() > 0
-    with pytest.raises(InputError, match="weight"):
-        parity.parity_data(3, 4, 0.1, 0, weight=4)
-
-
-def test_features_and_entropy_floor():
-    d = parity.parity_data(5, 10, 0.1, 0)
-    assert parity.features(d, "noisy_label").shape == (10, 1)
-    assert parity.features(d, "raw_bits").shape == (10, 5)
-    with pytest.raises(InputError, match="representation"):
-        parity.features(d, "pixels")
-    assert parity.binary_entropy(0.1) == pytest.approx(0.3251, abs=1e-4)
-    assert parity.binary_entropy(0.5) == pytest.approx(math.log(2))
+from frugalrl.represent.parity_task import binary_entropy
 
 
 def test_configs_and_cells():
     for scale in ("quick", "paper"):
         cfg = parity.make_config(scale)
         assert cfg.sizes[-1] == cfg.n_train and cfg.small_n in cfg.sizes[1:]
-        assert min(cfg.eps) < parity.binary_entropy(cfg.noise)
+        assert min(cfg.eps) < binary_entropy(cfg.noise)
         ids = [c.id for c in parity.cells(cfg)]
         assert len(ids) == len(set(ids)) == 2 * cfg.seeds
     with pytest.raises(InputError, match="scale"):
