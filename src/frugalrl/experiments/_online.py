@@ -12,7 +12,8 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
-from frugalrl.loop import OnlineResult, OnlineRun, run_online, run_online_seeds
+from frugalrl.loop import OnlineResult, OnlineRun, run_online_seeds
+from frugalrl.loop.episodic import run_online_run
 from frugalrl.runner.experiment import Metrics
 
 
@@ -29,22 +30,7 @@ class OnlineCell:
 
 def run_prepared(cell: OnlineCell) -> Metrics:
     """Run one prepared cell alone."""
-    r = cell.run
-    result = run_online(
-        r.method,
-        r.env,
-        episodes=r.episodes,
-        seed=r.seed,
-        warmstart_episodes=r.warmstart_episodes,
-        warmstart_policy=r.warmstart_policy,
-        eval_every=r.eval_every,
-        eval_env=r.eval_env,
-        buffer_size=r.buffer_size,
-        state_id=r.state_id,
-        progress=cell.progress,
-        train_during_warmstart=r.train_during_warmstart,
-    )
-    return cell.finish(result)
+    return cell.finish(run_online_run(cell.run, cell.progress))
 
 
 def run_group(cells: Sequence[OnlineCell]) -> list[Metrics]:

@@ -221,6 +221,11 @@ def run_online(
         state_id,
         train_during_warmstart,
     )
+    return run_online_run(run, progress)
+
+
+def run_online_run(run: OnlineRun, progress: Callable[[int], None] | None = None) -> OnlineResult:
+    """:func:`run_online` of the settings ``run`` (``progress`` as there)."""
     episodic = _Episodic(run, progress)
     episodic.loop.run(progress=False, tensorboard=False, on_episode=episodic.on_episode)
     return episodic.result()
