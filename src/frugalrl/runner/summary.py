@@ -244,6 +244,9 @@ folder to continue an unfinished run: finished cells are skipped. Rerun into a n
 folder to recompute a row from scratch: the same seeds, library versions, CPU and
 number of usable cores (each run's report lists them) give the same numbers, bit for bit
 (see docs/determinism.md for what a different core count or CPU changes).
+
+A run folder here holds everything but `arrays.csv`, which repeats the cells' own
+`metrics.json` in long form: `frugalrl report results/NAME-standard` writes it again.
 """
 """The preamble of a summary whose folder holds a ``constraints.txt``."""
 
