@@ -8,7 +8,8 @@ Every figure is total env-steps/s summed over the seeds of one process, on HalfC
   what ``frugalrl train`` does), the baseline;
 * for each N of ``--seeds`` and each strategy: a :class:`~frugalrl.loop.seeds.SeedGroup`
   of N loops (seeds 0..N-1), one group step at a time (``step_calls``: each seed's jitted
-  calls in turn, dispatch overlapping; ``step_vmap``: one vmapped act and update).
+  calls in turn, dispatch overlapping; ``step_vmap``: one vmapped act and update;
+  ``vmapK``: the seeds in K blocks, one block's update overlapping the next's envs).
 
 All runners are built first; each runs ``--warmup`` random steps and a few learning steps
 (compilation); then ``--repeats`` rounds time ``--steps`` steps of every runner in turn,
@@ -71,7 +72,9 @@ class Runner:
             self.group = None
             step: Callable[[], Any] = self.loops[0].step
         else:
-            self.group = SeedGroup(self.loops, strategy)
+            # "vmapK": the vmap strategy with the seeds cut into K blocks ("vmap": one)
+            blocks = int(strategy[4:] or 1) if strategy.startswith("vmap") else None
+            self.group = SeedGroup(self.loops, strategy[:4] if blocks else strategy, blocks)
             fn = self.group.step_calls if strategy == "calls" else self.group.step_vmap
             step = lambda: fn(self.loops)  # noqa: E731
         self._step = step
@@ -82,7 +85,7 @@ class Runner:
     def wait(self) -> None:
         group = self.group
         if group is not None and group.strategy == "vmap":
-            jax.block_until_ready(group._stacked)
+            jax.block_until_ready([stack.state for stack in group._stacks])
         else:
             jax.block_until_ready([loop.state for loop in self.loops])
 
@@ -107,7 +110,9 @@ def main() -> None:
     parser.add_argument("--batch", type=int, help="batch size (default: the width)")
     parser.add_argument("--seeds", default="1,4,8", help="comma-separated N values")
     parser.add_argument("--n16", action="store_true", help="also N = 16")
-    parser.add_argument("--strategies", default="calls,vmap")
+    parser.add_argument(
+        "--strategies", default="calls,vmap,vmap2", help="calls, vmap, vmapK (K vmapped blocks)"
+    )
     parser.add_argument("--steps", type=int, default=100, help="timed steps per round")
     parser.add_argument("--warmup", type=int, default=300, help="random steps first")
     parser.add_argument("--compile", type=int, default=5, help="untimed learning steps")

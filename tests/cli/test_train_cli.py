@@ -131,6 +131,9 @@ def test_seeds_write_one_run_folder_per_seed_and_resume(tmp_path, capsys):
         (["--seeds", "0,1", "--seed", "2"], "not allowed with argument --seeds"),
         (["--strategy", "vmap"], "--strategy: only with --seeds"),
         (["--seeds", "0", "--strategy", "vmap"], "vmap supports the agents only"),
+        (["--vmap-blocks", "2"], "--vmap-blocks: only with --seeds"),
+        (["--seeds", "0,1", "--vmap-blocks", "2"], "--vmap-blocks: only with --strategy vmap"),
+        (["--seeds", "0,1", "--strategy", "vmap", "--vmap-blocks", "0"], "--vmap-blocks"),
     ],
 )
 def test_bad_seed_lists_exit_2_with_one_line(seeds, message, tmp_path, capsys):

@@ -11,7 +11,7 @@ import pytest
 from frugalrl.agents import get_agent
 from frugalrl.core.errors import InputError
 from frugalrl.loop import TIMING_KEYS, load_checkpoint, train
-from frugalrl.loop.seeds import VMAP_RTOL, resolve_strategy
+from frugalrl.loop.seeds import VMAP_RTOL, SeedGroup, resolve_blocks, resolve_strategy
 from frugalrl.loop.train import train_seeds
 
 train_mod = importlib.import_module("frugalrl.loop.train")
@@ -59,12 +59,14 @@ def test_calls_gives_each_seed_its_single_seed_numbers_and_folder(singles, tiny,
         assert run["seed"] == s and run["agent"] == "sac"
 
 
-def test_vmap_matches_single_seeds_within_tolerance_and_reruns_exactly(singles, tiny):
-    group = train_seeds("sac", tiny("sac"), "Pendulum-v1", seeds=[0, 5], strategy="vmap", **KW)
+@pytest.mark.parametrize("blocks", [1, 2])
+def test_vmap_matches_single_seeds_within_tolerance_and_reruns_exactly(singles, tiny, blocks):
+    kw = {**KW, "strategy": "vmap", "blocks": blocks}  # 2 blocks: one vmapped seed each
+    group = train_seeds("sac", tiny("sac"), "Pendulum-v1", seeds=[0, 5], **kw)
     for s in (0, 5):
         _close(_reproducible(group[s]), _reproducible(singles[s]))
         assert group[s]["updates"] == singles[s]["updates"]
-    again = train_seeds("sac", tiny("sac"), "Pendulum-v1", seeds=[0, 5], strategy="vmap", **KW)
+    again = train_seeds("sac", tiny("sac"), "Pendulum-v1", seeds=[0, 5], **kw)
     assert {s: _reproducible(m) for s, m in again.items()} == {
         s: _reproducible(m) for s, m in group.items()
     }
@@ -150,3 +152,24 @@ def test_one_draw_for_all_seeds_is_each_replays_own_draw():
     idx = np.asarray(_draw_many(keys, (2, 16), sizes))
     for k, buf, i in zip(keys, buffers, idx, strict=True):
         np.testing.assert_array_equal(buf.gather(i).obs, buf.sample_many(k, 2, 16).obs)
+
+
+def test_vmap_blocks_cut_the_seeds_into_contiguous_blocks(monkeypatch):
+    seeds_mod = importlib.import_module("frugalrl.loop.seeds")
+    loops = list(range(7))
+    assert seeds_mod._split(loops, 3) == [[0, 1], [2, 3, 4], [5, 6]]
+    assert seeds_mod._split(loops[:2], 4) == [[0], [1]]  # never an empty block
+    assert resolve_blocks(3, 8) == 3
+    for bad in (0, -1, 1.5, True, "2"):
+        with pytest.raises(InputError, match="^blocks: must be a positive integer"):
+            resolve_blocks(bad, 8)
+    monkeypatch.setattr(seeds_mod, "usable_cores", lambda: 2)
+    assert [resolve_blocks(None, n) for n in (1, 3, 4, 8)] == [1, 1, 2, 2]
+    monkeypatch.setattr(seeds_mod, "usable_cores", lambda: 1)
+    assert resolve_blocks(None, 8) == 1
+    with pytest.raises(InputError, match="^blocks"):
+        SeedGroup(
+            [types.SimpleNamespace(seed=0, learner=types.SimpleNamespace(name="x"))],
+            "calls",
+            blocks=0,
+        )

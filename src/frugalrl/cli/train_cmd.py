@@ -138,6 +138,8 @@ def _train(args: argparse.Namespace) -> int:
         return _train_group(args, out, common)
     if args.strategy is not None:
         raise InputError("--strategy: only with --seeds")
+    if args.vmap_blocks is not None:
+        raise InputError("--vmap-blocks: only with --seeds")
     metrics = train(args.agent, None, args.env, seed=args.seed, **common)
     stopped = " (reached --stop-at-return)" if metrics["stopped_early"] else ""
     print(
@@ -149,11 +151,17 @@ def _train(args: argparse.Namespace) -> int:
 
 
 def _train_group(args: argparse.Namespace, out: Path, common: dict[str, Any]) -> int:
+    from frugalrl.core.errors import InputError
     from frugalrl.loop.run_folder import seed_dir
     from frugalrl.loop.train import train_seeds
 
     strategy = args.strategy or "auto"
-    results = train_seeds(args.agent, None, args.env, seeds=args.seeds, strategy=strategy, **common)
+    if args.vmap_blocks is not None and strategy != "vmap":
+        raise InputError("--vmap-blocks: only with --strategy vmap")
+    results = train_seeds(
+        args.agent, None, args.env, seeds=args.seeds, strategy=strategy,
+        blocks=args.vmap_blocks, **common,
+    )  # fmt: skip
     for s, m in results.items():
         stopped = " (reached --stop-at-return)" if m["stopped_early"] else ""
         print(
@@ -256,6 +264,14 @@ def register(sub: argparse._SubParsersAction[Any]) -> None:
         choices=("auto", "calls", "vmap"),
         help="--seeds: each learner's calls in turn, or one vmapped program for all "
         "(agents only); auto (default): calls on CPU, vmap on an accelerator",
+    )
+    p.add_argument(
+        "--vmap-blocks",
+        type=_int(1),
+        metavar="K",
+        help="--strategy vmap: cut the seeds into K vmapped blocks, each block's update "
+        "running while the next block's envs step (default 2 from 4 seeds up with 2+ "
+        "usable cores, else 1)",
     )
     p.add_argument("--out", help="run directory (default runs/AGENT-ENV-seedS, or ...-seedsS_S_S)")
     p.add_argument(

@@ -23,6 +23,11 @@ gaps. Two interchangeable strategies run the learners:
     on the evaluation returns and the last losses of a few hundred learning steps of a
     2x32 SAC on Pendulum-v1) bounds the difference the tests accept; reruns of the
     same group are bit-identical.
+
+    The seeds may be cut into ``blocks`` contiguous blocks, each with its own vmapped
+    programs: a block's update is dispatched without waiting, so with a second core it
+    runs while the next block's environments step. The default is 2 blocks from 4 seeds
+    up on a process with at least 2 usable cores, else 1.
 ``"auto"``
     ``"calls"`` on the CPU (``jax.default_backend() == "cpu"``; measured faster there
     at small shapes) and ``"vmap"`` on an accelerator when every learner is an agent.
@@ -38,6 +43,7 @@ the ones behind up to the others with single-seed steps, bit-exact only for "cal
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from functools import cache, partial
 from typing import Any
 
@@ -46,6 +52,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from frugalrl.core.errors import InputError
+from frugalrl.core.machine import usable_cores
 from frugalrl.core.types import Transition
 from frugalrl.loop import outputs
 from frugalrl.loop.learner import AgentLearner
@@ -75,6 +82,19 @@ def resolve_strategy(strategy: str, loops: Sequence[OnlineLoop]) -> str:
     if strategy == "vmap" and why is not None:
         raise InputError(f"--strategy: vmap {why}; use calls")
     return strategy
+
+
+def resolve_blocks(blocks: int | None, n_seeds: int) -> int:
+    """The number of vmapped blocks ``"vmap"`` interleaves (``None``: see the module doc).
+
+    Raises:
+      InputError: ``blocks`` is not a positive integer.
+    """
+    if blocks is None:
+        return 2 if usable_cores() >= 2 and n_seeds >= 4 else 1
+    if isinstance(blocks, bool) or not isinstance(blocks, int) or blocks < 1:
+        raise InputError(f"blocks: must be a positive integer, got {blocks!r}")
+    return blocks
 
 
 def _no_vmap(loops: Sequence[OnlineLoop]) -> str | None:
@@ -128,6 +148,22 @@ def _unstack(tree: Any, n: int) -> list[Any]:
     return [jax.tree.map(lambda x, i=i: x[i], tree) for i in range(n)]
 
 
+@dataclass
+class _Stack:
+    """One vmapped block of a group: its loops and their stacked learner states."""
+
+    loops: list[OnlineLoop]
+    state: Any
+    info: Any = None  # the last update's stacked info, until handed to the loops
+
+
+def _split(loops: list[OnlineLoop], blocks: int) -> list[list[OnlineLoop]]:
+    """``loops`` in ``min(blocks, len(loops))`` contiguous blocks, sizes within one."""
+    k = min(blocks, len(loops))
+    cuts = [round(i * len(loops) / k) for i in range(k + 1)]
+    return [loops[cuts[i] : cuts[i + 1]] for i in range(k)]
+
+
 class SeedGroup:
     """N online loops (one per seed) stepped in lock-step; see the module doc.
 
@@ -135,13 +171,17 @@ class SeedGroup:
       loops: one :class:`OnlineLoop` per seed, built (and restored, to resume) by the
         caller; each writes its own run directory.
       strategy: ``"calls"``, ``"vmap"`` or ``"auto"``.
+      blocks: ``"vmap"`` only: the seeds are cut into this many contiguous blocks, each
+        vmapped on its own (default :func:`resolve_blocks`).
 
     Raises:
       InputError: no loops, more than :data:`MAX_GROUP`, two loops of one seed, or a
         strategy that cannot run them (:func:`resolve_strategy`).
     """
 
-    def __init__(self, loops: Sequence[OnlineLoop], strategy: str = "auto") -> None:
+    def __init__(
+        self, loops: Sequence[OnlineLoop], strategy: str = "auto", blocks: int | None = None
+    ) -> None:
         self.loops = list(loops)
         if not self.loops:
             raise InputError("seeds: give at least one seed")
@@ -151,9 +191,8 @@ class SeedGroup:
         if len(set(seeds)) != len(seeds):
             raise InputError(f"seeds: each seed once, got {seeds}")
         self.strategy = resolve_strategy(strategy, self.loops)
-        self._stacked: Any = None  # "vmap": the running loops' states, stacked
-        self._stacked_loops: list[OnlineLoop] = []
-        self._info: Any = None  # "vmap": the last update's stacked info (numpy)
+        self.blocks = resolve_blocks(blocks, len(self.loops))
+        self._stacks: list[_Stack] = []  # "vmap": the running loops' states, per block
 
     @property
     def t(self) -> int:
@@ -180,27 +219,45 @@ class SeedGroup:
         return ended
 
     def step_vmap(self, loops: Sequence[OnlineLoop]) -> list[bool]:
-        """One env step of each of ``loops`` (all at the same step): one vmapped act and
-        one vmapped update for all."""
-        if self._stacked_loops != list(loops):
-            self._restack(loops)
+        """One env step of each of ``loops`` (all at the same step): per block of seeds,
+        one vmapped act and one vmapped update. As in :meth:`step_calls`, every block's
+        act is dispatched first, then block by block the env steps and the update (not
+        waited for), so one block's update runs while the next block's envs step."""
+        parts = [list(p) for p in _split(list(loops), self.blocks)]
+        if [stack.loops for stack in self._stacks] != parts:
+            self._restack(parts)
+        actions = [self._act_stack(stack) for stack in self._stacks]
+        return [
+            e
+            for stack, acted in zip(self._stacks, actions, strict=True)
+            for e in self._learn_stack(stack, acted)
+        ]
+
+    def _act_stack(self, stack: _Stack) -> Any:
+        loops = stack.loops
         first = loops[0]
         learner = first.learner
         assert isinstance(learner, AgentLearner)
-        v_act, v_update = _vmapped(learner.agent.act, learner.agent.update_many)
         for loop in loops:
             loop.prepare_step()
-        if first.policy_acts:
-            obs = np.stack([np.asarray(loop.obs, np.float32) for loop in loops])
-            keys = np.stack([loop.keys(loop.t)[0] for loop in loops])
-            actions: Any = np.asarray(v_act(self._stacked, obs, keys))
-        else:
-            actions = [loop.act_phase() for loop in loops]
+        if not first.policy_acts:
+            return [loop.act_phase() for loop in loops]
+        v_act, _ = _vmapped(learner.agent.act, learner.agent.update_many)
+        obs = np.stack([np.asarray(loop.obs, np.float32) for loop in loops])
+        keys = np.stack([loop.keys(loop.t)[0] for loop in loops])
+        return v_act(stack.state, obs, keys)  # dispatched, not waited for
+
+    def _learn_stack(self, stack: _Stack, acted: Any) -> list[bool]:
+        loops = stack.loops
+        learner = loops[0].learner
+        assert isinstance(learner, AgentLearner)
+        actions = acted if isinstance(acted, list) else np.asarray(acted)
         ended = [loop.env_phase(a) for loop, a in zip(loops, actions, strict=True)]
         go = {loop.learns and learner.ready(loop.buffer, loop.t) for loop in loops}
         if len(go) != 1:
             raise RuntimeError("seed group: the seeds went out of step (internal error)")
         if go.pop():
+            _, v_update = _vmapped(learner.agent.act, learner.agent.update_many)
             u, b = int(learner.config.updates_per_step), int(learner.config.batch_size)
             sample_keys = np.stack([loop.pending_keys[0] for loop in loops])
             sizes = np.asarray([len(loop.buffer) for loop in loops], np.int32)
@@ -208,28 +265,25 @@ class SeedGroup:
             batches = [loop.buffer.gather(i) for loop, i in zip(loops, idx, strict=True)]
             batch = Transition(*(np.stack(field) for field in zip(*batches, strict=True)))
             update_keys = np.stack([loop.pending_keys[1] for loop in loops])
-            self._stacked, info = v_update(self._stacked, batch, update_keys)
-            self._info = info
+            stack.state, stack.info = v_update(stack.state, batch, update_keys)
             for loop in loops:
                 loop.record_updates(u, None)  # the info is handed over by _sync
         return ended
 
-    def _restack(self, loops: Sequence[OnlineLoop]) -> None:
+    def _restack(self, parts: list[list[OnlineLoop]]) -> None:
         self._sync()
-        self._stacked = _stack([loop.state for loop in loops])
-        self._stacked_loops = list(loops)
+        self._stacks = [_Stack(part, _stack([loop.state for loop in part])) for part in parts]
 
     def _sync(self) -> None:
         """Hand the stacked states (and last infos) back to their loops."""
-        if self._stacked is None:
-            return
-        states = _unstack(self._stacked, len(self._stacked_loops))
-        info = None if self._info is None else jax.device_get(self._info)
-        for i, loop in enumerate(self._stacked_loops):
-            loop.state = states[i]
-            if info is not None:
-                loop.record_updates(0, {k: v[i] for k, v in info.items()})
-        self._info = None
+        for stack in self._stacks:
+            states = _unstack(stack.state, len(stack.loops))
+            info = None if stack.info is None else jax.device_get(stack.info)
+            for i, loop in enumerate(stack.loops):
+                loop.state = states[i]
+                if info is not None:
+                    loop.record_updates(0, {k: v[i] for k, v in info.items()})
+            stack.info = None
 
     # -- the run ---------------------------------------------------------------------
     def run(
@@ -263,7 +317,7 @@ class SeedGroup:
                     behind = [loop for loop in running if loop.t < max(r.t for r in running)]
                     if behind:  # resumed from checkpoints of different steps: catch up
                         self._sync()
-                        self._stacked, self._stacked_loops = None, []
+                        self._stacks = []
                         stepped, ended = behind, [loop.step() for loop in behind]
                     else:
                         stepped, ended = running, self.step_vmap(running)

@@ -228,6 +228,7 @@ def train_seeds(
     strategy: str = "auto",
     overrides: Mapping[str, Any] | None = None,
     skip_warmup_evals: bool = False,
+    blocks: int | None = None,
 ) -> dict[int, dict[str, Any]]:
     """:func:`train` for several seeds in one process, in lock-step (a seed group).
 
@@ -238,6 +239,8 @@ def train_seeds(
     the learners run (:mod:`frugalrl.loop.seeds`): ``"calls"`` gives each seed exactly
     the numbers of ``train(..., seed=s)``, ``"vmap"`` (agents only) the same within
     :data:`~frugalrl.loop.seeds.VMAP_RTOL`; ``"auto"`` picks ``"calls"`` on the CPU.
+    ``blocks`` (``"vmap"`` only) cuts the seeds into that many vmapped blocks
+    (:func:`~frugalrl.loop.seeds.resolve_blocks`).
     The progress bar (on by default, shown as :func:`train` shows it) counts the env
     steps of the whole group.
 
@@ -249,7 +252,7 @@ def train_seeds(
         ``[0, 2**31 - 1]``; an ``out`` holding a single-seed run; an unknown strategy or
         ``"vmap"`` for a learner that is not an agent.
     """
-    from frugalrl.loop.seeds import SeedGroup, agents_only, resolve_strategy
+    from frugalrl.loop.seeds import SeedGroup, agents_only, resolve_blocks, resolve_strategy
 
     if not isinstance(env_id, str):
         raise InputError(
@@ -259,6 +262,7 @@ def train_seeds(
         steps, eval_every, eval_episodes, checkpoint_every, stop_at_return, out, resume
     )
     seed_list = check_seeds(seeds)
+    resolve_blocks(blocks, len(seed_list))
     if strategy not in ("auto", "calls", "vmap"):
         resolve_strategy(strategy, [])  # the one message for an unknown strategy
     what = resolve_run(agent, config, preset, options, overrides, skip_warmup_evals)
@@ -293,7 +297,7 @@ def train_seeds(
                 else:
                     loops.append(loop)
             if loops:
-                group = SeedGroup(loops, strategy)
+                group = SeedGroup(loops, strategy, blocks)
                 metrics = group.run(progress=_watched(progress), tensorboard=tensorboard)
                 results.update((loop.seed, m) for loop, m in zip(loops, metrics, strict=True))
         return {s: results[s] for s in seed_list}
