@@ -21,6 +21,7 @@ from gymnasium import spaces
 from gymnasium.utils.env_checker import check_env
 
 from frugalrl.core.errors import InputError
+from frugalrl.dyne.pixel_data import WINDOW_ARRAYS, cached_pixel_windows
 from frugalrl.dyne.pixels import (
     PixelStack,
     PixelWindowDataset,
@@ -185,3 +186,22 @@ def test_pointmass_renders_through_egl():
     if "NO-EGL" in out.stdout:
         pytest.skip("EGL rendering is unavailable here (set MUJOCO_GL=egl or osmesa)")
     assert out.stdout.strip().endswith("OK")
+
+
+# Pixel window data sets cached on disk: collected once, loaded identically after.
+def test_windows_are_collected_once_and_match_a_direct_collection(tmp_path):
+    made = []
+
+    def make_env() -> PixelStack:
+        made.append(1)
+        return PixelStack(CounterEnv(), size=8, frames=3)
+
+    sizes = {"num_steps": 14, "k": 2, "predict_frames": 2, "seed": 3}
+    first = cached_pixel_windows(tmp_path / "data", make_env, **sizes)
+    second = cached_pixel_windows(tmp_path / "data", make_env, **sizes)
+    direct = collect_pixel_windows(PixelStack(CounterEnv(), size=8, frames=3), **sizes)
+    assert len(made) == 1 and (tmp_path / "data" / "windows.npz").is_file()
+    for name in WINDOW_ARRAYS:
+        np.testing.assert_array_equal(getattr(first, name), getattr(direct, name))
+        np.testing.assert_array_equal(getattr(second, name), getattr(direct, name))
+    assert len(second) == len(direct) == 12  # two episodes of 7 steps, 6 windows of k = 2 each
