@@ -7,6 +7,8 @@ import sys
 
 import pytest
 
+from frugalrl.core import compile_cache
+
 
 @pytest.fixture
 def fresh_interpreter():
@@ -16,6 +18,12 @@ def fresh_interpreter():
 
     def run(script: str, *args: object) -> dict:
         env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "DISPLAY")}
+        folder = compile_cache.cache_dir()  # the suite's compiled programs (tests/conftest.py)
+        if folder is not None:
+            env["JAX_COMPILATION_CACHE_DIR"] = str(folder)
+            env["JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS"] = str(
+                compile_cache.MIN_COMPILE_SECONDS
+            )
         out = subprocess.run(
             [sys.executable, "-c", script, *map(str, args)],
             env=env,
