@@ -23,6 +23,11 @@ fraction of the float32 matmul peak measured in the same run (best of a few jitt
 of this process (``*_cpu``: unaffected by other jobs sharing the core, which stretch the
 wall-clock times of long calls more than the best of the short peak matmuls).
 
+A ``jax.profiler`` trace of the ``fast`` queries splits their kernel time into matmul
+kernels and elementwise ones (the ``exp`` passes, products, distance sums); with the
+matmuls at peak and the elementwise time as measured, the step's floor bounds the
+fraction of peak any schedule of these kernels can reach.
+
 The table is filled with random keys and weights directly (inserting 2^15 entries one by
 one would only time the insert). Last line: one JSON object.
 """
@@ -30,8 +35,12 @@ one would only time the insert). Last line: one JSON object.
 from __future__ import annotations
 
 import argparse
+import gzip
 import json
+import re
+import tempfile
 import time
+from pathlib import Path
 
 import jax
 import jax.numpy as jnp
@@ -121,6 +130,36 @@ def matmul_peak(n: int = 2048, tries: int = 5) -> tuple[float, float]:
     mm(a, b).block_until_ready()
     ts = np.array([timed(mm, a, b) for _ in range(tries)])
     return 2.0 * n**3 / ts[:, 0].min() / 1e9, 2.0 * n**3 / ts[:, 1].min() / 1e9
+
+
+_CONTAINERS = re.compile(r"^(while|conditional|call|ThunkExecutor|CommonPjRt|Pjit|\$)")
+_MATMULS = re.compile(r"^(ynn_fusion|dot|custom-call|onednn)")
+
+
+def profile_split(fn, arg, calls: int = 3) -> dict[str, float]:
+    """Milliseconds per call of ``fn(arg)`` in XLA's matmul and elementwise kernels.
+
+    One ``jax.profiler`` trace of ``calls`` calls; the leaf thunks are summed by kind:
+    matmuls (YNNPACK/oneDNN fusions, dots; their fused epilogues included) and every
+    other fusion (the ``exp`` passes, products, distance sums); loops and executors,
+    which only contain them, are left out. Tracing slows the calls a little, so only
+    the split is used, against the untraced time.
+    """
+    fn(arg).block_until_ready()
+    with tempfile.TemporaryDirectory() as folder:
+        with jax.profiler.trace(folder, create_perfetto_trace=True):
+            for _ in range(calls):
+                fn(arg).block_until_ready()
+        (path,) = Path(folder).glob("**/perfetto_trace.json.gz")
+        trace = json.loads(gzip.decompress(path.read_bytes()))
+    events = trace["traceEvents"] if isinstance(trace, dict) else trace
+    spent = {"matmul": 0.0, "elementwise": 0.0}
+    for e in events:
+        name = str(e.get("name", ""))
+        if e.get("ph") != "X" or _CONTAINERS.match(name) or "::" in name:
+            continue
+        spent["matmul" if _MATMULS.match(name) else "elementwise"] += float(e["dur"])
+    return {k: v / calls / 1e3 for k, v in spent.items()}
 
 
 def main() -> None:
@@ -266,6 +305,18 @@ def main() -> None:
         f"fast: {frac:.1%} of matmul peak ({frac_cpu:.1%} in CPU time), "
         f"{t_dense / t_fast:.1f}x the previous path, {t_brute / t_fast:.1f}x the brute force"
     )
+    # What bounds it: with the matmuls at peak and the elementwise passes as measured,
+    # the step could not take less than matmul_at_peak + elementwise.
+    split = profile_split(fast, table)
+    share = split["elementwise"] / (split["elementwise"] + split["matmul"])
+    elementwise_ms = share * med_cpu["fast"] * 1e3
+    floor_ms = flops / peak_cpu / 1e6 + elementwise_ms
+    bound = flops / (floor_ms / 1e3) / 1e9 / peak_cpu
+    print(
+        f"profile: matmul kernels {1 - share:.0%} of the kernel time, elementwise (exp, "
+        f"products, distances) {share:.0%} = {elementwise_ms:.1f} CPU ms; with the matmuls "
+        f"at peak the step takes >= {floor_ms:.1f} ms: at most {bound:.0%} of peak"
+    )
     print(
         json.dumps(
             {
@@ -295,6 +346,9 @@ def main() -> None:
                 "dense_max_rel_err_f64": errs["dense"],
                 "brute_max_rel_err_f64": errs["brute"],
                 "allclose_f64": same,
+                "elementwise_share_of_kernel_time": share,
+                "elementwise_cpu_ms": elementwise_ms,
+                "fraction_of_peak_bound_matmuls_at_peak": bound,
                 **keops,
             }
         )
