@@ -17,8 +17,12 @@ The default task SAC is 2x256 (SB3/jaxrl); ``--task-sac deep-paper`` uses the th
 from __future__ import annotations
 
 import argparse
+import gzip
 import json
+import re
+import tempfile
 import time
+from pathlib import Path
 from typing import Any
 
 import jax
@@ -27,7 +31,7 @@ import numpy as np
 from frugalrl.agents import get_agent
 from frugalrl.core.replay import ReplayBuffer
 from frugalrl.envs import env_spec, make_env
-from frugalrl.explore import DEEP_PRESETS, KernelCounter, deep, plain
+from frugalrl.explore import DEEP_PRESETS, DEEPConfig, KernelCounter, deep, plain
 
 PHASES = ("act", "env", "observe", "add", "train")
 
@@ -54,6 +58,37 @@ def _bounds(env_id: str, steps: int, seed: int) -> tuple[np.ndarray, np.ndarray]
     return lo - pad, hi + pad
 
 
+def explore_q_flops(config: DEEPConfig, obs_dim: int, action_dim: int) -> float:
+    """Float32 matmul FLOPs of DEEP's exploration-Q updates in one env step (a floor).
+
+    Per update: the online and the target Q over ``batch x candidates`` (next state,
+    candidate) pairs, with the first layer's state part once per state and its action
+    part once per candidate (as ``DEEP._grid_values`` runs them), and the regressed
+    ``Q(s, a)`` forward and backward (``6 x batch x weights``). The count queries, the
+    behaviour's candidates and the insert are left out, so the figure is a lower bound.
+    """
+    h = config.hidden
+    b, k = config.batch_size, int(config.update_candidates or 1)
+    deep_weights = sum(x * y for x, y in zip(h, (*h[1:], 1), strict=True))
+    grid = 2 * (b * obs_dim * h[0] + k * action_dim * h[0] + b * k * deep_weights)
+    regressed = 6 * b * ((obs_dim + action_dim) * h[0] + deep_weights)
+    return float(config.updates_per_step * (2 * grid + regressed))
+
+
+def matmul_peak(n: int = 2048, tries: int = 5) -> float:
+    """Best float32 GFLOP/s of a jitted ``n x n`` matmul on this process's cores."""
+    rng = np.random.default_rng(0)
+    a = jax.numpy.asarray(rng.standard_normal((n, n)), np.float32)
+    mm = jax.jit(jax.numpy.matmul)
+    mm(a, a).block_until_ready()
+    best = np.inf
+    for _ in range(tries):
+        t = time.perf_counter()
+        mm(a, a).block_until_ready()
+        best = min(best, time.perf_counter() - t)
+    return 2.0 * n**3 / best / 1e9
+
+
 def make_methods(env_id: str, task_sac: str, seed: int) -> dict[str, Any]:
     env = make_env(env_id)
     dim = int(np.prod(env.action_space.shape))
@@ -69,9 +104,40 @@ def make_methods(env_id: str, task_sac: str, seed: int) -> dict[str, Any]:
     }
 
 
+_CONTAINERS = re.compile(r"^(while|conditional|call|ThunkExecutor|CommonPjRt|Pjit|\$)")
+_MATMULS = re.compile(r"^(ynn_fusion|dot|custom-call|onednn)")
+
+
+def kernel_split(run: Any, calls: int) -> dict[str, float]:
+    """Per call of ``run()``: milliseconds in XLA's matmul and elementwise kernels and
+    the number of elementwise kernels, from one ``jax.profiler`` trace of ``calls`` calls
+    (leaf thunks only; loops and executors, which contain them, are left out). One
+    untraced call first, so that no compilation lands in the trace."""
+    run()
+    with tempfile.TemporaryDirectory() as folder:
+        with jax.profiler.trace(folder, create_perfetto_trace=True):
+            for _ in range(calls):
+                run()
+        (path,) = Path(folder).glob("**/perfetto_trace.json.gz")
+        trace = json.loads(gzip.decompress(path.read_bytes()))
+    events = trace["traceEvents"] if isinstance(trace, dict) else trace
+    split = {"matmul_ms": 0.0, "elementwise_ms": 0.0, "elementwise_kernels": 0.0}
+    for e in events:
+        name = str(e.get("name", ""))
+        if e.get("ph") != "X" or _CONTAINERS.match(name) or "::" in name:
+            continue
+        if _MATMULS.match(name):
+            split["matmul_ms"] += float(e["dur"]) / 1e3
+        else:
+            split["elementwise_ms"] += float(e["dur"]) / 1e3
+            split["elementwise_kernels"] += 1
+    return {k: v / calls for k, v in split.items()}
+
+
 def time_method(method: Any, env_id: str, prefill: int, steps: int, repeats: int,
-                seed: int) -> dict[str, Any]:  # fmt: skip
-    """Median seconds per env step, per phase, over ``repeats`` blocks of ``steps``."""
+                seed: int, profile: bool = False) -> dict[str, Any]:  # fmt: skip
+    """Median seconds per env step, per phase, over ``repeats`` blocks of ``steps``;
+    with ``profile``, also :func:`kernel_split` of the learn calls."""
     env = make_env(env_id)
     spec = env_spec(env)
     key = jax.random.PRNGKey(seed)
@@ -117,10 +183,22 @@ def time_method(method: Any, env_id: str, prefill: int, steps: int, repeats: int
 
     block(max(5, steps // 10))  # compile everything first
     blocks = [block(steps) for _ in range(repeats)]
+    out: dict[str, Any] = {}
+    if profile:
+
+        def learn_once() -> None:
+            nonlocal state, key
+            key, k_sample, k_update = jax.random.split(key, 3)
+            learned = method.learn(
+                state, replay, k_sample, k_update, step=len(replay), episodes_done=1
+            )
+            state = _ready(learned.state)
+
+        out["learn_kernels"] = kernel_split(learn_once, 5)
     env.close()
     med = {p: float(np.median([b[p] for b in blocks])) for p in PHASES}
     total = float(np.median([sum(b.values()) for b in blocks]))
-    return {"seconds_per_step": total, "steps_per_s": 1.0 / total, "phases": med}
+    return {"seconds_per_step": total, "steps_per_s": 1.0 / total, "phases": med, **out}
 
 
 def main() -> None:
@@ -132,6 +210,9 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--quick", action="store_true", help="fewer steps (a few minutes)")
+    parser.add_argument(
+        "--profile", action="store_true", help="split the learn calls by kernel kind"
+    )
     args = parser.parse_args()
     if args.quick:
         args.prefill, args.steps, args.repeats = 1100, 40, 3
@@ -139,14 +220,39 @@ def main() -> None:
     if args.prefill < warmup:
         parser.error(f"--prefill: must reach the task SAC's warm-up ({warmup} steps)")
     methods = make_methods(args.env, args.task_sac, args.seed)
+    peaks = [matmul_peak()]
     results = {}
     for name, method in methods.items():
         results[name] = time_method(method, args.env, args.prefill, args.steps, args.repeats,
-                                    args.seed)  # fmt: skip
+                                    args.seed, args.profile)  # fmt: skip
         r = results[name]
         parts = ", ".join(f"{p} {1e3 * r['phases'][p]:.2f} ms" for p in PHASES)
         print(f"{name:>11}: {r['steps_per_s']:7.1f} env-steps/s  ({parts})")
+        if "learn_kernels" in r:
+            k = r["learn_kernels"]
+            print(
+                f"{'':>11}  learn (traced): matmul kernels {k['matmul_ms']:.2f} ms, "
+                f"{k['elementwise_kernels']:.0f} elementwise kernels {k['elementwise_ms']:.2f} ms"
+            )
+    peaks.append(matmul_peak())
     sac = results["sac"]["steps_per_s"]
+    # The floor of each preset: SAC's own step plus the exploration Q's matmuls at peak.
+    peak = max(peaks)
+    env = make_env(args.env)
+    spec = env_spec(env)
+    env.close()
+    dims = (spec.obs_dim, int(spec.action_dim or 0))
+    floor_s = {
+        name: 1.0 / sac + explore_q_flops(DEEP_PRESETS[name], *dims) / (peak * 1e9)
+        for name in ("fast", "paper")
+    }
+    for name, floor in floor_s.items():
+        print(
+            f"  {name} floor: {explore_q_flops(DEEP_PRESETS[name], *dims) / 1e9:.3f} GFLOP of "
+            f"exploration-Q matmuls per env step; at {peak:.1f} GFLOP/s (this run's peak) "
+            f"on top of SAC's step: at most {1.0 / floor:.1f} env-steps/s = "
+            f"{1.0 / floor / sac:.2f}x SAC"
+        )
     headline = {
         "env": args.env,
         "task_sac": args.task_sac,
@@ -159,6 +265,12 @@ def main() -> None:
         "fast_speedup_vs_paper": round(
             results["deep_fast"]["steps_per_s"] / results["deep_paper"]["steps_per_s"], 3
         ),
+        "matmul_peak_gflops": round(peak, 1),
+        "deep_fast_bound_vs_sac": round(1.0 / floor_s["fast"] / sac, 3),
+        "deep_paper_bound_steps_per_s": round(1.0 / floor_s["paper"], 2),
+        "learn_kernels": {
+            n: r["learn_kernels"] for n, r in results.items() if "learn_kernels" in r
+        },
         "phase_fraction": {
             name: {p: round(r["phases"][p] / r["seconds_per_step"], 3) for p in PHASES}
             for name, r in results.items()
