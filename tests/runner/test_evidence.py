@@ -252,3 +252,26 @@ def test_headline_leads_with_the_deciding_interval_and_skips_set_up_entries():
     )
     assert headline({"n": 3, "cells": 8}) == "-"
     assert headline({"spearman": 0.9}) == "spearman = 0.9"
+
+
+def test_decide_most_counts_the_parts_decided_each_way():
+    high = [1.0, 1.1, 0.9, 1.05, 0.95]  # mean 1, interval well above 0
+    low = [-1.0, -1.1, -0.9, -1.05, -0.95]
+    wide = [-3.0, 3.0, -2.0, 2.5, 0.1]  # interval straddles 0
+
+    def parts(*rows):
+        return [evidence.part(f"p{i}", r, 0.0, above=True) for i, r in enumerate(rows)]
+
+    decisive, why, _ = evidence.decide_most(parts(high, high, low), "tasks")
+    assert decisive and why.startswith(
+        "the 95% intervals of 2 of 3 tasks lie wholly on the claimed"
+    )
+    decisive, why, _ = evidence.decide_most(parts(high, low, low, wide), "tasks")
+    assert decisive and "2 of 4 tasks lie wholly on the wrong side" in why
+    assert "no majority is possible" in why
+    decisive, why, _ = evidence.decide_most(parts(high, wide, low), "alphas")
+    assert not decisive and why.startswith("1 of 3 alphas decided for, 1 against, 1 straddle")
+    decisive, why, _ = evidence.decide_most(parts(high[:3], high[:3]), "tasks")
+    assert not decisive and "fewer than 5" in why
+    assert evidence.decide_most([], "tasks") == (False, "no tasks tested", {})
+    assert evidence.decide_all([], "tasks") == (False, "no tasks tested", {})

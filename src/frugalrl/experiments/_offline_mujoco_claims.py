@@ -8,11 +8,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from frugalrl.experiments._offline_mujoco_evidence import (
-    Decision,
     by_seed,
     compare_best,
-    decide_all,
-    decide_most,
     kl_mse_points,
     paired_means,
     paired_part,
@@ -22,7 +19,7 @@ from frugalrl.experiments._offline_mujoco_evidence import (
     table,
 )
 from frugalrl.offline.sweep import run_key
-from frugalrl.runner.evidence import decide, part
+from frugalrl.runner.evidence import Decision, decide, decide_all, decide_most, part
 from frugalrl.runner.experiment import Claim, Metrics
 
 if TYPE_CHECKING:

@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from frugalrl.offline.sweep import run_key
-from frugalrl.runner.evidence import MIN_SEEDS, Part, compare, decide
+from frugalrl.runner.evidence import Part, compare
 from frugalrl.runner.experiment import Metrics
 
 if TYPE_CHECKING:
@@ -100,40 +100,6 @@ def spread_by_seed(
     hi = by_seed(metrics, env, kind, f"{run_key(algo, entry['best'])}:score")
     lo = by_seed(metrics, env, kind, f"{run_key(algo, worst)}:score")
     return {s: hi[s] - lo[s] for s in sorted(set(hi) & set(lo))}
-
-
-Decision = tuple[bool, str, dict[str, float]]
-
-
-def decide_all(parts: list[Part], unit: str) -> Decision:
-    """:func:`~frugalrl.runner.evidence.decide` of "every part holds"."""
-    if not parts:
-        return False, f"no {unit} tested", {}
-    return decide(parts)
-
-
-def decide_most(parts: list[Part], unit: str) -> Decision:
-    """Decisiveness of "more than half of the parts hold" (each part's mean on the claimed
-    side of its threshold): decided for when more than half of the 95% intervals lie wholly
-    on the claimed side, against when at least half lie wholly on the wrong side (then no
-    draw of the others can make a majority)."""
-    if not parts:
-        return False, f"no {unit} tested", {}
-    decisive, why, evidence = decide(parts)
-    seeds = int(evidence["interval_seeds"])
-    if seeds < MIN_SEEDS:
-        return decisive, why, evidence
-    n = len(parts)
-    won = sum(p.decided and p.holds for p in parts)
-    lost = sum(p.decided and not p.holds for p in parts)
-    if won > n / 2:
-        why = f"the 95% intervals of {won} of {n} {unit} lie wholly on the claimed side"
-        return True, f"{why} ({seeds} seeds)", evidence
-    if lost >= n / 2:
-        why = f"the 95% intervals of {lost} of {n} {unit} lie wholly on the wrong side"
-        return True, f"{why} ({seeds} seeds): no majority is possible", evidence
-    why = f"{won} of {n} {unit} decided for, {lost} against, {n - won - lost} straddle"
-    return False, f"{why} the threshold over {seeds} seeds", evidence
 
 
 def mean_of(metrics: dict[str, Metrics], env: str, kind: str, name: str) -> float | None:

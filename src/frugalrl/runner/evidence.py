@@ -125,6 +125,42 @@ def decide(parts: Sequence[Part]) -> tuple[bool, str, dict[str, float]]:
     return True, f"every 95% interval ({seeds} seeds) lies wholly on the claimed side", evidence
 
 
+Decision = tuple[bool, str, dict[str, float]]
+"""``(decisive, why, evidence)``, as :func:`decide` returns it."""
+
+
+def decide_all(parts: list[Part], unit: str) -> Decision:
+    """:func:`decide` of "every part holds"; undecided when there is no part."""
+    if not parts:
+        return False, f"no {unit} tested", {}
+    return decide(parts)
+
+
+def decide_most(parts: list[Part], unit: str) -> Decision:
+    """``(decisive, why, evidence)`` of "more than half of the parts hold" (each part's
+    mean on the claimed side of its threshold): decided for when more than half of the
+    95% intervals lie wholly on the claimed side, against when at least half lie wholly
+    on the wrong side (then no draw of the others can make a majority); undecided with
+    fewer than :data:`MIN_SEEDS` seeds or no part."""
+    if not parts:
+        return False, f"no {unit} tested", {}
+    decisive, why, evidence = decide(parts)
+    seeds = int(evidence["interval_seeds"])
+    if seeds < MIN_SEEDS:
+        return decisive, why, evidence
+    n = len(parts)
+    won = sum(p.decided and p.holds for p in parts)
+    lost = sum(p.decided and not p.holds for p in parts)
+    if won > n / 2:
+        why = f"the 95% intervals of {won} of {n} {unit} lie wholly on the claimed side"
+        return True, f"{why} ({seeds} seeds)", evidence
+    if lost >= n / 2:
+        why = f"the 95% intervals of {lost} of {n} {unit} lie wholly on the wrong side"
+        return True, f"{why} ({seeds} seeds): no majority is possible", evidence
+    why = f"{won} of {n} {unit} decided for, {lost} against, {n - won - lost} straddle"
+    return False, f"{why} the threshold over {seeds} seeds", evidence
+
+
 def compare(name: str, a: Sequence[float] | np.ndarray, b: Sequence[float] | np.ndarray) -> Part:
     """The part "mean of ``a - b`` above 0", for values paired by seed."""
     x, y = np.asarray(a, np.float64).ravel(), np.asarray(b, np.float64).ravel()
