@@ -22,7 +22,7 @@ before the broadcast-input twin critics (``*_shared``: the critics' pass traced 
 SB3 and PyTorch are not frugalrl dependencies; install them for this benchmark only:
 
     pip install torch==2.13.0 stable-baselines3
-    taskset -c 0 python benchmarks/agents.py [--steps 2000] [--skip-sb3] [--shared-loop]
+    taskset -c 0 python benchmarks/agents.py [--steps 2000] [--skip-sb3] [--shared-loop] [--profile]
 
 The last line printed is one JSON object.
 """
@@ -42,6 +42,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from _kernels import kernel_split  # benchmarks/_kernels.py
 from frugalrl.agents import common, get_agent
 from frugalrl.agents.sac import learner as sac_learner
 from frugalrl.agents.td3 import learner as td3_learner
@@ -257,6 +258,12 @@ class UpdateClock:
         sh = self.shapes
         return sac_update_flops(sh["obs"], sh["act"], sh["actor"], sh["critic"], sh["batch"])
 
+    def run_once(self) -> None:
+        """One call, waited for (what :func:`kernel_split` traces)."""
+        self.calls += 1
+        self.state, _ = self.fn(self.state, self.batch, jax.random.fold_in(self.key, self.calls))
+        jax.block_until_ready(self.state)
+
     def seconds(self, calls: int) -> float:
         """Best seconds per update over ``calls`` calls."""
         best = float("inf")
@@ -311,6 +318,9 @@ def main() -> None:
         help="also time the loop with the old shared-input twin critics",
     )
     ap.add_argument("--skip-throughput", action="store_true")
+    ap.add_argument(
+        "--profile", action="store_true", help="split each update by kernel kind (jax.profiler)"
+    )
     ap.add_argument("--skip-deep-paper", action="store_true", help="time only the 2x256 update")
     ap.add_argument(
         "--torch-threads",
@@ -377,6 +387,19 @@ def main() -> None:
                 f"{st['fraction_of_peak']:.0%} of matmul peak (medians of interleaved rounds)",
                 flush=True,
             )
+        if args.profile:
+            for name, clock in clocks.items():
+                if name.endswith("_shared"):
+                    continue
+                split = kernel_split(clock.run_once)
+                per = {k: v / clock.fused for k, v in split.items()}
+                result[f"{name}_kernels"] = {k: round(v, 3) for k, v in per.items()}
+                print(
+                    f"{name} (traced, per update): matmul kernels {per['matmul_ms']:.2f} ms, "
+                    f"{per['elementwise_kernels']:.0f} elementwise kernels "
+                    f"{per['elementwise_ms']:.2f} ms",
+                    flush=True,
+                )
         if preset == "default":
             for u in fused:
                 old, new = times[f"{tag}_u{u}_shared"], times[f"{tag}_u{u}"]

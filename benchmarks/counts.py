@@ -35,17 +35,14 @@ one would only time the insert). Last line: one JSON object.
 from __future__ import annotations
 
 import argparse
-import gzip
 import json
-import re
-import tempfile
 import time
-from pathlib import Path
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
+from _kernels import kernel_split  # benchmarks/_kernels.py
 from frugalrl.explore.counts import KernelCounter, KernelCountState
 
 
@@ -130,36 +127,6 @@ def matmul_peak(n: int = 2048, tries: int = 5) -> tuple[float, float]:
     mm(a, b).block_until_ready()
     ts = np.array([timed(mm, a, b) for _ in range(tries)])
     return 2.0 * n**3 / ts[:, 0].min() / 1e9, 2.0 * n**3 / ts[:, 1].min() / 1e9
-
-
-_CONTAINERS = re.compile(r"^(while|conditional|call|ThunkExecutor|CommonPjRt|Pjit|\$)")
-_MATMULS = re.compile(r"^(ynn_fusion|dot|custom-call|onednn)")
-
-
-def profile_split(fn, arg, calls: int = 3) -> dict[str, float]:
-    """Milliseconds per call of ``fn(arg)`` in XLA's matmul and elementwise kernels.
-
-    One ``jax.profiler`` trace of ``calls`` calls; the leaf thunks are summed by kind:
-    matmuls (YNNPACK/oneDNN fusions, dots; their fused epilogues included) and every
-    other fusion (the ``exp`` passes, products, distance sums); loops and executors,
-    which only contain them, are left out. Tracing slows the calls a little, so only
-    the split is used, against the untraced time.
-    """
-    fn(arg).block_until_ready()
-    with tempfile.TemporaryDirectory() as folder:
-        with jax.profiler.trace(folder, create_perfetto_trace=True):
-            for _ in range(calls):
-                fn(arg).block_until_ready()
-        (path,) = Path(folder).glob("**/perfetto_trace.json.gz")
-        trace = json.loads(gzip.decompress(path.read_bytes()))
-    events = trace["traceEvents"] if isinstance(trace, dict) else trace
-    spent = {"matmul": 0.0, "elementwise": 0.0}
-    for e in events:
-        name = str(e.get("name", ""))
-        if e.get("ph") != "X" or _CONTAINERS.match(name) or "::" in name:
-            continue
-        spent["matmul" if _MATMULS.match(name) else "elementwise"] += float(e["dur"])
-    return {k: v / calls / 1e3 for k, v in spent.items()}
 
 
 def main() -> None:
@@ -307,8 +274,8 @@ def main() -> None:
     )
     # What bounds it: with the matmuls at peak and the elementwise passes as measured,
     # the step could not take less than matmul_at_peak + elementwise.
-    split = profile_split(fast, table)
-    share = split["elementwise"] / (split["elementwise"] + split["matmul"])
+    split = kernel_split(lambda: fast(table).block_until_ready())
+    share = split["elementwise_ms"] / (split["elementwise_ms"] + split["matmul_ms"])
     elementwise_ms = share * med_cpu["fast"] * 1e3
     floor_ms = flops / peak_cpu / 1e6 + elementwise_ms
     bound = flops / (floor_ms / 1e3) / 1e9 / peak_cpu

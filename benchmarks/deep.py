@@ -17,17 +17,14 @@ The default task SAC is 2x256 (SB3/jaxrl); ``--task-sac deep-paper`` uses the th
 from __future__ import annotations
 
 import argparse
-import gzip
 import json
-import re
-import tempfile
 import time
-from pathlib import Path
 from typing import Any
 
 import jax
 import numpy as np
 
+from _kernels import kernel_split  # benchmarks/_kernels.py
 from frugalrl.agents import get_agent
 from frugalrl.core.replay import ReplayBuffer
 from frugalrl.envs import env_spec, make_env
@@ -102,36 +99,6 @@ def make_methods(env_id: str, task_sac: str, seed: int) -> dict[str, Any]:
         "deep_paper": deep("sac", counter, task_config=sac_cfg, config=DEEP_PRESETS["paper"]),
         "deep_fast": deep("sac", counter, task_config=sac_cfg, config=DEEP_PRESETS["fast"]),
     }
-
-
-_CONTAINERS = re.compile(r"^(while|conditional|call|ThunkExecutor|CommonPjRt|Pjit|\$)")
-_MATMULS = re.compile(r"^(ynn_fusion|dot|custom-call|onednn)")
-
-
-def kernel_split(run: Any, calls: int) -> dict[str, float]:
-    """Per call of ``run()``: milliseconds in XLA's matmul and elementwise kernels and
-    the number of elementwise kernels, from one ``jax.profiler`` trace of ``calls`` calls
-    (leaf thunks only; loops and executors, which contain them, are left out). One
-    untraced call first, so that no compilation lands in the trace."""
-    run()
-    with tempfile.TemporaryDirectory() as folder:
-        with jax.profiler.trace(folder, create_perfetto_trace=True):
-            for _ in range(calls):
-                run()
-        (path,) = Path(folder).glob("**/perfetto_trace.json.gz")
-        trace = json.loads(gzip.decompress(path.read_bytes()))
-    events = trace["traceEvents"] if isinstance(trace, dict) else trace
-    split = {"matmul_ms": 0.0, "elementwise_ms": 0.0, "elementwise_kernels": 0.0}
-    for e in events:
-        name = str(e.get("name", ""))
-        if e.get("ph") != "X" or _CONTAINERS.match(name) or "::" in name:
-            continue
-        if _MATMULS.match(name):
-            split["matmul_ms"] += float(e["dur"]) / 1e3
-        else:
-            split["elementwise_ms"] += float(e["dur"]) / 1e3
-            split["elementwise_kernels"] += 1
-    return {k: v / calls for k, v in split.items()}
 
 
 def time_method(method: Any, env_id: str, prefill: int, steps: int, repeats: int,
