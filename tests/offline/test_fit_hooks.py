@@ -11,17 +11,13 @@ from frugalrl.core.errors import InputError
 from frugalrl.offline import act, collect, fit, make_config, make_dataset, q_apply
 from frugalrl.offline.bc import policy_init, policy_sample
 from frugalrl.offline.diagnostics import (
-    EveryHook,
     behaviour_heldout,
-    chain_hooks,
     collect_batched,
     diagnose_policy,
-    diagnosis_hook,
     fit_q_pi,
     kl_to_behaviour,
     monte_carlo_q_batched,
     policy_sampler,
-    score_hook,
     summarize_diagnoses,
     tracked_pairs,
 )
@@ -32,6 +28,7 @@ from frugalrl.offline.evaluation import (
     rollout_returns,
 )
 from frugalrl.offline.fqe import q_init
+from frugalrl.offline.hooks import EveryHook, chain_hooks, diagnosis_hook, score_hook
 from frugalrl.offline.scores import mean_score
 
 ENV = "InvertedPendulum-v5"

@@ -30,16 +30,14 @@ from frugalrl.offline.dataset import OfflineDataset
 from frugalrl.offline.diagnostics import (
     TrackedPairs,
     behaviour_heldout,
-    chain_hooks,
     diagnose_policy,
-    diagnosis_hook,
     kl_to_behaviour,
-    score_hook,
     summarize_diagnoses,
     tracked_pairs,
 )
 from frugalrl.offline.drivers import FitResult, OfflineConfig, fit
 from frugalrl.offline.evaluation import evaluate_fit, first_step_q_errors
+from frugalrl.offline.hooks import chain_hooks, diagnosis_hook, score_hook
 from frugalrl.offline.scores import has_d4rl_reference, mean_score, normalized_score
 
 
