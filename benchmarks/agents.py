@@ -97,8 +97,11 @@ def _loop_steps_per_s(agent: Any, steps: int, warmup: int, settle: int) -> float
     return steps / elapsed
 
 
-def sb3_steps_per_s(agent_name: str, steps: int, warmup: int, settle: int) -> float:
-    """Env steps/s of Stable-Baselines3's ``learn`` with the same hyperparameters (CPU)."""
+def sb3_steps_per_s(
+    agent_name: str, steps: int, warmup: int, settle: int, width: int = 256, batch: int = 256
+) -> float:
+    """Env steps/s of Stable-Baselines3's ``learn`` with the same hyperparameters (CPU;
+    2 x ``width`` networks, batch ``batch``)."""
     import gymnasium
     from stable_baselines3 import SAC, TD3
     from stable_baselines3.common.callbacks import BaseCallback
@@ -119,12 +122,12 @@ def sb3_steps_per_s(agent_name: str, steps: int, warmup: int, settle: int) -> fl
         "learning_rate": 3e-4,
         "buffer_size": warmup + settle + steps,
         "learning_starts": warmup,
-        "batch_size": 256,
+        "batch_size": batch,
         "tau": 0.005,
         "gamma": 0.99,
         "train_freq": 1,
         "gradient_steps": 1,
-        "policy_kwargs": {"net_arch": [256, 256]},
+        "policy_kwargs": {"net_arch": [width, width]},
         "device": "cpu",
         "seed": 0,
         "verbose": 0,

@@ -19,6 +19,13 @@ object: ``<agent>_<W>_n<N>_<strategy>`` rates (env-steps/s) and ``..._ratio`` ra
 
     python benchmarks/seeds.py                      # sac, 2x64 and 2x256, N = 1, 4, 8
     python benchmarks/seeds.py --agents sac,td3 --n16
+    python benchmarks/seeds.py --agents sac,deep-fast --widths 64 --sb3
+
+``deep-fast`` is SAC+DEEP with the ``fast`` preset around the 2xW SAC (``calls`` only:
+``vmap`` runs the agents alone). ``--sb3`` also times Stable-Baselines3 with the same
+networks and batch (``benchmarks/agents.py``; torch and SB3 installed for it): N seeds
+one after another run at its one-seed rate, so ``..._vs_sb3`` is the group's total
+env-steps/s over that rate.
 """
 
 from __future__ import annotations
@@ -35,6 +42,7 @@ import numpy as np
 
 from frugalrl.agents import get_agent
 from frugalrl.envs import env_spec, make_env
+from frugalrl.explore import DEEP_PRESETS, KernelCounter, deep
 from frugalrl.loop.learner import AgentLearner
 from frugalrl.loop.online import OnlineLoop
 from frugalrl.loop.seeds import SeedGroup
@@ -42,18 +50,49 @@ from frugalrl.loop.seeds import SeedGroup
 ENV = "HalfCheetah-v5"
 
 
-def _loops(name: str, width: int, batch: int, n: int, args: argparse.Namespace) -> list[OnlineLoop]:
-    agent = get_agent(name)
-    budget = args.warmup + args.compile + args.repeats * args.steps + 10
+def _bounds(steps: int = 2000, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """Count-key bounds of HalfCheetah's (unbounded) observations: a random rollout's
+    range with a 10% margin."""
+    env = make_env(ENV)
+    rng = np.random.default_rng(seed)
+    obs, _ = env.reset(seed=seed)
+    seen = [obs]
+    for _ in range(steps):
+        obs, _, term, trunc, _ = env.step(rng.uniform(-1, 1, env.action_space.shape))
+        seen.append(obs)
+        if term or trunc:
+            obs, _ = env.reset()
+    env.close()
+    arr = np.asarray(seen)
+    pad = 0.1 * np.maximum(arr.max(0) - arr.min(0), 1e-3)
+    return arr.min(0) - pad, arr.max(0) + pad
+
+
+def _learner(name: str, width: int, batch: int, budget: int, warmup: int) -> Any:
+    """``sac`` / ``td3`` (an :class:`AgentLearner`) or ``deep-fast`` (SAC+DEEP with the
+    ``fast`` preset around that SAC; its count table bounded by :func:`_bounds`)."""
+    agent = get_agent("sac" if name == "deep-fast" else name)
     config = dataclasses.replace(
         agent.presets["default"],
         actor_hidden=(width, width),
         critic_hidden=(width, width),
         batch_size=batch,
-        warmup_steps=args.warmup,
+        warmup_steps=warmup,
         buffer_size=budget,
     )
-    learner = AgentLearner(agent, config)
+    if name != "deep-fast":
+        return AgentLearner(agent, config)
+    low, high = _bounds()
+    env = make_env(ENV)
+    dim = int(np.prod(env.action_space.shape))
+    env.close()
+    counter = KernelCounter(tuple(low), tuple(high), (-1.0,) * dim, (1.0,) * dim)
+    return deep(agent, counter, task_config=config, config=DEEP_PRESETS["fast"])
+
+
+def _loops(name: str, width: int, batch: int, n: int, args: argparse.Namespace) -> list[OnlineLoop]:
+    budget = args.warmup + args.compile + args.repeats * args.steps + 10
+    learner = _learner(name, width, batch, budget, args.warmup)
     loops = []
     for seed in range(n):
         env, eval_env = make_env(ENV), make_env(ENV)
@@ -105,7 +144,15 @@ class Runner:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--agents", default="sac", help="comma-separated: sac, td3")
+    parser.add_argument(
+        "--agents", default="sac", help="comma-separated: sac, td3, deep-fast (calls only)"
+    )
+    parser.add_argument(
+        "--sb3",
+        action="store_true",
+        help="also time Stable-Baselines3 (same nets and batch; N seeds one after another "
+        "run at its one-seed rate)",
+    )
     parser.add_argument("--widths", default="64,256", help="comma-separated hidden widths")
     parser.add_argument("--batch", type=int, help="batch size (default: the width)")
     parser.add_argument("--seeds", default="1,4,8", help="comma-separated N values")
@@ -128,6 +175,8 @@ def main() -> None:
             runners = {"single": Runner(name, width, batch, 1, "single", args)}
             for n in ns:
                 for strategy in args.strategies.split(","):
+                    if name == "deep-fast" and strategy != "calls":
+                        continue  # vmap runs the agents only
                     runners[f"n{n}_{strategy}"] = Runner(name, width, batch, n, strategy, args)
             rates: dict[str, list[float]] = {k: [] for k in runners}
             for _ in range(args.repeats):
@@ -146,6 +195,18 @@ def main() -> None:
                 print(f"  {key:>10}: {rate:7.1f} env-steps/s in total (x{ratio:.2f} one seed)")
             for runner in runners.values():
                 runner.close()
+            if args.sb3 and name != "deep-fast":
+                from agents import sb3_steps_per_s  # benchmarks/agents.py
+
+                theirs = sb3_steps_per_s(
+                    name, args.repeats * args.steps, args.warmup, args.compile, width, batch
+                )
+                out[f"{tag}_sb3"] = round(theirs, 1)
+                print(f"  {'SB3':>10}: {theirs:7.1f} env-steps/s (one seed; N seeds in turn)")
+                for key in runners:
+                    ratio = out[f"{tag}_{key}"] / theirs
+                    out[f"{tag}_{key}_vs_sb3"] = round(ratio, 3)
+                    print(f"  {key:>10}: x{ratio:.2f} SB3 running the same seeds one by one")
     print(json.dumps(out))
 
 
