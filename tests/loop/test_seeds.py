@@ -11,7 +11,14 @@ import pytest
 from frugalrl.agents import get_agent
 from frugalrl.core.errors import InputError
 from frugalrl.loop import TIMING_KEYS, load_checkpoint, train
-from frugalrl.loop.seeds import VMAP_RTOL, SeedGroup, resolve_blocks, resolve_strategy
+from frugalrl.loop.learner import AgentLearner
+from frugalrl.loop.seeds import (
+    VMAP_RTOL,
+    SeedGroup,
+    resolve_blocks,
+    resolve_strategy,
+    widest_layer,
+)
 from frugalrl.loop.train import train_seeds
 
 train_mod = importlib.import_module("frugalrl.loop.train")
@@ -126,6 +133,16 @@ def test_strategies_and_refusals(tiny, tmp_path):
     with pytest.raises(InputError, match="vmap supports the agents only"):
         resolve_strategy("vmap", [agent_loop])
     assert resolve_strategy("auto", [agent_loop]) == "calls"
+    sac = get_agent("sac")
+    small, wide = (
+        tiny("sac"),
+        dataclasses.replace(tiny("sac"), actor_hidden=(256, 256), critic_hidden=(256, 256)),
+    )
+    loops = lambda config: [types.SimpleNamespace(  # noqa: E731
+        learner=AgentLearner(sac, config), warmstart_episodes=0) for _ in range(2)]  # fmt: skip
+    assert resolve_strategy("auto", loops(small)) == "vmap"  # CPU, narrow: vmap is faster
+    assert resolve_strategy("auto", loops(wide)) == "calls"  # CPU, 2x256: calls
+    assert widest_layer(wide) == 256 and widest_layer(types.SimpleNamespace()) == 0
     with pytest.raises(InputError, match="strategy: must be one of"):
         train_seeds("sac", tiny("sac"), "Pendulum-v1", seeds=[0], steps=10, strategy="fast")
     single = tmp_path / "single"
@@ -154,7 +171,7 @@ def test_one_draw_for_all_seeds_is_each_replays_own_draw():
         np.testing.assert_array_equal(buf.gather(i).obs, buf.sample_many(k, 2, 16).obs)
 
 
-def test_vmap_blocks_cut_the_seeds_into_contiguous_blocks(monkeypatch):
+def test_vmap_blocks_cut_the_seeds_into_contiguous_blocks():
     seeds_mod = importlib.import_module("frugalrl.loop.seeds")
     loops = list(range(7))
     assert seeds_mod._split(loops, 3) == [[0, 1], [2, 3, 4], [5, 6]]
@@ -163,10 +180,7 @@ def test_vmap_blocks_cut_the_seeds_into_contiguous_blocks(monkeypatch):
     for bad in (0, -1, 1.5, True, "2"):
         with pytest.raises(InputError, match="^blocks: must be a positive integer"):
             resolve_blocks(bad, 8)
-    monkeypatch.setattr(seeds_mod, "usable_cores", lambda: 2)
-    assert [resolve_blocks(None, n) for n in (1, 3, 4, 8)] == [1, 1, 2, 2]
-    monkeypatch.setattr(seeds_mod, "usable_cores", lambda: 1)
-    assert resolve_blocks(None, 8) == 1
+    assert [resolve_blocks(None, n) for n in (1, 4, 8)] == [1, 1, 1]
     with pytest.raises(InputError, match="^blocks"):
         SeedGroup(
             [types.SimpleNamespace(seed=0, learner=types.SimpleNamespace(name="x"))],

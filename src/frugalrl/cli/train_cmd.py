@@ -263,15 +263,15 @@ def register(sub: argparse._SubParsersAction[Any]) -> None:
         "--strategy",
         choices=("auto", "calls", "vmap"),
         help="--seeds: each learner's calls in turn, or one vmapped program for all "
-        "(agents only); auto (default): calls on CPU, vmap on an accelerator",
+        "(agents only); auto (default): vmap for an agent with layers of at most 128 "
+        "units or on an accelerator, else calls",
     )
     p.add_argument(
         "--vmap-blocks",
         type=_int(1),
         metavar="K",
         help="--strategy vmap: cut the seeds into K vmapped blocks, each block's update "
-        "running while the next block's envs step (default 2 from 4 seeds up with 2+ "
-        "usable cores, else 1)",
+        "running while the next block's envs step (default 1)",
     )
     p.add_argument("--out", help="run directory (default runs/AGENT-ENV-seedS, or ...-seedsS_S_S)")
     p.add_argument(

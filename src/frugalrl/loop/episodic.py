@@ -245,9 +245,11 @@ def run_online_seeds(
 ) -> list[OnlineResult]:
     """Several runs in lock-step in one process (a :class:`~frugalrl.loop.seeds.SeedGroup`).
 
-    Each run has its own envs, replay and keys; with the ``"calls"`` strategy (the CPU
-    default of ``"auto"``) run ``i`` gives bit for bit what ``run_online`` gives it alone,
-    while the learners' jitted calls of one seed overlap the env steps of the next.
+    Each run has its own envs, replay and keys; with the ``"calls"`` strategy (what
+    ``"auto"`` picks for every learner but a narrow agent on the CPU, see
+    :func:`~frugalrl.loop.seeds.resolve_strategy`) run ``i`` gives bit for bit what
+    ``run_online`` gives it alone, while the learners' jitted calls of one seed overlap
+    the env steps of the next.
 
     Args:
       runs: the runs, one seed each (each seed at most once; every env object its own).

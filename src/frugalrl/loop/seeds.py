@@ -26,11 +26,14 @@ gaps. Two interchangeable strategies run the learners:
 
     The seeds may be cut into ``blocks`` contiguous blocks, each with its own vmapped
     programs: a block's update is dispatched without waiting, so with a second core it
-    runs while the next block's environments step. The default is 2 blocks from 4 seeds
-    up on a process with at least 2 usable cores, else 1.
+    can run while the next block's environments step. The default is one block: at 2x64
+    the second block's calls cost more than the overlap gains (measured 1.8-2.0x one
+    seed against 2.0-2.3x with one block, 8 seeds); at 2x256 on two cores 2 blocks gave
+    1.26x (SAC) and 1.02x (TD3) against one block's 1.11x and 0.89x.
 ``"auto"``
-    ``"calls"`` on the CPU (``jax.default_backend() == "cpu"``; measured faster there
-    at small shapes) and ``"vmap"`` on an accelerator when every learner is an agent.
+    ``"vmap"`` when every learner is the same agent and config, on an accelerator or, on
+    the CPU, when the agent's widest hidden layer is at most :data:`VMAP_MAX_CPU_WIDTH`
+    (its per-call overhead is what vmapping saves); ``"calls"`` otherwise.
 
 The strategy is not part of any run's config: a group's seed folders are single-seed
 run folders (``train(..., seed=s, out=DIR/seed<s>)`` would resume one of them).
@@ -52,7 +55,6 @@ import jax.numpy as jnp
 import numpy as np
 
 from frugalrl.core.errors import InputError
-from frugalrl.core.machine import usable_cores
 from frugalrl.core.types import Transition
 from frugalrl.loop import outputs
 from frugalrl.loop.learner import AgentLearner
@@ -62,6 +64,10 @@ STRATEGIES = ("auto", "calls", "vmap")
 """The values of ``strategy``."""
 MAX_GROUP = 64
 """The most seeds in one group."""
+VMAP_MAX_CPU_WIDTH = 128
+"""On the CPU, ``"auto"`` vmaps agents whose widest hidden layer is at most this wide:
+measured on HalfCheetah-v5 with 8 seeds, vmap gave 2.0-2.3x one seed's env-steps/s at
+2x64 (calls 0.96-1.18x) and 0.6-1.1x at 2x256 (calls 0.94-1.12x)."""
 VMAP_RTOL = 1e-3
 """Relative tolerance within which a ``"vmap"`` seed's metrics match its single-seed run
 (tested on a few hundred learning steps of a tiny SAC on Pendulum-v1)."""
@@ -78,10 +84,21 @@ def resolve_strategy(strategy: str, loops: Sequence[OnlineLoop]) -> str:
         raise InputError(f"strategy: must be one of {', '.join(STRATEGIES)}, got {strategy!r}")
     why = _no_vmap(loops)
     if strategy == "auto":
-        return "vmap" if jax.default_backend() != "cpu" and why is None else "calls"
+        if why is not None:
+            return "calls"
+        if jax.default_backend() != "cpu":
+            return "vmap"
+        return "vmap" if widest_layer(loops[0].learner.config) <= VMAP_MAX_CPU_WIDTH else "calls"
     if strategy == "vmap" and why is not None:
         raise InputError(f"--strategy: vmap {why}; use calls")
     return strategy
+
+
+def widest_layer(config: Any) -> int:
+    """The widest hidden layer of an agent config (``actor_hidden``, ``critic_hidden``,
+    ``hidden``; 0 when it has none)."""
+    names = ("actor_hidden", "critic_hidden", "hidden")
+    return max((int(w) for n in names for w in (getattr(config, n, None) or ())), default=0)
 
 
 def resolve_blocks(blocks: int | None, n_seeds: int) -> int:
@@ -91,7 +108,7 @@ def resolve_blocks(blocks: int | None, n_seeds: int) -> int:
       InputError: ``blocks`` is not a positive integer.
     """
     if blocks is None:
-        return 2 if usable_cores() >= 2 and n_seeds >= 4 else 1
+        return 1
     if isinstance(blocks, bool) or not isinstance(blocks, int) or blocks < 1:
         raise InputError(f"blocks: must be a positive integer, got {blocks!r}")
     return blocks

@@ -238,7 +238,9 @@ def train_seeds(
     ``resume`` continues every seed from its own checkpoint. ``strategy`` chooses how
     the learners run (:mod:`frugalrl.loop.seeds`): ``"calls"`` gives each seed exactly
     the numbers of ``train(..., seed=s)``, ``"vmap"`` (agents only) the same within
-    :data:`~frugalrl.loop.seeds.VMAP_RTOL`; ``"auto"`` picks ``"calls"`` on the CPU.
+    :data:`~frugalrl.loop.seeds.VMAP_RTOL`; ``"auto"`` picks ``"vmap"`` for an agent
+    whose widest layer is at most :data:`~frugalrl.loop.seeds.VMAP_MAX_CPU_WIDTH` (or on
+    an accelerator) and ``"calls"`` otherwise.
     ``blocks`` (``"vmap"`` only) cuts the seeds into that many vmapped blocks
     (:func:`~frugalrl.loop.seeds.resolve_blocks`).
     The progress bar (on by default, shown as :func:`train` shows it) counts the env
