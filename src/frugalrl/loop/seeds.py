@@ -88,7 +88,9 @@ def resolve_strategy(strategy: str, loops: Sequence[OnlineLoop]) -> str:
             return "calls"
         if jax.default_backend() != "cpu":
             return "vmap"
-        return "vmap" if widest_layer(loops[0].learner.config) <= VMAP_MAX_CPU_WIDTH else "calls"
+        agent = loops[0].learner
+        assert isinstance(agent, AgentLearner)  # _no_vmap found every learner an agent
+        return "vmap" if widest_layer(agent.config) <= VMAP_MAX_CPU_WIDTH else "calls"
     if strategy == "vmap" and why is not None:
         raise InputError(f"--strategy: vmap {why}; use calls")
     return strategy
