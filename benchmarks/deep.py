@@ -25,6 +25,7 @@ import jax
 import numpy as np
 
 from _kernels import kernel_split  # benchmarks/_kernels.py
+from _rollout import observation_bounds  # benchmarks/_rollout.py
 from frugalrl.agents import get_agent
 from frugalrl.core.replay import ReplayBuffer
 from frugalrl.envs import env_spec, make_env
@@ -35,24 +36,6 @@ PHASES = ("act", "env", "observe", "add", "train")
 
 def _ready(x: Any) -> Any:
     return jax.block_until_ready(x)
-
-
-def _bounds(env_id: str, steps: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
-    """Observation bounds for the count keys from a random rollout (with a 10% margin)."""
-    env = make_env(env_id)
-    rng = np.random.default_rng(seed)
-    obs, _ = env.reset(seed=seed)
-    seen = [obs]
-    for _ in range(steps):
-        obs, _, term, trunc, _ = env.step(rng.uniform(-1, 1, env.action_space.shape))
-        seen.append(obs)
-        if term or trunc:
-            obs, _ = env.reset()
-    env.close()
-    arr = np.asarray(seen)
-    lo, hi = arr.min(0), arr.max(0)
-    pad = 0.1 * np.maximum(hi - lo, 1e-3)
-    return lo - pad, hi + pad
 
 
 def explore_q_flops(config: DEEPConfig, obs_dim: int, action_dim: int) -> float:
@@ -90,7 +73,7 @@ def make_methods(env_id: str, task_sac: str, seed: int) -> dict[str, Any]:
     env = make_env(env_id)
     dim = int(np.prod(env.action_space.shape))
     env.close()
-    low, high = _bounds(env_id, 2000, seed)
+    low, high = observation_bounds(env_id, 2000, seed)
     counter = KernelCounter(tuple(low), tuple(high), (-1.0,) * dim, (1.0,) * dim,
                             merge_threshold=0.9)  # fmt: skip
     sac_cfg = get_agent("sac").preset(task_sac)

@@ -40,6 +40,7 @@ from typing import Any
 import jax
 import numpy as np
 
+from _rollout import observation_bounds  # benchmarks/_rollout.py
 from frugalrl.agents import get_agent
 from frugalrl.envs import env_spec, make_env
 from frugalrl.explore import DEEP_PRESETS, KernelCounter, deep
@@ -50,27 +51,9 @@ from frugalrl.loop.seeds import SeedGroup
 ENV = "HalfCheetah-v5"
 
 
-def _bounds(steps: int = 2000, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
-    """Count-key bounds of HalfCheetah's (unbounded) observations: a random rollout's
-    range with a 10% margin."""
-    env = make_env(ENV)
-    rng = np.random.default_rng(seed)
-    obs, _ = env.reset(seed=seed)
-    seen = [obs]
-    for _ in range(steps):
-        obs, _, term, trunc, _ = env.step(rng.uniform(-1, 1, env.action_space.shape))
-        seen.append(obs)
-        if term or trunc:
-            obs, _ = env.reset()
-    env.close()
-    arr = np.asarray(seen)
-    pad = 0.1 * np.maximum(arr.max(0) - arr.min(0), 1e-3)
-    return arr.min(0) - pad, arr.max(0) + pad
-
-
 def _learner(name: str, width: int, batch: int, budget: int, warmup: int) -> Any:
     """``sac`` / ``td3`` (an :class:`AgentLearner`) or ``deep-fast`` (SAC+DEEP with the
-    ``fast`` preset around that SAC; its count table bounded by :func:`_bounds`)."""
+    ``fast`` preset around that SAC; its count table bounded by a random rollout)."""
     agent = get_agent("sac" if name == "deep-fast" else name)
     config = dataclasses.replace(
         agent.presets["default"],
@@ -82,7 +65,7 @@ def _learner(name: str, width: int, batch: int, budget: int, warmup: int) -> Any
     )
     if name != "deep-fast":
         return AgentLearner(agent, config)
-    low, high = _bounds()
+    low, high = observation_bounds(ENV)
     env = make_env(ENV)
     dim = int(np.prod(env.action_space.shape))
     env.close()
