@@ -176,11 +176,11 @@ def test_vmap_blocks_cut_the_seeds_into_contiguous_blocks():
     loops = list(range(7))
     assert seeds_mod._split(loops, 3) == [[0, 1], [2, 3, 4], [5, 6]]
     assert seeds_mod._split(loops[:2], 4) == [[0], [1]]  # never an empty block
-    assert resolve_blocks(3, 8) == 3
+    assert resolve_blocks(3) == 3
     for bad in (0, -1, 1.5, True, "2"):
         with pytest.raises(InputError, match="^blocks: must be a positive integer"):
-            resolve_blocks(bad, 8)
-    assert [resolve_blocks(None, n) for n in (1, 4, 8)] == [1, 1, 1]
+            resolve_blocks(bad)
+    assert [resolve_blocks(None) for n in (1, 4, 8)] == [1, 1, 1]
     with pytest.raises(InputError, match="^blocks"):
         SeedGroup(
             [types.SimpleNamespace(seed=0, learner=types.SimpleNamespace(name="x"))],

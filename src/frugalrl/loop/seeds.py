@@ -103,7 +103,7 @@ def widest_layer(config: Any) -> int:
     return max((int(w) for n in names for w in (getattr(config, n, None) or ())), default=0)
 
 
-def resolve_blocks(blocks: int | None, n_seeds: int) -> int:
+def resolve_blocks(blocks: int | None) -> int:
     """The number of vmapped blocks ``"vmap"`` interleaves (``None``: see the module doc).
 
     Raises:
@@ -210,7 +210,7 @@ class SeedGroup:
         if len(set(seeds)) != len(seeds):
             raise InputError(f"seeds: each seed once, got {seeds}")
         self.strategy = resolve_strategy(strategy, self.loops)
-        self.blocks = resolve_blocks(blocks, len(self.loops))
+        self.blocks = resolve_blocks(blocks)
         self._stacks: list[_Stack] = []  # "vmap": the running loops' states, per block
 
     @property
@@ -242,7 +242,7 @@ class SeedGroup:
         one vmapped act and one vmapped update. As in :meth:`step_calls`, every block's
         act is dispatched first, then block by block the env steps and the update (not
         waited for), so one block's update runs while the next block's envs step."""
-        parts = [list(p) for p in _split(list(loops), self.blocks)]
+        parts = _split(list(loops), self.blocks)
         if [stack.loops for stack in self._stacks] != parts:
             self._restack(parts)
         actions = [self._act_stack(stack) for stack in self._stacks]

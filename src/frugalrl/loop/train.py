@@ -264,7 +264,7 @@ def train_seeds(
         steps, eval_every, eval_episodes, checkpoint_every, stop_at_return, out, resume
     )
     seed_list = check_seeds(seeds)
-    resolve_blocks(blocks, len(seed_list))
+    resolve_blocks(blocks)
     if strategy not in ("auto", "calls", "vmap"):
         resolve_strategy(strategy, [])  # the one message for an unknown strategy
     what = resolve_run(agent, config, preset, options, overrides, skip_warmup_evals)
