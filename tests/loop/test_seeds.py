@@ -157,7 +157,7 @@ def test_one_draw_for_all_seeds_is_each_replays_own_draw():
     import jax
 
     from frugalrl.core.replay import ReplayBuffer
-    from frugalrl.loop.online import StepKeys
+    from frugalrl.loop.keys import StepKeys
     from frugalrl.loop.seeds import _draw_many
 
     buffers = [ReplayBuffer(100, 2) for _ in range(3)]

@@ -314,7 +314,7 @@ def evaluate_dyne_td3(
     Returns:
       ``(episodes,)`` undiscounted returns.
     """
-    from frugalrl.loop.online import evaluate_learner
+    from frugalrl.loop.evaluate import evaluate_learner
 
     _positive("episodes", episodes)
     spec = _spec(env, embedding)

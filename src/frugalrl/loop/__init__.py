@@ -24,8 +24,9 @@ from frugalrl.loop.episodic import (
     run_online_seeds,
 )
 from frugalrl.loop.evaluate import EvalResult, episode_seed, evaluate
+from frugalrl.loop.keys import StepKeys
 from frugalrl.loop.learner import AgentLearner, Learned, Learner, PlanLearner, ReplayOwner
-from frugalrl.loop.online import OnlineLoop, StepKeys
+from frugalrl.loop.online import OnlineLoop
 from frugalrl.loop.train import TIMING_KEYS, load_trained_agent, train
 
 __all__ = [

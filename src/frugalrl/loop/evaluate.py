@@ -17,6 +17,8 @@ import jax
 import numpy as np
 
 from frugalrl.core.errors import InputError
+from frugalrl.core.types import EnvSpec
+from frugalrl.loop.learner import Carry, Learner, PlanLearner
 
 TRAIN = 1
 """Stream id of training episodes in :func:`episode_seed`."""
@@ -136,3 +138,49 @@ def evaluate(
         returns.append(total)
         lengths.append(length)
     return EvalResult(np.asarray(returns, np.float64), np.asarray(lengths, np.int64))
+
+
+def evaluate_learner(
+    learner: Learner,
+    state: Any,
+    env: Any,
+    key: Any,
+    spec: EnvSpec,
+    *,
+    episodes: int,
+    seed: int,
+    env_id: str = "env",
+) -> Any:
+    """:func:`frugalrl.loop.evaluate.evaluate` of ``learner``'s deterministic policy; a
+    :class:`PlanLearner` starts a fresh carry at every evaluation episode's reset."""
+    if not isinstance(learner, PlanLearner):
+        return evaluate(
+            lambda s, o: learner.act(s, o, key, True),
+            state,
+            env,
+            episodes=episodes,
+            seed=seed,
+            env_id=env_id,
+        )
+    plan = learner
+    carry: list[Carry] = [plan.start_episode(spec)]
+
+    def act_in_plan(s: Any, o: np.ndarray) -> Any:
+        action, carry[0] = plan.act_in_plan(
+            s, carry[0], o, key, deterministic=True, explore_randomly=False
+        )
+        return action
+
+    def on_reset() -> None:
+        carry[0] = plan.start_episode(spec)
+
+    return evaluate(
+        act_in_plan,
+        state,
+        env,
+        episodes=episodes,
+        seed=seed,
+        env_id=env_id,
+        on_reset=on_reset,
+        clip=False,
+    )

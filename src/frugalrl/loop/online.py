@@ -62,11 +62,11 @@ from frugalrl.core.replay import ReplayBuffer
 from frugalrl.core.types import EnvSpec
 from frugalrl.loop import checkpoint as ckpt
 from frugalrl.loop import outputs
-from frugalrl.loop.evaluate import TRAIN, check_finite, episode_seed, evaluate
+from frugalrl.loop.evaluate import TRAIN, check_finite, episode_seed, evaluate_learner
+from frugalrl.loop.keys import StepKeys
 from frugalrl.loop.learner import Carry, Learner, PlanLearner, ReplayOwner
 
 SUMMARY_FILE = "summary.json"
-KEY_CHUNK = 1024
 CARRY_PREFIX = "carry."
 """Checkpoint arrays of a :class:`PlanLearner`'s carry are named ``carry.<name>``."""
 
@@ -95,85 +95,9 @@ def config_hash(run: Mapping[str, Any]) -> str:
     return hashlib.sha256(json.dumps(to_jsonable(run), sort_keys=True).encode()).hexdigest()
 
 
-@jax.jit
-def _key_table(base: jax.Array, steps: jax.Array) -> jax.Array:
-    return jax.vmap(lambda t: jax.random.split(jax.random.fold_in(base, t), 3))(steps)
-
-
-@jax.jit
-def _fold_table(base: jax.Array, steps: jax.Array) -> jax.Array:
-    return jax.vmap(lambda t: jax.random.fold_in(base, t))(steps)
-
-
-class StepKeys:
-    """``keys(t)``: step ``t``'s keys, computed ``KEY_CHUNK`` steps at a time as one numpy
-    table: the three keys ``split(fold_in(base, t), 3)`` (act, sample, update), or with
-    ``split=False`` the one key ``fold_in(base, t)``; shared by every online loop."""
-
-    def __init__(self, base: jax.Array, *, split: bool = True) -> None:
-        self._base = base
-        self._split = split
-        self._start = -1
-        self._table = np.zeros((0, 3, 2) if split else (0, 2), np.uint32)
-
-    def __call__(self, t: int) -> np.ndarray:
-        if not self._start <= t < self._start + len(self._table):
-            self._start = t
-            steps = np.arange(t, t + KEY_CHUNK, dtype=np.uint32)
-            table = _key_table if self._split else _fold_table
-            self._table = np.asarray(table(self._base, steps))
-        return self._table[t - self._start]
-
-
 def env_action(action: np.ndarray, discrete: bool) -> Any:
     """What ``env.step`` gets: an ``int``, or the action clipped to ``[-1, 1]``."""
     return int(action) if discrete else np.clip(action, -1.0, 1.0).astype(np.float32)
-
-
-def evaluate_learner(
-    learner: Learner,
-    state: Any,
-    env: Any,
-    key: Any,
-    spec: EnvSpec,
-    *,
-    episodes: int,
-    seed: int,
-    env_id: str = "env",
-) -> Any:
-    """:func:`frugalrl.loop.evaluate.evaluate` of ``learner``'s deterministic policy; a
-    :class:`PlanLearner` starts a fresh carry at every evaluation episode's reset."""
-    if not isinstance(learner, PlanLearner):
-        return evaluate(
-            lambda s, o: learner.act(s, o, key, True),
-            state,
-            env,
-            episodes=episodes,
-            seed=seed,
-            env_id=env_id,
-        )
-    plan = learner
-    carry: list[Carry] = [plan.start_episode(spec)]
-
-    def act_in_plan(s: Any, o: np.ndarray) -> Any:
-        action, carry[0] = plan.act_in_plan(
-            s, carry[0], o, key, deterministic=True, explore_randomly=False
-        )
-        return action
-
-    def on_reset() -> None:
-        carry[0] = plan.start_episode(spec)
-
-    return evaluate(
-        act_in_plan,
-        state,
-        env,
-        episodes=episodes,
-        seed=seed,
-        env_id=env_id,
-        on_reset=on_reset,
-        clip=False,
-    )
 
 
 def _budget(run: Mapping[str, Any], name: str) -> int | None:
