@@ -180,7 +180,7 @@ def test_vmap_blocks_cut_the_seeds_into_contiguous_blocks():
     for bad in (0, -1, 1.5, True, "2"):
         with pytest.raises(InputError, match="^blocks: must be a positive integer"):
             resolve_blocks(bad)
-    assert [resolve_blocks(None) for n in (1, 4, 8)] == [1, 1, 1]
+    assert resolve_blocks(None) == 1
     with pytest.raises(InputError, match="^blocks"):
         SeedGroup(
             [types.SimpleNamespace(seed=0, learner=types.SimpleNamespace(name="x"))],

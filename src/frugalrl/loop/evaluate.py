@@ -150,8 +150,8 @@ def evaluate_learner(
     episodes: int,
     seed: int,
     env_id: str = "env",
-) -> Any:
-    """:func:`frugalrl.loop.evaluate.evaluate` of ``learner``'s deterministic policy; a
+) -> EvalResult:
+    """:func:`evaluate` of ``learner``'s deterministic policy; a
     :class:`PlanLearner` starts a fresh carry at every evaluation episode's reset."""
     if not isinstance(learner, PlanLearner):
         return evaluate(
