@@ -254,6 +254,24 @@ def test_headline_leads_with_the_deciding_interval_and_skips_set_up_entries():
     assert headline({"spearman": 0.9}) == "spearman = 0.9"
 
 
+def test_headline_prefers_the_interval_decide_wrote_over_an_earlier_one():
+    from frugalrl.runner.summary import headline
+
+    evidence = {
+        "paper/coverage_mean": 0.67,
+        "paper/coverage_ci_low": 0.54,  # describes a method, decides nothing
+        "paper/coverage_ci_high": 0.80,
+        "paper/seeds": 8,
+        "fast/coverage_mean": 0.37,
+        "fast_vs_paper_ci_low_ci_low": 0.2,  # the pair decide() wrote
+        "fast_vs_paper_ci_low_ci_high": 0.56,
+        "interval_seeds": 8,
+    }
+    assert headline(evidence, 3) == (
+        "fast_vs_paper_ci_low ∈ [0.2, 0.56]; paper/coverage_mean = 0.67; fast/coverage_mean = 0.37"
+    )
+
+
 def test_decide_most_counts_the_parts_decided_each_way():
     high = [1.0, 1.1, 0.9, 1.05, 0.95]  # mean 1, interval well above 0
     low = [-1.0, -1.1, -0.9, -1.05, -0.95]

@@ -84,25 +84,51 @@ def _number(value: Any) -> str:
 
 
 _BOOKKEEPING = re.compile(
-    r"^(n|n_[a-z_]+|seeds|seeds_.+|cells|datasets|num_datasets|interval_seeds|data_.+|"
+    r"^([^/]+/)?(n|n_[a-z_]+|seeds|seeds_.+|cells|datasets|num_datasets|interval_seeds|data_.+|"
     r"never_found_counts_as|length)$"
 )
-"""Evidence entries that say how the run was set up, not what it measured."""
+"""Evidence entries that say how the run was set up, not what it measured (a ``name/``
+prefix, as in ``deep_fast/seeds``, names the method or task they belong to)."""
+
+
+def _intervals(scalars: Mapping[str, float]) -> list[str]:
+    """The names of the ``<name>_ci_low`` / ``<name>_ci_high`` pairs, in evidence order."""
+    return [
+        k[: -len("_ci_low")]
+        for k in scalars
+        if k.endswith("_ci_low") and k[: -len("_low")] + "_high" in scalars
+    ]
+
+
+def _decided_intervals(scalars: Mapping[str, float]) -> list[str]:
+    """The intervals :func:`frugalrl.runner.evidence.decide` wrote: the run of pairs right
+    before its ``interval_seeds`` entry (empty when the evidence has none)."""
+    keys = list(scalars)
+    if "interval_seeds" not in keys:
+        return []
+    names: list[str] = []
+    j = keys.index("interval_seeds") - 1
+    while (
+        j >= 1 and keys[j].endswith("_ci_high") and keys[j - 1] == keys[j][: -len("high")] + "low"
+    ):
+        names.insert(0, keys[j - 1][: -len("_ci_low")])
+        j -= 2
+    return names
 
 
 def headline(evidence: Mapping[str, Any], n: int = HEADLINE_NUMBERS) -> str:
-    """What a claim's run measured, in at most ``n`` entries: its first 95% interval
-    (``name in [low, high]``, the quantity that decides it) and then its first measured
-    scalars, leaving out set-up entries (seeds, sizes, cell counts)."""
+    """What a claim's run measured, in at most ``n`` entries: the 95% interval that decides
+    it (``name in [low, high]``: the first that ``decide`` wrote, else the first in the
+    evidence) and then its first measured scalars, leaving out set-up entries (seeds,
+    sizes, cell counts)."""
     scalars = {
         k: v for k, v in evidence.items() if isinstance(v, int | float) and not isinstance(v, bool)
     }
     items: list[str] = []
-    for key, low in scalars.items():
-        if key.endswith("_ci_low") and key[: -len("_low")] + "_high" in scalars:
-            name = key[: -len("_ci_low")]
-            items.append(f"{name} ∈ [{_number(low)}, {_number(scalars[name + '_ci_high'])}]")
-            break
+    interval = (_decided_intervals(scalars) or _intervals(scalars))[:1]
+    for name in interval:
+        low, high = scalars[name + "_ci_low"], scalars[name + "_ci_high"]
+        items.append(f"{name} ∈ [{_number(low)}, {_number(high)}]")
     items += [
         f"{k} = {_number(v)}"
         for k, v in scalars.items()
