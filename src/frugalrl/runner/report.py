@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from frugalrl.core.io import atomic_write_bytes, atomic_write_text, to_jsonable
+from frugalrl.runner.diagnoses import DIAGNOSES_DIR
 from frugalrl.runner.experiment import SCALE_DECISIVE_DEFAULT, Claim, Experiment, Metrics
 
 
@@ -181,6 +182,7 @@ def render_report(
     result: Mapping[str, Any],
     plots: Sequence[str],
     cell_errors: Mapping[str, str],
+    diagnoses: Mapping[str, str] | None = None,
 ) -> str:
     """The Markdown report of one run.
 
@@ -190,7 +192,11 @@ def render_report(
       result: the run's ``result.json`` content.
       plots: PNG paths relative to the run directory.
       cell_errors: failed cell id -> traceback.
+      diagnoses: claim id -> Markdown written after the run
+        (:func:`frugalrl.runner.diagnoses.read_diagnoses`), shown under its claim; one
+        whose id no claim has is listed at the end, so a misnamed file is seen.
     """
+    diagnoses = dict(diagnoses or {})
     claims = result["claims"]
     n_ok = sum(c["reproduced"] for c in claims)
     lines = [
@@ -230,6 +236,14 @@ def render_report(
             lines += ["| evidence | value |", "|---|---|"]
             lines += [f"| {k} | {_fmt(v)} |" for k, v in c["evidence"].items()]
             lines.append("")
+        if c["id"] in diagnoses:
+            where = f"{DIAGNOSES_DIR}/{c['id']}.md"
+            lines += [f"**Diagnosis** (written after the run, `{where}`):", ""]
+            lines += [diagnoses.pop(c["id"]), ""]
+    if diagnoses:
+        lines += [f"## Diagnoses of no claim of this run ({len(diagnoses)})", ""]
+        lines += [f"- `{DIAGNOSES_DIR}/{cid}.md`" for cid in diagnoses]
+        lines.append("")
     if plots:
         lines += ["## Plots", ""]
         lines += [f"![{Path(p).stem}]({p})" for p in plots]

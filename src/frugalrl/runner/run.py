@@ -23,6 +23,7 @@ from frugalrl.core.io import atomic_write_json, atomic_write_text, read_json, to
 from frugalrl.core.paths import check_output_dir
 from frugalrl.runner import provenance, report, rundir
 from frugalrl.runner.backends import BACKENDS, CellOutcome, run_cells
+from frugalrl.runner.diagnoses import read_diagnoses
 from frugalrl.runner.experiment import SCALES, Claim, Experiment
 from frugalrl.runner.registry import (
     experiment_names,
@@ -324,7 +325,9 @@ def _finish(root: Path, header: dict[str, Any], experiment: Experiment, config: 
     errors = {k: v for k, v in (("claims", claims_error), ("plots", plots_error)) if v}
     result = report.result_dict(header, claims, list(errors_by_cell), missing, errors, len(metrics))
     result["provenance"] = provenance.summarise(provenance.read_sessions(root))
-    text = report.render_report(header, experiment.summary, result, plots, errors_by_cell)
+    text = report.render_report(
+        header, experiment.summary, result, plots, errors_by_cell, read_diagnoses(root)
+    )
     report.write_run_outputs(root, result, text)
     return RunResult(
         path=root,
