@@ -51,6 +51,14 @@ def test_configs_and_registration():
         replace(quick, tasks=("cheetah-run",))
     with pytest.raises(InputError, match="^episode_steps:"):
         replace(quick, episode_steps=2000)
+    # overrides are typed as `--set` types them, and a bad one fails before any cell runs
+    assert ce.deep_config(replace(quick, deep_overrides={"hidden": [32, 32]})).hidden == (32, 32)
+    with pytest.raises(InputError, match="^sac_overrides: sac has no hyperparameter 'actor_hiden'"):
+        replace(quick, sac_overrides={"actor_hiden": [8]})
+    with pytest.raises(InputError, match="^deep_overrides hidden: must be tuple"):
+        replace(quick, deep_overrides={"hidden": "wide"})
+    with pytest.raises(InputError, match="^sac_preset: unknown preset 'nope'"):
+        replace(quick, sac_preset="nope")
 
 
 def test_quick_tasks_give_a_signal():

@@ -31,6 +31,12 @@ def test_config_errors():
         replace(TINY, bins=(0, 2))
     with pytest.raises(InputError, match="^methods"):
         replace(TINY, methods=("sac", "bbe"))
+    # `--set 'deep_overrides={"hidden":[512,512]}'` arrives as a list: it must reach the
+    # preset as the tuple a width field holds, and a misspelt field fails before any cell
+    wide = replace(TINY, deep_overrides={"hidden": [16, 16]})
+    assert dp.deep_config(wide, "deep_fast").hidden == (16, 16)
+    with pytest.raises(InputError, match="^deep_overrides: DEEP has no hyperparameter 'hiden'"):
+        replace(TINY, deep_overrides={"hiden": [16, 16]})
 
 
 def test_presets_differ_only_in_the_fast_fields():

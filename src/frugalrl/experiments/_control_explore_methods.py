@@ -25,20 +25,22 @@ def sac2q_available() -> bool:
 
 def sac_config(config: Any) -> Any:
     """The task SAC's config: the preset with the overrides."""
-    from dataclasses import replace
-
     from frugalrl.agents.sac.config import SAC_PRESETS
+    from frugalrl.loop.overrides import apply_overrides
 
-    return replace(SAC_PRESETS[config.sac_preset], **config.sac_overrides)
+    return apply_overrides(
+        SAC_PRESETS[config.sac_preset], config.sac_overrides, "sac", flag="sac_overrides"
+    )
 
 
 def deep_config(config: Any) -> Any:
     """DEEP's exploration-side config: the preset with the overrides."""
-    from dataclasses import replace
-
     from frugalrl.explore import DEEP_PRESETS
+    from frugalrl.loop.overrides import apply_overrides
 
-    return replace(DEEP_PRESETS[config.deep_preset], **config.deep_overrides)
+    return apply_overrides(
+        DEEP_PRESETS[config.deep_preset], config.deep_overrides, "DEEP", flag="deep_overrides"
+    )
 
 
 def counter_for(config: Any, task: str, action_dim: int) -> Any:

@@ -129,6 +129,18 @@ class ControlExploreConfig:
             raise InputError(
                 f"episode_steps: the tasks end after 1000 steps, got {self.episode_steps!r}"
             )
+        from frugalrl.agents.sac.config import SAC_PRESETS
+        from frugalrl.experiments._control_explore_methods import deep_config, sac_config
+        from frugalrl.explore import DEEP_PRESETS
+
+        for name, value, known in (
+            ("sac_preset", self.sac_preset, SAC_PRESETS),
+            ("deep_preset", self.deep_preset, DEEP_PRESETS),
+        ):
+            if value not in known:
+                raise InputError(f"{name}: unknown preset {value!r}; choose from {sorted(known)}")
+        sac_config(self)  # a bad override is refused here, not in every cell
+        deep_config(self)
 
 
 QUICK_SAC = {

@@ -118,6 +118,9 @@ class DeepPresetsConfig:
         b = tuple(self.bins)
         if len(b) != 2 or any(not isinstance(n, int) or n < 1 for n in b):
             raise InputError(f"bins: must be two positive integers, got {self.bins!r}")
+        for m in self.methods:  # a bad override is refused here, not in every cell
+            if m in PRESET_OF:
+                deep_config(self, m)
 
 
 def make_config(scale: str) -> DeepPresetsConfig:
@@ -210,10 +213,14 @@ def make_env(config: DeepPresetsConfig) -> ObservationRecorder:
 def deep_config(config: DeepPresetsConfig, method: str) -> Any:
     """The DEEPConfig of a DEEP method: its preset with the scale's shared overrides."""
     from frugalrl.explore import DEEP_PRESETS
+    from frugalrl.loop.overrides import apply_overrides
 
     if method not in PRESET_OF:
         raise InputError(f"method: not a DEEP method: {method!r}; choose from {list(PRESET_OF)}")
-    return replace(DEEP_PRESETS[PRESET_OF[method]], **config.deep_overrides)
+    # typed as `--set` types them: a JSON list becomes the tuple a width field holds
+    return apply_overrides(
+        DEEP_PRESETS[PRESET_OF[method]], config.deep_overrides, "DEEP", flag="deep_overrides"
+    )
 
 
 def make_method(config: DeepPresetsConfig, method: str) -> Any:

@@ -98,7 +98,7 @@ def _coerce(value: Any, hint: Any, raw: str | None) -> Any:
     return value  # a type this module does not know: the config's own checks decide
 
 
-def apply_overrides(config: Any, overrides: Mapping[str, Any], what: str) -> Any:
+def apply_overrides(config: Any, overrides: Mapping[str, Any], what: str, flag: str = FLAG) -> Any:
     """``config`` with ``overrides`` (parsed values, see the module doc) replaced.
 
     Args:
@@ -106,9 +106,11 @@ def apply_overrides(config: Any, overrides: Mapping[str, Any], what: str) -> Any
       overrides: field name -> parsed value; keys as the user typed them (the prefix
         ``explore.`` already stripped by the caller).
       what: the config's owner in messages (``sac``, ``DEEP``).
+      flag: the argument the overrides came from, which every message names
+        (``--set``; an experiment config's ``deep_overrides``).
 
     Raises:
-      InputError: one line naming ``--set``: an unknown key (with close matches), a value
+      InputError: one line naming ``flag``: an unknown key (with close matches), a value
         of the wrong type, or a value the config's own checks refuse.
     """
     if not overrides:
@@ -124,21 +126,21 @@ def apply_overrides(config: Any, overrides: Mapping[str, Any], what: str) -> Any
                 if close
                 else f"known: {', '.join(sorted(fields))}"
             )
-            raise InputError(f"{FLAG}: {what} has no hyperparameter {key!r}; {hint}")
+            raise InputError(f"{flag}: {what} has no hyperparameter {key!r}; {hint}")
         raw = value if isinstance(value, str) else json.dumps(value)
         try:
             changes[key] = _coerce(value, hints.get(key, Any), raw)
         except ValueError:
             shown = json.dumps(value) if not isinstance(value, str) else repr(value)
             raise InputError(
-                f"{FLAG} {key}: must be {_type_name(hints.get(key))}, got {shown}"
+                f"{flag} {key}: must be {_type_name(hints.get(key))}, got {shown}"
             ) from None
     try:
         return dataclasses.replace(config, **changes)
     except InputError as err:
-        raise InputError(f"{FLAG}: {' '.join(str(err).split())}") from None
+        raise InputError(f"{flag}: {' '.join(str(err).split())}") from None
     except (TypeError, ValueError) as err:
-        raise InputError(f"{FLAG}: {what} refuses these values ({err})") from None
+        raise InputError(f"{flag}: {what} refuses these values ({err})") from None
 
 
 def split_overrides(overrides: Mapping[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
