@@ -47,7 +47,7 @@ seeds, 30 episodes of 1000 steps, a 2x256 task SAC, DEEP's ``fast`` preset, a ta
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -130,15 +130,15 @@ class ControlExploreConfig:
                 f"episode_steps: the tasks end after 1000 steps, got {self.episode_steps!r}"
             )
         from frugalrl.agents.sac.config import SAC_PRESETS
-        from frugalrl.experiments._control_explore_methods import deep_config, sac_config
         from frugalrl.explore import DEEP_PRESETS
 
-        for name, value, known in (
+        presets: tuple[tuple[str, str, Mapping[str, Any]], ...] = (
             ("sac_preset", self.sac_preset, SAC_PRESETS),
             ("deep_preset", self.deep_preset, DEEP_PRESETS),
-        ):
-            if value not in known:
-                raise InputError(f"{name}: unknown preset {value!r}; choose from {sorted(known)}")
+        )
+        for name, value, names in presets:
+            if value not in names:
+                raise InputError(f"{name}: unknown preset {value!r}; choose from {sorted(names)}")
         sac_config(self)  # a bad override is refused here, not in every cell
         deep_config(self)
 
