@@ -18,7 +18,11 @@ def test_read_diagnoses_keeps_claim_files_and_skips_the_rest(tmp_path):
     (folder / ".hidden.md").write_text("editor state")
     (folder / "notes.txt").write_text("not a diagnosis")
     (folder / "sub.md").mkdir()
-    assert read_diagnoses(tmp_path) == {"fast-keeps-coverage": "Half the seeds stay at the start."}
+    (folder / "latin1.md").write_bytes(b"caf\xe9")
+    assert read_diagnoses(tmp_path) == {
+        "fast-keeps-coverage": "Half the seeds stay at the start.",
+        "latin1": "caf\ufffd",  # not UTF-8: shown, never a crash
+    }
     assert diagnosis_path(tmp_path, "x") == folder / "x.md"
 
 

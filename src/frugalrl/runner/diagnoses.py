@@ -26,8 +26,10 @@ def diagnosis_path(root: str | Path, claim_id: str) -> Path:
 def read_diagnoses(root: str | Path) -> dict[str, str]:
     """``claim id -> Markdown text`` of every diagnosis of the run at ``root``.
 
-    Files that are not ``<claim-id>.md`` (editor backups, hidden files) and empty files
-    are skipped; a folder without diagnoses gives ``{}``.
+    Files that are not ``<claim-id>.md`` (editor backups, hidden files), empty files and
+    unreadable ones are skipped (a report or summary never fails on a diagnosis); bytes
+    that are not UTF-8 show as replacement characters. A folder without diagnoses gives
+    ``{}``.
     """
     folder = Path(root) / DIAGNOSES_DIR
     if not folder.is_dir():
@@ -36,7 +38,10 @@ def read_diagnoses(root: str | Path) -> dict[str, str]:
     for path in sorted(folder.iterdir()):
         if not path.is_file() or not _CLAIM_FILE.match(path.name):
             continue
-        text = path.read_text(encoding="utf-8").strip()
+        try:
+            text = path.read_text(encoding="utf-8", errors="replace").strip()
+        except OSError:
+            continue
         if text:
             found[path.name[: -len(".md")]] = text
     return found
