@@ -19,7 +19,8 @@ _CLAIM_FILE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]*\.md$")
 
 
 def diagnosis_path(root: str | Path, claim_id: str) -> Path:
-    """Where the diagnosis of ``claim_id`` of the run at ``root`` lives."""
+    """Where the diagnosis of ``claim_id`` of the run at ``root`` lives (``root="."``: the
+    path relative to the run, as its report links it)."""
     return Path(root) / DIAGNOSES_DIR / f"{claim_id}.md"
 
 

@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from frugalrl.core.io import atomic_write_bytes, atomic_write_text, to_jsonable
-from frugalrl.runner.diagnoses import DIAGNOSES_DIR
+from frugalrl.runner.diagnoses import diagnosis_path
 from frugalrl.runner.experiment import SCALE_DECISIVE_DEFAULT, Claim, Experiment, Metrics
 
 
@@ -237,12 +237,12 @@ def render_report(
             lines += [f"| {k} | {_fmt(v)} |" for k, v in c["evidence"].items()]
             lines.append("")
         if c["id"] in diagnoses:
-            where = f"{DIAGNOSES_DIR}/{c['id']}.md"
+            where = diagnosis_path(".", c["id"]).as_posix()
             lines += [f"**Diagnosis** (written after the run, `{where}`):", ""]
             lines += [diagnoses.pop(c["id"]), ""]
     if diagnoses:
         lines += [f"## Diagnoses of no claim of this run ({len(diagnoses)})", ""]
-        lines += [f"- `{DIAGNOSES_DIR}/{cid}.md`" for cid in diagnoses]
+        lines += [f"- `{diagnosis_path('.', cid).as_posix()}`" for cid in diagnoses]
         lines.append("")
     if plots:
         lines += ["## Plots", ""]

@@ -17,7 +17,7 @@ from typing import Any
 
 from frugalrl.core.errors import InputError
 from frugalrl.core.io import atomic_write_text, read_json
-from frugalrl.runner.diagnoses import DIAGNOSES_DIR, read_diagnoses
+from frugalrl.runner.diagnoses import diagnosis_path, read_diagnoses
 from frugalrl.runner.experiment import SCALES
 
 SUMMARY_FILE = "README.md"
@@ -148,7 +148,7 @@ def _verdict(claim: Mapping[str, Any] | None, run: RunRecord | None = None) -> s
         return "-"
     word = "reproduced" if claim.get("reproduced") else "**not reproduced**"
     if run is not None and claim.get("id") in run.diagnosed:
-        word += f" ([diagnosis]({run.path}/{DIAGNOSES_DIR}/{claim['id']}.md))"
+        word += f" ([diagnosis]({diagnosis_path(run.path, claim['id']).as_posix()}))"
     return word
 
 
