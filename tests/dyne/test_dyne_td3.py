@@ -191,3 +191,21 @@ def test_smoke_run_with_the_authors_step_encoding(embedding):
     assert np.all(np.isfinite(np.asarray(state.critic[0]["w"])))
     with pytest.raises(InputError, match="^step_encoding"):
         train_dyne_td3(TimeLimit(PointMassEnv(), 20), embedding, 0, cfg, 8, step_encoding="x")
+
+
+def test_authors_target_smoothing_restates_their_z_units_in_u_units():
+    from frugalrl.agents.td3.config import TD3Config
+    from frugalrl.dyne import authors_target_smoothing
+
+    base = TD3Config(target_noise=0.2, target_noise_clip=0.5)
+    got = authors_target_smoothing(base, 4, 2.0)
+    # their code: sigma_z = 0.2 * max_e / k = 0.1, clip_z = 0.5; u = z / max_e
+    assert got.target_noise == pytest.approx(0.1 / 2.0)
+    assert got.target_noise_clip == pytest.approx(0.5 / 2.0)
+    assert replace(got, target_noise=0.2, target_noise_clip=0.5) == base
+    assert base.target_noise == 0.2  # the input is not modified
+    for k, max_e, name in ((0, 1.0, "k"), (2.5, 1.0, "k"), (4, 0.0, "max_embedding")):
+        with pytest.raises(InputError, match=name):
+            authors_target_smoothing(base, k, max_e)
+    with pytest.raises(InputError, match="max_embedding"):
+        authors_target_smoothing(base, 4, float("nan"))

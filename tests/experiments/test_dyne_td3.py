@@ -166,3 +166,39 @@ def test_claims_are_decided_by_paired_per_seed_intervals():
         assert not c.reproduced and c.decisive and "wrong side" in c.why
     del rows["ReacherTurn-td3-seed4"]
     assert not any(c.decisive for c in exp.claims(cfg, rows))
+
+
+def test_methods_and_target_smoothing_are_chosen_and_checked():
+    quick = exp.make_config("quick")
+    assert quick.methods == ("dyne-td3", "td3") and quick.target_smoothing == "td3"
+    only = exp.cells(replace(quick, methods=("dyne-td3",)))
+    assert [c.params["method"] for c in only] == ["dyne-td3"] * len(quick.tasks)
+    assert [c.id for c in only] == [c.id for c in exp.cells(quick) if "-dyne-td3-" in c.id]
+    for bad in ((), ("sac",), ("td3", "td3")):
+        with pytest.raises(InputError, match="config.methods"):
+            exp.cells(replace(quick, methods=bad))
+    with pytest.raises(InputError, match="target_smoothing"):
+        exp.cells(replace(quick, target_smoothing="wide"))
+
+
+def test_authors_target_smoothing_reaches_the_dyne_td3_cell(tmp_path, monkeypatch):
+    import frugalrl.dyne as dyne
+
+    seen = []
+
+    class _Hist:
+        eval_steps, eval_returns = np.array([60, 120]), np.array([-3.0, -2.0])
+
+    def fake_train(env, emb, seed, config, steps, **kw):
+        seen.append((config, emb.max_embedding))
+        return None, _Hist()
+
+    monkeypatch.setattr(dyne, "train_dyne_td3", fake_train)
+    cell = exp.cells(TINY)[0]
+    for smoothing in ("td3", "authors"):
+        (tmp_path / smoothing).mkdir()
+        exp.run_cell(replace(TINY, target_smoothing=smoothing), cell, tmp_path / smoothing)
+    (plain, max_e), (authors, _) = seen
+    assert plain == exp.td3_config(TINY.td3)
+    assert authors.target_noise == pytest.approx(plain.target_noise / 4)
+    assert authors.target_noise_clip == pytest.approx(plain.target_noise_clip / max_e)

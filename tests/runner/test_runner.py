@@ -1,5 +1,6 @@
 """The runner on its pure-numpy self-test experiment (``frugalrl.runner._selftest``)."""
 
+import json
 import os
 import sys
 import textwrap
@@ -130,6 +131,32 @@ def test_different_run_into_same_out_is_refused(tmp_path):
     (other / "notes.txt").write_text("mine")
     with pytest.raises(InputError, match="--out.*not a frugalrl run"):
         run_experiment("_selftest", out=other, workers=1, progress=False)
+
+
+def test_a_run_made_before_a_config_field_existed_is_continued(tmp_path):
+    # A field added later (here: an older config.json without "sleep_s") is filled in
+    # from the scale's config, so rerunning the same command continues the run ...
+    root, markers = tmp_path / "run", tmp_path / "markers"
+    over = {"marker_dir": str(markers)}
+    run_experiment("_selftest", out=root, workers=1, progress=False, overrides=over)
+    header = read_json(root / "config.json")
+    del header["config"]["sleep_s"]
+    (root / "config.json").write_text(json.dumps(header))
+    (root / "cells" / "s1-seed1" / "metrics.json").unlink()
+    again = run_experiment("_selftest", out=root, workers=1, progress=False, overrides=over)
+    assert again.exit_code == 0 and len(os.listdir(markers)) == 5  # only the missing cell
+    assert read_json(root / "config.json")["config"]["sleep_s"] == 0.0
+    # ... but a new field set to something else is a different run
+    (root / "config.json").write_text(json.dumps(header))
+    with pytest.raises(InputError, match="--out.*sleep_s"):
+        run_experiment(
+            "_selftest", out=root, workers=1, progress=False, overrides={**over, "sleep_s": 0.01}
+        )
+    # and a field this version no longer has still refuses the folder
+    header["config"]["retired_field"] = 1
+    (root / "config.json").write_text(json.dumps(header))
+    with pytest.raises(InputError, match="--out.*retired_field"):
+        run_experiment("_selftest", out=root, workers=1, progress=False, overrides=over)
 
 
 def test_local_worker_processes_give_the_same_numbers_as_sequential(tmp_path):

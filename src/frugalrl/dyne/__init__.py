@@ -29,7 +29,13 @@ from frugalrl.dyne.pixel_wrapper import PixelEmbeddingWrapper
 from frugalrl.dyne.pixels import PixelStack, PixelWindowDataset, collect_pixel_windows
 from frugalrl.dyne.state_wrapper import DynEStateWrapper, encode_states
 from frugalrl.dyne.storage import check_compatible, load_embedding, save_embedding
-from frugalrl.dyne.td3 import DYNE_TD3_PRESETS, DynETD3State, init_dyne_td3
+from frugalrl.dyne.td3 import (
+    DYNE_TD3_PRESETS,
+    TARGET_SMOOTHINGS,
+    DynETD3State,
+    authors_target_smoothing,
+    init_dyne_td3,
+)
 from frugalrl.dyne.td3_learner import (
     DynETD3History,
     DynETD3Learner,
@@ -67,12 +73,14 @@ __all__ = [
     "save_pixel_model",
     "train_pixel_model",
     "DYNE_TD3_PRESETS",
+    "TARGET_SMOOTHINGS",
     "DynETD3History",
     "DynETD3Learner",
     "DynETD3LearnerState",
     "DynETD3State",
     "DynEStateWrapper",
     "PlanBatch",
+    "authors_target_smoothing",
     "encode_states",
     "evaluate_dyne_td3",
     "init_dyne_td3",

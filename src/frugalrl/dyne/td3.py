@@ -23,8 +23,9 @@ plans). Both noise scales are in ``u`` units: exploration ``σ`` is the authors'
 ``expl_noise · max_embedding`` in z units; the target smoothing ``target_noise`` (clip
 ``target_noise_clip``) is TD3's value in ``u`` units, where the authors' code uses
 ``policy_noise · max_embedding / k`` clipped at ``noise_clip`` in z units (``0.2 / k``
-and ``0.5 / max_embedding`` in ``u`` units); the two gave the same quick-scale learning
-curves within seed noise (docs/experiments.md, ``dyne-td3``). Hyperparameters are a
+and ``0.5 / max_embedding`` in ``u`` units; :func:`authors_target_smoothing` makes a
+config with theirs). The two gave the same quick-scale learning curves within seed noise;
+docs/dyne.md has what they give at 100k steps. Hyperparameters are a
 :class:`~frugalrl.agents.td3.TD3Config`;
 ``DYNE_TD3_PRESETS["paper"]`` is the TD3 code's defaults that App. 5.B uses (400-300
 actor and critics, Adam 1e-3, batch 100, 10k random steps).
@@ -32,6 +33,7 @@ actor and critics, Adam 1e-3, batch 100, 10k random steps).
 
 from __future__ import annotations
 
+import dataclasses
 from functools import partial
 from typing import Any
 
@@ -69,6 +71,54 @@ DYNE_TD3_PRESETS: dict[str, TD3Config] = {
 }
 """``paper``: the TD3 code's defaults (App. 5.B; actor and critics 400-300); ``quick``:
 64-64 networks and 1k random steps, for CPU-sized runs."""
+
+
+TARGET_SMOOTHINGS = ("td3", "authors")
+"""Target-policy smoothing of DynE-TD3: TD3's noise in ``u`` units, or the authors' code's
+(:func:`authors_target_smoothing`)."""
+
+
+def check_target_smoothing(target_smoothing: Any) -> str:
+    """``target_smoothing`` if it is one of :data:`TARGET_SMOOTHINGS`, else InputError."""
+    if not isinstance(target_smoothing, str) or target_smoothing not in TARGET_SMOOTHINGS:
+        raise InputError(
+            f"target_smoothing: must be one of {TARGET_SMOOTHINGS}, got {target_smoothing!r}"
+        )
+    return target_smoothing
+
+
+def authors_target_smoothing(config: TD3Config, k: int, max_embedding: float) -> TD3Config:
+    """``config`` with the authors' code's target smoothing, restated in ``u`` units.
+
+    Their DynE-TD3 scales TD3's ``policy_noise`` by ``max_embedding / k`` and keeps
+    ``noise_clip`` in embedding (z) units. DynE-TD3 here acts in ``u = z / max_embedding``,
+    so that is ``target_noise / k`` clipped at ``target_noise_clip / max_embedding``
+    (0.05 and 0.5 / max_embedding with TD3's 0.2 and 0.5, k = 4): a narrower smoothing
+    than TD3's own values taken in ``u`` units.
+
+    Args:
+      config: TD3 hyperparameters (its ``target_noise``, ``target_noise_clip``).
+      k: plan length.
+      max_embedding: the embedding's ``max_embedding`` (> 0).
+
+    Returns:
+      A copy of ``config`` with the two smoothing fields replaced.
+
+    Raises:
+      InputError: ``k`` is not a positive integer or ``max_embedding`` not positive and
+        finite.
+    """
+    check_config(config, TD3Config, "DynE-TD3")
+    if isinstance(k, bool) or not isinstance(k, int | np.integer) or k < 1:
+        raise InputError(f"k: must be a positive integer, got {k!r}")
+    scale = float(max_embedding)
+    if not np.isfinite(scale) or scale <= 0:
+        raise InputError(f"max_embedding: must be positive and finite, got {max_embedding!r}")
+    return dataclasses.replace(
+        config,
+        target_noise=config.target_noise / int(k),
+        target_noise_clip=config.target_noise_clip / scale,
+    )
 
 
 class DynETD3State(struct.PyTreeNode):

@@ -29,6 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from frugalrl.core.errors import InputError
+from frugalrl.dyne.td3 import check_target_smoothing
 from frugalrl.experiments.dyne_td3 import (
     PAPER_EMBEDDING,
     EmbeddingConfig,
@@ -74,6 +75,9 @@ class DynEKConfig:
     """TD3 hyperparameters of DynE-TD3."""
     embedding_dir: str | None = None
     """Embedding cache; ``None``: ``_dyne_embeddings`` beside the run's cell folders."""
+    target_smoothing: str = "td3"
+    """DynE-TD3's target-policy smoothing: ``"td3"`` or ``"authors"``
+    (:func:`~frugalrl.dyne.authors_target_smoothing`)."""
 
 
 def make_config(scale: str) -> DynEKConfig:
@@ -127,6 +131,7 @@ def cells(config: DynEKConfig) -> list[Cell]:
             raise InputError(f"config.ks: every k must be an integer >= 1, got {k!r}")
     if len(set(config.ks)) != len(config.ks):
         raise InputError(f"config.ks: repeated k in {config.ks}")
+    check_target_smoothing(config.target_smoothing)
     return [
         Cell(id=f"k{k}-seed{s}", params={"k": k}, seed=s)
         for k in config.ks

@@ -74,6 +74,7 @@ from frugalrl.dyne.source_embedding import (
     config_digest,
     train_source_embedding,
 )
+from frugalrl.dyne.td3 import authors_target_smoothing, check_target_smoothing
 from frugalrl.dyne.td3_settings import TD3Settings, td3_config
 from frugalrl.experiments._dyne_td3_claims import METHODS, claims
 from frugalrl.experiments._dyne_td3_plots import plot_curves as plot_curves  # for dyne-k
@@ -105,6 +106,11 @@ class DynETD3ExpConfig:
     """TD3 hyperparameters of both methods."""
     embedding_dir: str | None = None
     """Embedding cache; ``None``: ``_dyne_embeddings`` beside the run's cell folders."""
+    methods: tuple[str, ...] = METHODS
+    """Methods to run, a subset of ``("dyne-td3", "td3")``; the claims need both."""
+    target_smoothing: str = "td3"
+    """DynE-TD3's target-policy smoothing: ``"td3"`` (TD3's noise in ``u`` units) or
+    ``"authors"`` (their code's, :func:`~frugalrl.dyne.authors_target_smoothing`)."""
 
 
 def make_config(scale: str) -> DynETD3ExpConfig:
@@ -166,6 +172,12 @@ def cells(config: DynETD3ExpConfig) -> list[Cell]:
         raise InputError("config.tasks: must name at least one task")
     for task in config.tasks:
         family_of(task)
+    unknown = [m for m in config.methods if m not in METHODS]
+    if not config.methods or unknown or len(set(config.methods)) < len(config.methods):
+        raise InputError(
+            f"config.methods: must be distinct methods of {METHODS}, got {config.methods!r}"
+        )
+    check_target_smoothing(config.target_smoothing)
     return [
         Cell(
             id=f"{task}-{method}-seed{s}",
@@ -175,6 +187,7 @@ def cells(config: DynETD3ExpConfig) -> list[Cell]:
         for s in range(config.seeds)
         for task in config.tasks
         for method in METHODS
+        if method in config.methods
     ]
 
 
@@ -223,13 +236,16 @@ def run_dyne_td3(config: Any, task: str, k: int, seed: int, workdir: Path) -> Me
 
     family = family_of(task)
     emb, cached = family_embedding(config.embedding, family, k, seed, cache_root(config, workdir))
+    td3 = td3_config(config.td3)
+    if check_target_smoothing(config.target_smoothing) == "authors":
+        td3 = authors_target_smoothing(td3, k, emb.max_embedding)
     env, eval_env = make_env(ENV_IDS[task]), make_env(ENV_IDS[task])
     try:
         _, hist = train_dyne_td3(
             env,
             emb,
             seed,
-            td3_config(config.td3),
+            td3,
             config.steps,
             eval_env=eval_env,
             eval_every=config.eval_every,

@@ -12,7 +12,7 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import json
-from collections.abc import Iterator, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -244,7 +244,7 @@ def run_experiment(
     )
     rundir.check_target(root)
     with rundir.locked(root):
-        rundir.prepare(root, header)
+        rundir.prepare(root, header, upgrade=_filled_in(experiment, scale))
         set_aside = rundir.set_aside_damaged(root, [c.id for c in cells])
         pending = [c for c in cells if not rundir.is_done(root, c.id)]
         failed: list[str] = []
@@ -283,6 +283,24 @@ def run_experiment(
         if clock is not None:
             clock.record(cells_run=finished[0])
         return dataclasses.replace(_finish(root, header, experiment, config), set_aside=set_aside)
+
+
+def _filled_in(experiment: Experiment, scale: str) -> Callable[[dict[str, Any]], dict[str, Any]]:
+    """A stored run's config with the fields it lacks filled in from ``scale``'s config.
+
+    A field added to an experiment's config after a run was made keeps that run
+    resumable as long as the field's value at each scale reproduces what the code did
+    before it existed (the rule for adding one: docs/experiments.md). A stored config
+    that no longer fits the dataclass is returned as stored (and so differs).
+    """
+
+    def fill(stored: dict[str, Any]) -> dict[str, Any]:
+        try:
+            return rundir.config_dict(_restore(experiment.make_config(scale), stored))
+        except (InputError, TypeError, ValueError):
+            return stored
+
+    return fill
 
 
 def _restore(template: Any, data: Any) -> Any:

@@ -33,7 +33,7 @@ import json
 import math
 import os
 import re
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -213,18 +213,30 @@ RUNNER_FILES = (
 """The files at the top of a run directory that only the lock holder writes."""
 
 
-def prepare(root: Path, header: dict[str, Any]) -> None:
+def prepare(
+    root: Path,
+    header: dict[str, Any],
+    upgrade: Callable[[dict[str, Any]], dict[str, Any]] | None = None,
+) -> None:
     """Create (or reopen) a run directory and write ``config.json``; call with the lock held.
 
     A directory holding a run with the same experiment, scale and resolved config is
     reopened (finished cells are kept); anything else is refused. What an earlier run
     killed mid-write left (:func:`clean_leftovers`) is removed.
 
+    Args:
+      root: the run directory.
+      header: this run's :func:`make_header`.
+      upgrade: maps the stored run's config to this version's form before comparing
+        (fills in fields added since it was written); ``None`` compares as stored.
+
     Raises:
       InputError: ``root`` holds a different run, or unrelated files (names ``--out``).
     """
     if (root / CONFIG_FILE).exists():
         old = read_header(root, arg="--out")
+        if upgrade is not None:
+            old = {**old, "config": upgrade(old["config"])}
         diff = [k for k in _COMPARED if old.get(k) != header[k]]
         if diff:
             detail = diff
