@@ -237,7 +237,7 @@ def run_dyne_td3(config: Any, task: str, k: int, seed: int, workdir: Path) -> Me
     family = family_of(task)
     emb, cached = family_embedding(config.embedding, family, k, seed, cache_root(config, workdir))
     td3 = td3_config(config.td3)
-    if check_target_smoothing(config.target_smoothing) == "authors":
+    if config.target_smoothing == "authors":  # checked with the grid, in cells()
         td3 = authors_target_smoothing(td3, k, emb.max_embedding)
     env, eval_env = make_env(ENV_IDS[task]), make_env(ENV_IDS[task])
     try:
