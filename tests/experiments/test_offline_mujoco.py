@@ -240,3 +240,39 @@ def test_a_tiny_cell_runs_end_to_end(tmp_path):
         "score_vs_alpha.png", "best_scores.png", "learning_curves.png",
         "iterative_overestimation.png", "fig7_3_mse_kl.png", "fig7_5_overestimation.png",
     }  # fmt: skip
+
+
+def test_a_continued_run_refuses_data_regenerated_differently_before_training(
+    tmp_path, monkeypatch
+):
+    """Data regenerated on another machine (SAC is not bit-reproducible across CPU models)
+    must not be mixed with the finished cells' data in one run."""
+    from types import SimpleNamespace
+
+    from frugalrl.runner.shared_inputs import SharedInputMismatchError
+
+    refs = {"random_return": -249.6, "expert_return": 4011.3}
+    gen = SimpleNamespace(paths={"medium": tmp_path / "medium.hdf5"},
+                          dataset_returns={"medium": 1150.83}, cached=("medium",),
+                          references=refs)  # fmt: skip
+    monkeypatch.setattr(exp, "generate", lambda *a, **k: gen)
+    monkeypatch.setattr(exp, "load_d4rl", lambda path: SimpleNamespace(size=100, extras={}))
+
+    def must_not_train(*a, **k):
+        raise AssertionError("trained on mismatched data")
+
+    monkeypatch.setattr(exp, "fit_shared", must_not_train)
+    cells = tmp_path / "cells"
+    (cells / "Hopper-v5-medium-seed0").mkdir(parents=True)
+    (cells / "Hopper-v5-medium-seed0" / "metrics.json").write_text(
+        '{"dataset_size": 100, "dataset_return": 611.38, "random_return": -249.6, '
+        '"expert_return": 2526.5}'
+    )
+    cell = Cell(id="Hopper-v5-medium-seed1", params={"env": "Hopper-v5", "kind": "medium"}, seed=1)
+    (cells / cell.id).mkdir()
+    with pytest.raises(SharedInputMismatchError, match="Hopper-v5-medium-seed0"):
+        exp.run_cell(exp.make_config("quick"), cell, cells / cell.id)
+    assert exp.data_fingerprint(gen, "medium", 100) == {
+        "dataset_size": 100.0, "dataset_return": 1150.83,
+        "random_return": -249.6, "expert_return": 4011.3,
+    }  # fmt: skip

@@ -60,6 +60,7 @@ from frugalrl.offline.behaviour import (
     MIX_PROPORTIONS,
     PRESETS,
     GenerateConfig,
+    GenerateResult,
     generate,
     mixture_kind,
 )
@@ -67,6 +68,7 @@ from frugalrl.offline.benchmark import DiagnosisPlan, fit_and_measure, fit_share
 from frugalrl.offline.drivers import SWEEPS, OfflineConfig
 from frugalrl.offline.sweep import SweepRun, operator_of, sweep_config, sweep_runs
 from frugalrl.runner.experiment import SCALES, Cell, Experiment, Metrics
+from frugalrl.runner.shared_inputs import check_matches_finished
 
 PAPER_ALGOS = (
     "bc",
@@ -342,6 +344,22 @@ def _needs_heldout(config: OfflineMujocoConfig, kind: str) -> bool:
     return any(r.algo in wanted and operator_of(r.algo).improves for r in config.runs(kind))
 
 
+def data_fingerprint(gen: GenerateResult, kind: str, size: int) -> dict[str, float]:
+    """The numbers that identify one generated data set: its size, its mean episode
+    return, and the generator's random and expert returns (the score's references).
+
+    Recorded in every cell, and compared with the run's finished cells of the same env and
+    kind before training (:func:`~frugalrl.runner.shared_inputs.check_matches_finished`),
+    so a continued run never mixes data regenerated on another machine.
+    """
+    return {
+        "dataset_size": float(size),
+        "dataset_return": float(gen.dataset_returns.get(kind, float("nan"))),
+        "random_return": float(gen.references["random_return"]),
+        "expert_return": float(gen.references["expert_return"]),
+    }
+
+
 def run_cell(config: OfflineMujocoConfig, cell: Cell, workdir: Path) -> Metrics:
     """Generate (or reuse) the data, train beta_hat and Q^beta once, then every policy."""
     env_id, kind = str(cell.params["env"]), str(cell.params["kind"])
@@ -349,6 +367,9 @@ def run_cell(config: OfflineMujocoConfig, cell: Cell, workdir: Path) -> Metrics:
     gen = generate(env_id, config.all_kinds(), seed=config.data_seed, out_dir=data_dir,
                    config=config.generation)  # fmt: skip
     ds = load_d4rl(gen.paths[kind])
+    data = data_fingerprint(gen, kind, ds.size)
+    check_matches_finished(workdir, f"{env_id}-{kind}-seed", data,
+                           what=f"the {env_id} {kind} data")  # fmt: skip
     diag = config.diagnoses(env_id, kind) and "infos/qpos" in ds.extras
     heldout = (config.heldout_steps or ds.size) if diag and _needs_heldout(config, kind) else None
     shared = fit_shared(ds, env_id, _offline_config(config, BASE_RUN), cell.seed,
@@ -356,13 +377,7 @@ def run_cell(config: OfflineMujocoConfig, cell: Cell, workdir: Path) -> Metrics:
                         ref_max=float(gen.references["expert_return"]),
                         kl_states=config.kl_states, mc_pairs=config.mc_pairs if diag else 0,
                         heldout_steps=heldout)  # fmt: skip
-    out: Metrics = {
-        "dataset_size": float(ds.size),
-        "dataset_return": float(gen.dataset_returns.get(kind, float("nan"))),
-        "random_return": shared.ref_min,
-        "expert_return": shared.ref_max,
-        "datasets_cached": float(kind in gen.cached),
-    }
+    out: Metrics = {**data, "datasets_cached": float(kind in gen.cached)}
     for i, run in enumerate(config.runs(kind)):
         got = fit_and_measure(shared, _offline_config(config, run), i,
                               episodes=config.eval_episodes, curve_every=config.curve_every,
