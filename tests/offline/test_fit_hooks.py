@@ -138,9 +138,12 @@ def test_policy_sampler_clips_the_policy_samples():
     obs = np.random.default_rng(0).normal(size=(5, 4)).astype(np.float32)
     k = jax.random.PRNGKey(2)
     got = policy_sampler(params, cfg)(obs, k)
-    ref = np.clip(np.asarray(policy_sample(k, params, jnp.asarray(obs), cfg)), -1.0, 1.0)
+    raw = np.asarray(policy_sample(k, params, jnp.asarray(obs), cfg))
     assert isinstance(got, np.ndarray)
-    np.testing.assert_array_equal(got, ref)
+    assert np.all(np.abs(got) <= 1.0)
+    # one jitted call against the eager ops: XLA may fuse them differently (1 ulp on
+    # some CPUs), so equal up to float32 rounding
+    np.testing.assert_allclose(got, np.clip(raw, -1.0, 1.0), rtol=1e-6, atol=1e-6)
 
 
 def test_tracked_pairs_and_behaviour_heldout():
