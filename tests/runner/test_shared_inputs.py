@@ -7,15 +7,15 @@ import pytest
 from frugalrl.runner.shared_inputs import SharedInputMismatchError, check_matches_finished
 
 
-def _finished(cells, cell_id, **metrics):
-    folder = cells / cell_id
+def _finished(run, cell_id, **metrics):
+    folder = run / "cells" / cell_id
     folder.mkdir(parents=True)
     (folder / "metrics.json").write_text(json.dumps(metrics))
     return folder
 
 
-def _cell(cells, cell_id):
-    folder = cells / cell_id
+def _cell(run, cell_id):
+    folder = run / "cells" / cell_id
     folder.mkdir(parents=True)
     return folder
 

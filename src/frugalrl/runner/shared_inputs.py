@@ -15,10 +15,11 @@ that share it, and refuses the cell when they differ, naming the cells and the n
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Mapping
 from pathlib import Path
+
+from frugalrl.runner.rundir import load_metrics
 
 
 class SharedInputMismatchError(RuntimeError):
@@ -56,15 +57,14 @@ def check_matches_finished(
         names the cell, the metrics and both values, and how to proceed.
     """
     cell_folder = Path(cell_folder)
+    root = cell_folder.parent.parent  # DIR of DIR/cells/<id>
     for path in sorted(cell_folder.parent.glob(f"{sharing_prefix}*/metrics.json")):
         if path.parent.resolve() == cell_folder.resolve():
             continue
-        try:
-            stored = json.loads(path.read_text())
+        try:  # load_metrics turns the null written for nan back into nan
+            stored = load_metrics(root, [path.parent.name])[path.parent.name]
         except (OSError, ValueError):
             continue  # a damaged file is the runner's to set aside; that cell runs again
-        if not isinstance(stored, dict):
-            continue
         differ = [
             f"{name} {float(value):.6g} here, {float(stored[name]):.6g} there"
             for name, value in fingerprint.items()
