@@ -123,6 +123,19 @@ def test_summary_lists_every_claim_at_every_scale(tmp_path):
         write_summary(tmp_path / "standard" / "cells")
     assert thesis_reference("Fig 6.1 / §6.6.1: policies differ.") == "Fig 6.1 / §6.6.1"
     assert thesis_reference("No reference here.") == "-"
+    # A reference cited in parentheses, later in the statement: the last one counts.
+    assert (
+        thesis_reference("One-step wins on every task (Table 7.2) (standard: 5 seeds).")
+        == "Table 7.2"
+    )
+    assert thesis_reference("Reaches far (§5.5.1, Fig 5.3, 5.12).") == "§5.5.1, Fig 5.3, 5.12"
+    assert thesis_reference("Scores (App. 5.D, Fig 5.10) then (Tables 7.1/7.2).") == (
+        "Tables 7.1/7.2"
+    )
+    assert thesis_reference("Returns (mean over 5 seed(s); §5.6.2, Fig 5.6). Tested.") == (
+        "§5.6.2, Fig 5.6"
+    )
+    assert thesis_reference("Baseline reaches -200 (mean over 5 seed(s)).") == "-"
 
 
 def test_a_locked_run_folder_refuses_a_second_process(tmp_path):

@@ -26,7 +26,9 @@ SUMMARY_FILE = "README.md"
 HEADLINE_NUMBERS = 4
 """Evidence entries shown per claim."""
 
-_REF = re.compile(r"^((?:Fig(?:ure)?s?|Table|App\.|§)[^:]*?):")
+_REF_WORDS = r"(?:Fig(?:ure)?s?|Tables?|App\.|§)"
+_REF = re.compile(rf"^({_REF_WORDS}[^:]*?):")
+_REF_IN_PARENS = re.compile(rf"(?:\(|;\s)({_REF_WORDS}[^();]*)\)")
 
 
 @dataclass(frozen=True)
@@ -75,9 +77,14 @@ def find_runs(root: Path) -> list[RunRecord]:
 
 
 def thesis_reference(statement: str) -> str:
-    """The figure/table/section a claim cites at the start of its statement (or ``"-"``)."""
+    """The figure/table/section a claim cites: the reference that opens its statement
+    ("Fig 6.1: ..."), else the last one that closes a parenthesis ("... (§5.6.1, Fig 5.5).",
+    "(... 5 seed(s); §5.6.2, Fig 5.6)"), else ``"-"``."""
     m = _REF.match(statement.strip())
-    return m.group(1).strip() if m else "-"
+    if m:
+        return m.group(1).strip()
+    cited = _REF_IN_PARENS.findall(statement)
+    return cited[-1].strip() if cited else "-"
 
 
 def _number(value: Any) -> str:
